@@ -1,0 +1,14 @@
+//! One file per verb.
+
+mod model;
+
+use anyhow::Result;
+
+use crate::cli::{Cli, Command};
+
+/// Runs the parsed command.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Model(args) => model::run(args),
+    }
+}

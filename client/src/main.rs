@@ -1,0 +1,31 @@
+//! `revctl`: the command-line client. Thin: parses arguments and calls the
+//! engine; errors become one line on stderr and exit code 2.
+
+mod cli;
+mod command;
+mod load;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let args = cli::Cli::parse();
+    match command::run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // A closed pipe (`revctl … | head`) is not an error.
+            if e.chain().any(|c| {
+                c.downcast_ref::<std::io::Error>()
+                    .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+            }) {
+                return ExitCode::SUCCESS;
+            }
+            eprintln!(
+                "revctl: error: {}",
+                revctl::robot::one_line(&format!("{e:#}"))
+            );
+            ExitCode::from(2)
+        }
+    }
+}

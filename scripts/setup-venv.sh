@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# Create (or reuse) the Python virtual environment holding the Pinocchio
+# reference used by scripts/pinocchio_check.py and scripts/pinocchio_timing.py.
+#
+#   VENV=$(scripts/setup-venv.sh | tail -n 1)
+#   "$VENV/bin/python" scripts/pinocchio_check.py target/release/revctl
+#
+# Location: ${REVCTL_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/revctl-ref/venv}.
+# Idempotent: nothing is installed when the venv already imports pinocchio
+# and ships the example-robot-data robots. No sudo; needs python3 with the
+# venv module and network access to PyPI on first run only.
+# Progress goes to stderr; the last (only) line on stdout is the venv path.
+set -euo pipefail
+
+PIN_VERSION=4.1.0
+ERD_VERSION=6.0.0
+
+VENV="${REVCTL_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/revctl-ref/venv}"
+
+log() { printf 'setup-venv: %s\n' "$*" >&2; }
+
+ready() {
+    [ -x "$VENV/bin/python" ] || return 1
+    "$VENV/bin/python" - <<'EOF' >/dev/null 2>&1
+import os, sys
+import pinocchio  # noqa: F401
+sub = os.path.join("cmeel.prefix", "share", "example-robot-data", "robots")
+sys.exit(0 if any(os.path.isdir(os.path.join(p, sub)) for p in sys.path) else 1)
+EOF
+}
+
+if ready; then
+    log "reusing $VENV"
+else
+    if [ ! -x "$VENV/bin/python" ]; then
+        log "creating venv at $VENV"
+        mkdir -p "$(dirname "$VENV")"
+        python3 -m venv "$VENV"
+    fi
+    log "installing pin==$PIN_VERSION example-robot-data==$ERD_VERSION (this can take a minute)"
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check \
+        "pin==$PIN_VERSION" "example-robot-data==$ERD_VERSION" >&2
+    if ! ready; then
+        log "error: $VENV still cannot import pinocchio / find example-robot-data"
+        exit 1
+    fi
+    log "done"
+fi
+
+printf '%s\n' "$VENV"

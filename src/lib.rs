@@ -1,0 +1,8 @@
+//! revctl — reverse-control task recognition for humanoid robots.
+//!
+//! The engine: pure computation, no I/O besides parsing text handed to it.
+//! See DESIGN.md for the data flow and the mapping onto the paper.
+#![warn(missing_docs)]
+
+pub mod model;
+pub mod robot;
