@@ -54,22 +54,27 @@ not shipped in the wheel), so the subtraction method is used:
 2. The *identical* loop code (same function objects, same number of binding
    calls, same argument count and types, same inner ``for f in frames`` loop)
    is timed with ``model`` = ``pin.Model()`` (the empty model: only the
-   universe joint and frame), its ``Data`` and q = a 0-size array. The
-   ``getFrameJacobian`` calls get frame id 0 (the universe frame) of a model
-   with a single revolute joint instead, because pin 4.1.0 segfaults on
-   getFrameJacobian when nv == 0; the universe frame has no Jacobian column
-   to fill, so that call does no kinematic work either. That loop costs
-   exactly the interpreter loop + Boost.Python dispatch/overload resolution +
-   eigenpy argument conversion + returning the (near-empty) result arrays.
+   universe joint and frame), its ``Data`` and q = a 0-size array, so
+   Pinocchio does no kinematic work. The ``getFrameJacobian`` calls keep the
+   real model and data but get frame id 0, the universe frame: it sits on
+   joint 0, which supports no Jacobian column, so the call only allocates,
+   zeroes and converts to numpy its 6 x nv result - i.e. exactly the binding
+   cost of the real call (pin 4.1.0 segfaults on getFrameJacobian for the
+   empty model, nv == 0). The baseline loop thus costs the interpreter loop
+   + Boost.Python dispatch/overload resolution (about 0.35 us per
+   getFrameJacobian call!) + eigenpy argument conversion + result
+   conversion.
 3. net = (median over R reps of the real loop - median over R reps of the
    empty-model loop) / K. Real and empty-model loops are interleaved within
    each rep, with the garbage collector disabled while timing.
 
 ``overhead_us`` is what step 2 subtracted per configuration for ``total_us``.
-What stays in the net numbers: Pinocchio's algorithms, plus the q copy into an
-Eigen vector and the size-dependent part of copying each result matrix (6 x nv
-frame Jacobians, data.J, Jcom) into a new numpy array - a few tens of ns per
-call, so the figures are slight upper bounds on the pure C++ cost.
+What stays in the net numbers: Pinocchio's algorithms, plus the q copy into
+an Eigen vector and the size-dependent part of the copies of data.J (6 x nv,
+returned by computeJointJacobians) and data.Jcom (3 x nv, returned by
+jacobianCenterOfMass) into new numpy arrays - of the order of 0.1 us per
+configuration in total, so the figures are slight upper bounds on the pure
+C++ cost.
 
 For reference the text output also shows two cruder overhead estimates that
 are *not* subtracted: a no-op Python lambda with the same three arguments and
@@ -78,8 +83,10 @@ the bare call of a cheap bound method (``data.oMi.__len__``), each per call.
 Output: a table per robot, or with --json exactly
 ``{"robot": {"fk_frames_us": .., "jacobians_us": .., "com_jacobian_us": ..,
 "total_us": .., "overhead_us": ..}}`` (microseconds per configuration).
-Timings are noisy on a loaded machine: use --cpu to pin to one core and
-compare medians only.
+Timings are noisy on a loaded machine (other builds on the same cores): use
+--cpu to pin to one core, and look at the text output's ``net(min)`` column
+(fastest rep of the real loop minus fastest rep of the baseline), which is
+less sensitive to preemption than the medians.
 
 Needs Python 3.11 + numpy + pinocchio (pin 4.1.0); when ``import pinocchio``
 fails the script re-executes itself with the reference venv created by
@@ -233,9 +240,9 @@ def random_configurations(model, n: int, seed: int) -> list[np.ndarray]:
 # Each factory returns a zero-argument closure running one quantity over all
 # configurations in qs. The same factory is used for the real model and for
 # the empty model, so both loops execute identical Python code. jmodel/jdata
-# are what getFrameJacobian is called with: the real model/data, or for the
-# baseline the one-joint model (getFrameJacobian segfaults in pin 4.1.0 when
-# nv == 0, so the empty model cannot be used for that call).
+# are what getFrameJacobian is called with: the real model/data in both
+# loops; the baseline asks for frame 0 (the universe frame) instead of the
+# real frames (see the module docstring).
 
 def loop_fk_frames(model, data, qs, fids, jmodel, jdata):
     ffk = pin.framesForwardKinematics
@@ -348,16 +355,16 @@ def time_robot(name: str, urdf: Path, frames: list[str] | None, args) -> dict:
     eqs = [np.zeros(0)] * K
     efids = [0] * len(fids)
 
-    # getFrameJacobian(model, data, 0, ...) on the empty model segfaults (6 x 0
-    # result); its baseline uses the universe frame (id 0, joint 0: no
-    # Jacobian column to fill) of a model with one revolute joint instead.
-    jempty = pin.Model()
-    jempty.addJoint(0, pin.JointModelRX(), pin.SE3.Identity(), "j")
-    jedata = jempty.createData()
-    pin.computeJointJacobians(jempty, jedata, np.zeros(1))
+    # Baseline of getFrameJacobian: the universe frame (id 0, on joint 0, so
+    # no Jacobian column to compute) of the real model: same 6 x nv result
+    # allocation and numpy conversion, no kinematic work. (On the empty model
+    # it would also be cheaper, but pin 4.1.0 segfaults there: 6 x 0 result.)
+    universe = model.frames[0]
+    if universe.parentJoint != 0:
+        raise SystemExit(f"error: internal: frame 0 of {name} is not on the universe joint")
 
     real = {k: f(model, data, qs, fids, model, data) for k, f in LOOPS.items()}
-    base = {k: f(empty, edata, eqs, efids, jempty, jedata) for k, f in LOOPS.items()}
+    base = {k: f(empty, edata, eqs, efids, model, data) for k, f in LOOPS.items()}
 
     noop = lambda m, d, q: None  # noqa: E731
     bare = data.oMi.__len__
@@ -378,7 +385,7 @@ def time_robot(name: str, urdf: Path, frames: list[str] | None, args) -> dict:
     warm = max(1, K // 10)
     for k in LOOPS:
         LOOPS[k](model, data, qs[:warm], fids, model, data)()
-        LOOPS[k](empty, edata, eqs[:warm], efids, jempty, jedata)()
+        LOOPS[k](empty, edata, eqs[:warm], efids, model, data)()
 
     t_real: dict[str, list[int]] = {k: [] for k in LOOPS}
     t_base: dict[str, list[int]] = {k: [] for k in LOOPS}
@@ -397,7 +404,8 @@ def time_robot(name: str, urdf: Path, frames: list[str] | None, args) -> dict:
     res = {"name": name, "nq": model.nq, "nv": model.nv, "frames": len(fids), "quantities": {}}
     for k in LOOPS:
         raw, ovh = us(t_real[k]), us(t_base[k])
-        res["quantities"][k] = {"raw": raw, "overhead": ovh, "net": raw - ovh,
+        best = (min(t_real[k]) - min(t_base[k])) / K / 1000.0
+        res["quantities"][k] = {"raw": raw, "overhead": ovh, "net": raw - ovh, "net_min": best,
                                 "calls": calls_per_configuration(k, len(fids))}
     loop = us(t_ref["loop"])
     res["noop_call_us"] = us(t_ref["noop"]) - loop
@@ -422,9 +430,12 @@ def as_json(results: list[dict]) -> dict:
 def print_table(r: dict, args) -> None:
     print(f"{r['name']}: nq {r['nq']}, nv {r['nv']}, {r['frames']} frames; "
           f"median of {args.reps} reps x {args.iters} configurations, us per configuration")
-    print(f"  {'quantity':<14} {'net':>9} {'raw':>9} {'subtracted':>11} {'calls':>6}")
+    print(f"  {'quantity':<14} {'net':>9} {'raw':>9} {'subtracted':>11} {'calls':>6} {'net(min)':>9}")
     for k, v in r["quantities"].items():
-        print(f"  {k:<14} {v['net']:9.3f} {v['raw']:9.3f} {v['overhead']:11.3f} {v['calls']:6d}")
+        print(f"  {k:<14} {v['net']:9.3f} {v['raw']:9.3f} {v['overhead']:11.3f} {v['calls']:6d}"
+              f" {v['net_min']:9.3f}")
+    print("  net = median(raw) - median(subtracted); net(min) = same with the fastest rep of each,"
+          " for a loaded machine")
     print(f"  reference (not subtracted): no-op lambda(model, data, q) {r['noop_call_us']:.3f} us/call, "
           f"bare bound call data.oMi.__len__() {r['bare_call_us']:.3f} us/call")
     for k, v in r["quantities"].items():

@@ -5,4 +5,8 @@
 #![warn(missing_docs)]
 
 pub mod model;
+pub mod noise;
+pub mod recording;
 pub mod robot;
+pub mod sot;
+pub mod task;

@@ -17,6 +17,33 @@ pub enum Command {
     /// Print a robot model's sizes, coordinates, mass, and at a configuration
     /// the frame placements and Jacobians, CoM and CoM Jacobian.
     Model(ModelArgs),
+    /// Run a scenario's stack of tasks and write the joint trajectory (recording format).
+    Simulate(SimulateArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// Scenario TOML (config/scenarios/).
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// Output CSV (default: stdout).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Duration in seconds (default: the scenario's).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Gaussian noise of SIGMA rad added to the joint angles (emulated motion capture).
+    #[arg(long, value_name = "SIGMA")]
+    pub noise: Option<f64>,
+    /// Seed of the noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Also write the commanded joint velocities as `v.JOINT` columns.
+    #[arg(long)]
+    pub velocities: bool,
+    /// No summary on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 #[derive(Debug, clap::Args)]

@@ -50,3 +50,52 @@ pub fn vector(source: &str) -> Result<Vec<f64>> {
         })
         .collect()
 }
+
+/// A scenario file with its robot and pool (the scenario's own, relative to
+/// it, or the shipped ones), every `final_of` target resolved.
+pub struct LoadedScenario {
+    pub robot: Robot,
+    pub pool: revctl::task::Pool,
+    pub scenario: revctl::sot::Scenario,
+}
+
+/// The robot named by a path relative to `base`, or the shipped one.
+pub fn robot_rel(base: &Path, rel: Option<&str>) -> Result<Robot> {
+    match rel {
+        None => Ok(Robot::hrp2()),
+        Some(r) => robot(Some(&base.join(r)), false),
+    }
+}
+
+/// The pool at `path`, or the shipped humanoid pool.
+pub fn pool(path: Option<&Path>, model: &revctl::model::Model) -> Result<revctl::task::Pool> {
+    match path {
+        None => revctl::task::Pool::humanoid(model).context("shipped pool"),
+        Some(p) => {
+            let text = read_text(p)?;
+            revctl::task::Pool::from_toml(&text, model)
+                .with_context(|| format!("file {}", p.display()))
+        }
+    }
+}
+
+/// Loads and resolves a scenario file.
+pub fn scenario(path: &Path) -> Result<LoadedScenario> {
+    let text = read_text(path)?;
+    let ctx = || format!("file {}", path.display());
+    let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let (robot_path, pool_path) = revctl::sot::Scenario::header(&text).with_context(ctx)?;
+    let robot = robot_rel(&base, robot_path.as_deref())?;
+    let pool = pool(pool_path.map(|p| base.join(p)).as_deref(), &robot.model)?;
+    let mut scenario = revctl::sot::Scenario::from_toml(&text, &pool).with_context(ctx)?;
+    let mut read = |rel: &str| -> std::result::Result<String, String> {
+        std::fs::read_to_string(base.join(rel))
+            .map_err(|e| format!("cannot read {}: {e}", base.join(rel).display()))
+    };
+    revctl::sot::resolve_targets(&robot, &pool, &mut scenario, &mut read).with_context(ctx)?;
+    Ok(LoadedScenario {
+        robot,
+        pool,
+        scenario,
+    })
+}

@@ -79,7 +79,10 @@ pub fn forward_kinematics<'a>(
         }
     }
     // Subtree masses and mass moments, children before parents.
-    for i in (0..model.joints.len()).rev() {
+    // The universe's body (a fixed base's root link) does not count, as in Pinocchio.
+    data.subtree_mass[0] = 0.0;
+    data.subtree_moment[0] = Vector3::zeros();
+    for i in (1..model.joints.len()).rev() {
         let body = &model.bodies[i];
         data.subtree_mass[i] = body.mass;
         data.subtree_moment[i] = data.omi[i].act(&body.com) * body.mass;

@@ -180,7 +180,7 @@ pub struct Model {
     pub supports: Vec<Vec<usize>>,
     /// For each velocity column, the joint it belongs to.
     pub column_joint: Vec<JointIndex>,
-    /// Total mass.
+    /// Total mass of the moving bodies (a fixed base's root link excluded, as Pinocchio).
     pub total_mass: f64,
 }
 
@@ -287,7 +287,8 @@ impl Model {
             s.extend(j.idx_v..j.idx_v + j.nv);
             supports.push(s);
         }
-        let total_mass = bodies.iter().map(|b| b.mass).sum();
+        // The universe's body (a fixed base's root link) does not count, as in Pinocchio.
+        let total_mass = bodies.iter().skip(1).map(|b| b.mass).sum();
         Model {
             name,
             joints,

@@ -211,13 +211,15 @@ fn so3_left_jacobian(w: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::identity() + k * a + k * k * b
 }
 
-/// Inverse of [`so3_left_jacobian`].
-fn so3_left_jacobian_inverse(w: &Vector3<f64>) -> Matrix3<f64> {
+/// Inverse of the left Jacobian of SO(3): `d log3(R)/dt = J_l⁻¹(w) ω` for
+/// `Ṙ = [ω]× R`, `w = log3(R)`; also `log6`'s `v = J_l⁻¹(w) p`.
+pub fn so3_left_jacobian_inverse(w: &Vector3<f64>) -> Matrix3<f64> {
     let t2 = w.norm_squared();
     let t = t2.sqrt();
     let k = skew(w);
-    let c = if t < SMALL_ANGLE {
-        1.0 / 12.0 + t2 / 720.0
+    // The closed form cancels below ~1e-2 rad: use the series there.
+    let c = if t < 1e-2 {
+        1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
     } else {
         (1.0 - t * t.sin() / (2.0 * (1.0 - t.cos()))) / t2
     };

@@ -1,6 +1,7 @@
 //! One file per verb.
 
 mod model;
+mod simulate;
 
 use anyhow::Result;
 
@@ -10,5 +11,6 @@ use crate::cli::{Cli, Command};
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Model(args) => model::run(args),
+        Command::Simulate(args) => simulate::run(args),
     }
 }

@@ -73,8 +73,8 @@ pub fn run(args: ModelArgs) -> Result<()> {
     let stdout = std::io::stdout();
     let mut w = stdout.lock();
     if args.json {
-        serde_json::to_writer(&mut w, &out)?;
-        writeln!(w)?;
+        let text = serde_json::to_string(&out)?;
+        writeln!(w, "{text}")?;
         return Ok(());
     }
     writeln!(

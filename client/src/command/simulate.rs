@@ -1,0 +1,108 @@
+//! `revctl simulate`: runs a scenario's stack of tasks and writes the
+//! trajectory in the recording format.
+
+use std::io::Write;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use revctl::recording::write_recording;
+use revctl::sot::{simulate, PinvSettings};
+
+use crate::cli::SimulateArgs;
+use crate::load;
+
+pub fn run(args: SimulateArgs) -> Result<()> {
+    let started = Instant::now();
+    let l = load::scenario(&args.scenario)?;
+    let (robot, pool, sc) = (&l.robot, &l.pool, &l.scenario);
+    let model = &robot.model;
+    let q0 = robot
+        .posture(&sc.posture)
+        .with_context(|| format!("file {}", args.scenario.display()))?;
+    let duration = args.duration.unwrap_or(sc.duration);
+    anyhow::ensure!(
+        duration > 0.0 && duration.is_finite(),
+        "--duration {duration} is not a positive duration"
+    );
+    let sim = simulate(model, pool, sc, q0, duration, PinvSettings::default())
+        .with_context(|| format!("file {}", args.scenario.display()))?;
+    let mut q = sim.q.clone();
+    let first = if model.has_free_flyer() { 7 } else { 0 };
+    if let Some(sigma) = args.noise {
+        anyhow::ensure!(
+            sigma >= 0.0 && sigma.is_finite(),
+            "--noise {sigma} is not a standard deviation"
+        );
+        revctl::noise::add_joint_noise(&mut q, first, sigma, args.seed);
+    }
+    let mut meta = vec![
+        ("robot".to_owned(), model.name.clone()),
+        ("scenario".to_owned(), sc.name.clone()),
+        (
+            "stack".to_owned(),
+            sc.stack
+                .iter()
+                .map(|e| e.name.clone())
+                .collect::<Vec<_>>()
+                .join(", "),
+        ),
+        (
+            "gains".to_owned(),
+            sc.stack
+                .iter()
+                .map(|e| format!("{}={}", e.name, e.gain))
+                .collect::<Vec<_>>()
+                .join(", "),
+        ),
+        ("dt".to_owned(), sc.dt.to_string()),
+    ];
+    for e in &sc.stack {
+        if let Some(p) = e.point {
+            meta.push((
+                "scene".to_owned(),
+                format!("{}=[{}, {}, {}]", e.name, p.x, p.y, p.z),
+            ));
+        }
+    }
+    if let Some(sigma) = args.noise {
+        meta.push((
+            "noise".to_owned(),
+            format!("sigma={sigma} rad, seed={}", args.seed),
+        ));
+    }
+    let text = write_recording(
+        &meta,
+        model,
+        &sim.times,
+        &q,
+        args.velocities.then_some(sim.qdot.as_slice()),
+    );
+    match &args.out {
+        Some(p) => std::fs::write(p, text)
+            .with_context(|| format!("file {}: cannot write", p.display()))?,
+        None => std::io::stdout().lock().write_all(text.as_bytes())?,
+    }
+    if !args.quiet {
+        let mut err = std::io::stderr().lock();
+        writeln!(
+            err,
+            "scenario {}: {} samples, {:.2} s, dt {} s, generated in {:.1} ms",
+            sc.name,
+            sim.times.len(),
+            duration,
+            sc.dt,
+            started.elapsed().as_secs_f64() * 1e3
+        )?;
+        for (k, e) in sc.stack.iter().enumerate() {
+            let worst = sim
+                .reports
+                .iter()
+                .map(|r| r[k].residual / r[k].scale.max(1e-300))
+                .fold(0.0, f64::max);
+            let min_rank = sim.reports.iter().map(|r| r[k].rank).min().unwrap_or(0);
+            let (e0, e1) = sim.error_norms[k];
+            writeln!(err, "  {:<12} gain {:<5} |e| {:.3e} -> {:.3e}   max |J qdot - e*|/scale {:.1e}   min rank {}/{}", e.name, e.gain, e0, e1, worst, min_rank, pool.tasks[e.task].dim)?;
+        }
+    }
+    Ok(())
+}

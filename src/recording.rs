@@ -1,0 +1,274 @@
+//! The recording format (README "Recording format"): `#` comment lines
+//! (`# key: value` metadata: robot, scenario, stack, scene points), then a
+//! CSV header `t,` + coordinate names, one row per sample. Columns are
+//! matched by name; optional velocity columns are named `v.JOINT`.
+
+use std::fmt::Write as _;
+
+use crate::model::{Model, ModelError};
+
+/// A recording that cannot be read, naming line and column.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RecordingError {
+    /// No header line.
+    #[error("no CSV header line (expected 't,' followed by coordinate names)")]
+    NoHeader,
+    /// A column the model needs is absent.
+    #[error("line {line}: missing column '{column}' for the robot's coordinate")]
+    MissingColumn {
+        /// Header line number.
+        line: usize,
+        /// Column name.
+        column: String,
+    },
+    /// A cell is not a number.
+    #[error("line {line}, column {column} ('{name}'): '{cell}' is not a number")]
+    NotNumber {
+        /// Line number (1-based).
+        line: usize,
+        /// Column number (1-based).
+        column: usize,
+        /// Column name.
+        name: String,
+        /// The cell text.
+        cell: String,
+    },
+    /// A row with the wrong number of cells.
+    #[error("line {line}: {got} cells, the header has {expected}")]
+    RowLength {
+        /// Line number.
+        line: usize,
+        /// Cells in the header.
+        expected: usize,
+        /// Cells in the row.
+        got: usize,
+    },
+    /// Time not strictly increasing.
+    #[error("line {line}, column 1 ('t'): time {t} does not increase (previous {previous})")]
+    TimeNotIncreasing {
+        /// Line number.
+        line: usize,
+        /// Time of this row.
+        t: f64,
+        /// Time of the previous row.
+        previous: f64,
+    },
+    /// A sample the model refuses (NaN, bad quaternion).
+    #[error("line {line}: {source}")]
+    Sample {
+        /// Line number.
+        line: usize,
+        /// Why.
+        source: ModelError,
+    },
+    /// Duplicate column.
+    #[error("line {line}: column '{column}' appears twice")]
+    DuplicateColumn {
+        /// Header line.
+        line: usize,
+        /// Name.
+        column: String,
+    },
+}
+
+/// A parsed recording.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Recording {
+    /// `# key: value` comment lines, in order.
+    pub meta: Vec<(String, String)>,
+    /// Column names (first is `t`).
+    pub columns: Vec<String>,
+    /// Rows of numbers.
+    pub rows: Vec<Vec<f64>>,
+    /// Line number of each row in the text.
+    pub lines: Vec<usize>,
+    /// Line number of the header.
+    pub header_line: usize,
+}
+
+/// The configuration trajectory of a recording, mapped onto a model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    /// Sample times (s).
+    pub times: Vec<f64>,
+    /// Configurations (nq each).
+    pub q: Vec<Vec<f64>>,
+    /// Actuated-joint velocities, if the recording has `v.JOINT` columns for every joint.
+    pub qdot: Option<Vec<Vec<f64>>>,
+}
+
+impl Recording {
+    /// The value of a metadata key.
+    pub fn meta(&self, key: &str) -> Option<&str> {
+        self.meta
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
+    }
+
+    /// The reference stack named by the `stack` comment (priority order).
+    pub fn stack(&self) -> Option<Vec<String>> {
+        self.meta("stack").map(|s| {
+            s.split(',')
+                .map(|x| x.trim().to_owned())
+                .filter(|x| !x.is_empty())
+                .collect()
+        })
+    }
+
+    /// Parses the text of a recording.
+    pub fn parse(text: &str) -> Result<Recording, RecordingError> {
+        let mut rec = Recording::default();
+        let mut previous = f64::NEG_INFINITY;
+        for (i, raw) in text.lines().enumerate() {
+            let line = i + 1;
+            let l = raw.trim();
+            if l.is_empty() {
+                continue;
+            }
+            if let Some(c) = l.strip_prefix('#') {
+                if let Some((k, v)) = c.split_once(':') {
+                    rec.meta.push((k.trim().to_owned(), v.trim().to_owned()));
+                }
+                continue;
+            }
+            if rec.columns.is_empty() {
+                rec.columns = l.split(',').map(|s| s.trim().to_owned()).collect();
+                rec.header_line = line;
+                for (k, c) in rec.columns.iter().enumerate() {
+                    if rec.columns[..k].contains(c) {
+                        return Err(RecordingError::DuplicateColumn {
+                            line,
+                            column: c.clone(),
+                        });
+                    }
+                }
+                if rec.columns.first().map(String::as_str) != Some("t") {
+                    return Err(RecordingError::MissingColumn {
+                        line,
+                        column: "t".into(),
+                    });
+                }
+                continue;
+            }
+            let cells: Vec<&str> = l.split(',').collect();
+            if cells.len() != rec.columns.len() {
+                return Err(RecordingError::RowLength {
+                    line,
+                    expected: rec.columns.len(),
+                    got: cells.len(),
+                });
+            }
+            let mut row = Vec::with_capacity(cells.len());
+            for (k, c) in cells.iter().enumerate() {
+                let v: f64 = c.trim().parse().map_err(|_| RecordingError::NotNumber {
+                    line,
+                    column: k + 1,
+                    name: rec.columns[k].clone(),
+                    cell: c.trim().to_owned(),
+                })?;
+                row.push(v);
+            }
+            let t = row[0];
+            if t.partial_cmp(&previous) != Some(std::cmp::Ordering::Greater) || !t.is_finite() {
+                return Err(RecordingError::TimeNotIncreasing { line, t, previous });
+            }
+            previous = t;
+            rec.rows.push(row);
+            rec.lines.push(line);
+        }
+        if rec.columns.is_empty() {
+            return Err(RecordingError::NoHeader);
+        }
+        Ok(rec)
+    }
+
+    /// Maps the columns onto the model's coordinates (by name) and checks
+    /// every sample.
+    pub fn trajectory(&self, model: &Model) -> Result<Trajectory, RecordingError> {
+        let index = |name: &str| self.columns.iter().position(|c| c == name);
+        let mut cols = Vec::with_capacity(model.nq);
+        for name in &model.coordinate_names {
+            cols.push(index(name).ok_or_else(|| RecordingError::MissingColumn {
+                line: self.header_line,
+                column: name.clone(),
+            })?);
+        }
+        let offset = if model.has_free_flyer() { 7 } else { 0 };
+        let vcols: Option<Vec<usize>> = model.coordinate_names[offset..]
+            .iter()
+            .map(|n| index(&format!("v.{n}")))
+            .collect();
+        let mut data = crate::model::Data::new(model);
+        let mut times = Vec::with_capacity(self.rows.len());
+        let mut qs = Vec::with_capacity(self.rows.len());
+        let mut vs = vcols.as_ref().map(|_| Vec::with_capacity(self.rows.len()));
+        for (row, &line) in self.rows.iter().zip(&self.lines) {
+            let q: Vec<f64> = cols.iter().map(|&c| row[c]).collect();
+            crate::model::forward_kinematics(model, &mut data, &q)
+                .map_err(|source| RecordingError::Sample { line, source })?;
+            let mut q = q;
+            crate::model::normalize(model, &mut q);
+            times.push(row[0]);
+            qs.push(q);
+            if let (Some(vc), Some(vs)) = (&vcols, &mut vs) {
+                let v: Vec<f64> = vc.iter().map(|&c| row[c]).collect();
+                if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+                    return Err(RecordingError::NotNumber {
+                        line,
+                        column: vc[k] + 1,
+                        name: self.columns[vc[k]].clone(),
+                        cell: v[k].to_string(),
+                    });
+                }
+                vs.push(v);
+            }
+        }
+        Ok(Trajectory {
+            times,
+            q: qs,
+            qdot: vs,
+        })
+    }
+}
+
+/// Writes a recording: metadata comments, header, rows (`qdot` adds `v.` columns).
+pub fn write_recording(
+    meta: &[(String, String)],
+    model: &Model,
+    times: &[f64],
+    q: &[Vec<f64>],
+    qdot: Option<&[Vec<f64>]>,
+) -> String {
+    let mut s = String::new();
+    s.push_str("# revctl recording v1\n");
+    for (k, v) in meta {
+        let _ = writeln!(s, "# {k}: {v}");
+    }
+    s.push('t');
+    for c in &model.coordinate_names {
+        s.push(',');
+        s.push_str(c);
+    }
+    let offset = if model.has_free_flyer() { 7 } else { 0 };
+    if qdot.is_some() {
+        for c in &model.coordinate_names[offset..] {
+            let _ = write!(s, ",v.{c}");
+        }
+    }
+    s.push('\n');
+    for (k, (t, qk)) in times.iter().zip(q).enumerate() {
+        let _ = write!(s, "{t}");
+        for x in qk {
+            let _ = write!(s, ",{x}");
+        }
+        if let Some(v) = qdot {
+            for x in &v[k] {
+                let _ = write!(s, ",{x}");
+            }
+        }
+        s.push('\n');
+    }
+    s
+}

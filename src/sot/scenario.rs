@@ -1,0 +1,388 @@
+//! Scenario files (`config/scenarios/*.toml`): a stack of pool tasks with
+//! gains and targets, run from a named posture (paper Table I).
+
+use nalgebra::{Matrix3, Vector3};
+use serde::Deserialize;
+
+use crate::model::se3::{quaternion_to_matrix, rpy_to_matrix};
+use crate::task::{Feature, Pool};
+
+/// A scenario that cannot be used, naming the field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScenarioError {
+    /// Not TOML, or not the schema.
+    #[error("{0}")]
+    Toml(String),
+    /// A stack entry is wrong.
+    #[error("stack entry {index} ('{task}'), field '{field}': {problem}")]
+    Entry {
+        /// Position in the stack (1-based).
+        index: usize,
+        /// Task name.
+        task: String,
+        /// Offending field.
+        field: &'static str,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A top-level field is wrong.
+    #[error("field '{field}': {problem}")]
+    Field {
+        /// Offending field.
+        field: &'static str,
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+/// A target as written in the TOML.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum TargetToml {
+    /// `"hold"`: the initial value.
+    Word(String),
+    /// A vector: position (Grab, Com), image point (Gaze).
+    Vector(Vec<f64>),
+    /// A placement or a derived target.
+    Table(TargetTable),
+}
+
+/// The table form of a target.
+#[derive(Debug, Clone, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct TargetTable {
+    /// Absolute position (world; TwoFeet: in the left sole frame).
+    pub position: Option<[f64; 3]>,
+    /// Position relative to the initial one.
+    pub offset: Option<[f64; 3]>,
+    /// Absolute orientation, URDF roll-pitch-yaw.
+    pub rpy: Option<[f64; 3]>,
+    /// Absolute orientation, quaternion x y z w.
+    pub quaternion: Option<[f64; 4]>,
+    /// Orientation relative to the initial one (world axes), roll-pitch-yaw.
+    pub rotate_rpy: Option<[f64; 3]>,
+    /// This task's feature at the end of another scenario (path relative to this file).
+    pub final_of: Option<String>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EntryToml {
+    task: String,
+    gain: Option<f64>,
+    target: Option<TargetToml>,
+    point: Option<[f64; 3]>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioToml {
+    name: String,
+    description: Option<String>,
+    pool: Option<String>,
+    robot: Option<String>,
+    #[serde(default = "default_posture")]
+    posture: String,
+    #[serde(default = "default_duration")]
+    duration: f64,
+    #[serde(default = "default_dt")]
+    dt: f64,
+    stack: Vec<EntryToml>,
+}
+
+fn default_posture() -> String {
+    "half_sitting".into()
+}
+fn default_duration() -> f64 {
+    3.0
+}
+fn default_dt() -> f64 {
+    0.005
+}
+
+/// What a stack entry drives its task to.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Target {
+    /// The feature at the start (a held task: `e = 0`, `ė* = 0`).
+    Hold,
+    /// A fixed feature value.
+    Fixed(Feature),
+    /// Linear part and/or orientation given (absolute or relative to the
+    /// start), the rest held.
+    Spec {
+        /// Linear part, if given.
+        linear: Option<LinearSpec>,
+        /// Orientation, if given.
+        rotation: Option<RotationSpec>,
+    },
+    /// This task's feature at the end of another scenario.
+    FinalOf(String),
+}
+
+/// A linear target.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LinearSpec {
+    /// Absolute value.
+    Absolute(Vector3<f64>),
+    /// Added to the initial value.
+    Offset(Vector3<f64>),
+}
+
+/// An orientation target.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RotationSpec {
+    /// Absolute orientation.
+    Absolute(Matrix3<f64>),
+    /// Pre-multiplies the initial orientation (world axes).
+    Relative(Matrix3<f64>),
+}
+
+/// One entry of the stack.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Entry {
+    /// Task index in the pool.
+    pub task: usize,
+    /// Task name.
+    pub name: String,
+    /// Gain λ of the exponential behaviour.
+    pub gain: f64,
+    /// Target.
+    pub target: Target,
+    /// Gaze: the world point looked at.
+    pub point: Option<Vector3<f64>>,
+}
+
+/// A parsed scenario, resolved against a pool.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Name (`"2a"`).
+    pub name: String,
+    /// Free text.
+    pub description: Option<String>,
+    /// Pool path, if not the shipped one.
+    pub pool: Option<String>,
+    /// Robot TOML path, if not the shipped one.
+    pub robot: Option<String>,
+    /// Posture name of the start.
+    pub posture: String,
+    /// Duration (s).
+    pub duration: f64,
+    /// Control period (s).
+    pub dt: f64,
+    /// The stack in priority order, highest first.
+    pub stack: Vec<Entry>,
+}
+
+/// Default gain where an entry names none.
+pub const DEFAULT_GAIN: f64 = 2.0;
+
+impl Scenario {
+    /// Parses the pool and robot paths only (to know what to load first).
+    pub fn header(text: &str) -> Result<(Option<String>, Option<String>), ScenarioError> {
+        let raw: ScenarioToml = toml::from_str(text)
+            .map_err(|e| ScenarioError::Toml(crate::robot::one_line(&e.to_string())))?;
+        Ok((raw.robot, raw.pool))
+    }
+
+    /// Parses a scenario and checks it against the pool.
+    pub fn from_toml(text: &str, pool: &Pool) -> Result<Scenario, ScenarioError> {
+        let raw: ScenarioToml = toml::from_str(text)
+            .map_err(|e| ScenarioError::Toml(crate::robot::one_line(&e.to_string())))?;
+        if !(raw.dt > 0.0 && raw.dt.is_finite()) {
+            return Err(ScenarioError::Field {
+                field: "dt",
+                problem: format!("{} is not a positive period", raw.dt),
+            });
+        }
+        if !(raw.duration > 0.0 && raw.duration.is_finite()) {
+            return Err(ScenarioError::Field {
+                field: "duration",
+                problem: format!("{} is not a positive duration", raw.duration),
+            });
+        }
+        if raw.stack.is_empty() {
+            return Err(ScenarioError::Field {
+                field: "stack",
+                problem: "the stack is empty".into(),
+            });
+        }
+        let mut stack = Vec::new();
+        for (k, e) in raw.stack.iter().enumerate() {
+            let err = |field: &'static str, problem: String| ScenarioError::Entry {
+                index: k + 1,
+                task: e.task.clone(),
+                field,
+                problem,
+            };
+            let task = pool.index(&e.task).ok_or_else(|| {
+                err(
+                    "task",
+                    format!(
+                        "no task '{}' in pool '{}' (known: {})",
+                        e.task,
+                        pool.name,
+                        pool.tasks
+                            .iter()
+                            .map(|t| t.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                )
+            })?;
+            if stack.iter().any(|s: &Entry| s.task == task) {
+                return Err(err("task", "task appears twice in the stack".into()));
+            }
+            let t = &pool.tasks[task];
+            let gain = e.gain.unwrap_or(DEFAULT_GAIN);
+            if !(gain > 0.0 && gain.is_finite()) {
+                return Err(err("gain", format!("{gain} is not a positive gain")));
+            }
+            let lin = match t.kind {
+                "com" | "grab" | "screw" | "head" | "two_feet" => 3,
+                "gaze" => 2,
+                _ => 0,
+            };
+            let has_rot = matches!(t.kind, "screw" | "head" | "chest" | "two_feet");
+            let target = match &e.target {
+                None => {
+                    if t.kind == "gaze" {
+                        Target::Spec {
+                            linear: Some(LinearSpec::Absolute(Vector3::zeros())),
+                            rotation: None,
+                        }
+                    } else {
+                        Target::Hold
+                    }
+                }
+                Some(TargetToml::Word(w)) if w == "hold" => Target::Hold,
+                Some(TargetToml::Word(w)) => {
+                    return Err(err(
+                        "target",
+                        format!("'{w}' is not a target (a vector, a table, or \"hold\")"),
+                    ))
+                }
+                Some(TargetToml::Vector(v)) => {
+                    if lin == 0 || v.len() != lin {
+                        return Err(err(
+                            "target",
+                            format!(
+                                "task kind '{}' takes a {}-vector target, got {} values",
+                                t.kind,
+                                lin,
+                                v.len()
+                            ),
+                        ));
+                    }
+                    let mut l = Vector3::zeros();
+                    l.as_mut_slice()[..lin].copy_from_slice(v);
+                    Target::Spec {
+                        linear: Some(LinearSpec::Absolute(l)),
+                        rotation: None,
+                    }
+                }
+                Some(TargetToml::Table(tab)) => {
+                    if let Some(f) = &tab.final_of {
+                        if *tab
+                            != (TargetTable {
+                                final_of: Some(f.clone()),
+                                ..Default::default()
+                            })
+                        {
+                            return Err(err("target", "final_of takes no other field".into()));
+                        }
+                        Target::FinalOf(f.clone())
+                    } else {
+                        let linear = match (tab.position, tab.offset) {
+                            (Some(_), Some(_)) => {
+                                return Err(err(
+                                    "target",
+                                    "give position or offset, not both".into(),
+                                ))
+                            }
+                            (Some(p), None) => Some(LinearSpec::Absolute(Vector3::from(p))),
+                            (None, Some(o)) => Some(LinearSpec::Offset(Vector3::from(o))),
+                            (None, None) => None,
+                        };
+                        let rotation = match (tab.rpy, tab.quaternion, tab.rotate_rpy) {
+                            (Some(r), None, None) => Some(RotationSpec::Absolute(rpy_to_matrix(r))),
+                            (None, Some(q), None) => {
+                                let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+                                if (n - 1.0).abs() > 1e-6 {
+                                    return Err(err(
+                                        "target",
+                                        format!("quaternion norm {n} is not 1"),
+                                    ));
+                                }
+                                Some(RotationSpec::Absolute(quaternion_to_matrix(
+                                    q[0] / n,
+                                    q[1] / n,
+                                    q[2] / n,
+                                    q[3] / n,
+                                )))
+                            }
+                            (None, None, Some(r)) => Some(RotationSpec::Relative(rpy_to_matrix(r))),
+                            (None, None, None) => None,
+                            _ => {
+                                return Err(err(
+                                    "target",
+                                    "give one of rpy, quaternion, rotate_rpy".into(),
+                                ))
+                            }
+                        };
+                        if rotation.is_some() && !has_rot {
+                            return Err(err(
+                                "target",
+                                format!("task kind '{}' has no orientation", t.kind),
+                            ));
+                        }
+                        if linear.is_some() && lin != 3 {
+                            return Err(err(
+                                "target",
+                                format!("task kind '{}' has no position", t.kind),
+                            ));
+                        }
+                        if linear.is_none() && rotation.is_none() {
+                            return Err(err("target", "missing target: give position, offset, rpy, quaternion, rotate_rpy or final_of".into()));
+                        }
+                        Target::Spec { linear, rotation }
+                    }
+                }
+            };
+            let point = match (t.kind, e.point) {
+                ("gaze", Some(p)) => Some(Vector3::from(p)),
+                ("gaze", None) => {
+                    if t.point_known {
+                        None
+                    } else {
+                        return Err(err("point", "missing: a gaze entry needs the world point looked at (the pool gives none)".into()));
+                    }
+                }
+                (_, Some(_)) => {
+                    return Err(err(
+                        "point",
+                        format!("task kind '{}' takes no point", t.kind),
+                    ))
+                }
+                (_, None) => None,
+            };
+            stack.push(Entry {
+                task,
+                name: e.task.clone(),
+                gain,
+                target,
+                point,
+            });
+        }
+        Ok(Scenario {
+            name: raw.name,
+            description: raw.description,
+            pool: raw.pool,
+            robot: raw.robot,
+            posture: raw.posture,
+            duration: raw.duration,
+            dt: raw.dt,
+            stack,
+        })
+    }
+}

@@ -1,0 +1,238 @@
+//! Runs a scenario: the stack-of-tasks controller of eq. (3) at period `dt`
+//! from a posture, the free-flyer kept by the contact, integrated on the
+//! configuration Lie group.
+
+use nalgebra::{DMatrix, DVector, Vector3};
+
+use super::pseudo_inverse::PinvSettings;
+use super::scenario::{LinearSpec, RotationSpec, Scenario, Target};
+use super::stack::{solve_stack, Level, LevelReport};
+use crate::model::se3::matrix_to_quaternion;
+use crate::model::{forward_kinematics, Data, Model, ModelError, Se3};
+use crate::task::{Behaviour, Evaluator, Feature, Gaze, Pool, TaskFunction};
+
+/// Why a simulation could not run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// Kinematics failed (bad posture).
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// A target was left unresolved (`final_of` must be resolved by the caller).
+    #[error("stack entry '{0}': target 'final_of' not resolved")]
+    Unresolved(String),
+    /// The robot has a free-flyer but the pool no contact.
+    #[error("the pool has no contact to hold the free-flyer")]
+    NoContact,
+}
+
+/// A simulated motion.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    /// Sample times (s), from 0.
+    pub times: Vec<f64>,
+    /// Configurations (nq each), one per sample.
+    pub q: Vec<Vec<f64>>,
+    /// Actuated joint velocities commanded at each sample (n each; the last
+    /// sample repeats the one before).
+    pub qdot: Vec<Vec<f64>>,
+    /// Per step, per stack entry: what the law achieved.
+    pub reports: Vec<Vec<LevelReport>>,
+    /// Per stack entry: error norm at the start and at the end.
+    pub error_norms: Vec<(f64, f64)>,
+    /// Per stack entry: the resolved target.
+    pub targets: Vec<Feature>,
+    /// Per stack entry: the feature at the end.
+    pub final_features: Vec<Feature>,
+    /// Placement of the first contact at the start.
+    pub contact_placement: Option<Se3>,
+}
+
+/// The world placement of the free-flyer that puts the contact frame at
+/// `contact` given the joint angles of `q` (written into `q`).
+pub fn place_free_flyer(
+    model: &Model,
+    pool: &Pool,
+    data: &mut Data,
+    q: &mut [f64],
+    contact: &Se3,
+) -> Result<(), ModelError> {
+    q[0..3].copy_from_slice(&[0.0; 3]);
+    q[3..7].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+    let kin = forward_kinematics(model, data, q)?;
+    let local = kin.frame_placement(pool.contacts[0].contact.frame);
+    let base = contact.compose(&local.inverse());
+    q[0..3].copy_from_slice(base.translation.as_slice());
+    q[3..7].copy_from_slice(&matrix_to_quaternion(&base.rotation));
+    Ok(())
+}
+
+/// Gaze functions with the stack's points, as overrides of the pool's.
+fn overrides(pool: &Pool, scenario: &Scenario) -> Vec<Option<Gaze>> {
+    let mut out: Vec<Option<Gaze>> = vec![None; pool.tasks.len()];
+    for e in &scenario.stack {
+        if let Some(p) = e.point {
+            let camera = pool.tasks[e.task].frames()[0];
+            out[e.task] = Some(Gaze { camera, point: p });
+        }
+    }
+    out
+}
+
+/// The feature of pool task `task` at configuration `q` (Gaze with `point` if given).
+pub fn feature_at(
+    model: &Model,
+    pool: &Pool,
+    q: &[f64],
+    task: usize,
+    point: Option<Vector3<f64>>,
+) -> Result<Feature, ModelError> {
+    let mut ev = Evaluator::new(model, pool);
+    let g = point.map(|p| Gaze {
+        camera: pool.tasks[task].frames()[0],
+        point: p,
+    });
+    let mut ov: Vec<Option<&dyn TaskFunction>> = vec![None; pool.tasks.len()];
+    if let Some(g) = &g {
+        ov[task] = Some(g);
+    }
+    ev.update(model, pool, q, &ov)?;
+    Ok(*ev.feature(task))
+}
+
+fn resolve(initial: &Feature, target: &Target, name: &str) -> Result<Feature, SimError> {
+    Ok(match target {
+        Target::Hold => *initial,
+        Target::Fixed(f) => *f,
+        Target::Spec { linear, rotation } => Feature {
+            linear: match linear {
+                None => initial.linear,
+                Some(LinearSpec::Absolute(v)) => *v,
+                Some(LinearSpec::Offset(o)) => initial.linear + o,
+            },
+            linear_dim: initial.linear_dim,
+            rotation: initial.rotation.map(|r| match rotation {
+                None => r,
+                Some(RotationSpec::Absolute(m)) => *m,
+                Some(RotationSpec::Relative(m)) => m * r,
+            }),
+        },
+        Target::FinalOf(_) => return Err(SimError::Unresolved(name.to_owned())),
+    })
+}
+
+/// Runs the scenario from configuration `q0` for `duration` seconds.
+pub fn simulate(
+    model: &Model,
+    pool: &Pool,
+    scenario: &Scenario,
+    q0: &[f64],
+    duration: f64,
+    settings: PinvSettings,
+) -> Result<Simulation, SimError> {
+    let free_flyer = model.has_free_flyer();
+    if free_flyer && pool.contacts.is_empty() {
+        return Err(SimError::NoContact);
+    }
+    let mut data = Data::new(model);
+    let mut q = q0.to_vec();
+    crate::model::normalize(model, &mut q);
+    let contact_placement = if free_flyer {
+        let kin = forward_kinematics(model, &mut data, &q)?;
+        let c = kin.frame_placement(pool.contacts[0].contact.frame);
+        place_free_flyer(model, pool, &mut data, &mut q, &c)?;
+        Some(c)
+    } else {
+        None
+    };
+    let gazes = overrides(pool, scenario);
+    let ov: Vec<Option<&dyn TaskFunction>> = gazes
+        .iter()
+        .map(|g| g.as_ref().map(|g| g as &dyn TaskFunction))
+        .collect();
+    let mut ev = Evaluator::new(model, pool);
+    let n = ev.n();
+    ev.update(model, pool, &q, &ov)?;
+    let targets: Vec<Feature> = scenario
+        .stack
+        .iter()
+        .map(|e| resolve(ev.feature(e.task), &e.target, &e.name))
+        .collect::<Result<_, _>>()?;
+    let behaviours: Vec<Box<dyn Behaviour>> = scenario
+        .stack
+        .iter()
+        .map(|e| pool.tasks[e.task].behaviour.with_gain(e.gain))
+        .collect();
+    let mut errs: Vec<Vec<f64>> = scenario
+        .stack
+        .iter()
+        .map(|e| vec![0.0; pool.tasks[e.task].dim])
+        .collect();
+    let mut jacs: Vec<DMatrix<f64>> = scenario
+        .stack
+        .iter()
+        .map(|e| DMatrix::zeros(pool.tasks[e.task].dim, n))
+        .collect();
+    let mut rates = errs.clone();
+    let mut e0 = errs.clone();
+    let steps = (duration / scenario.dt).round() as usize;
+    let mut out = Simulation {
+        times: Vec::with_capacity(steps + 1),
+        q: Vec::with_capacity(steps + 1),
+        qdot: Vec::with_capacity(steps + 1),
+        reports: Vec::with_capacity(steps),
+        error_norms: Vec::new(),
+        targets: targets.clone(),
+        final_features: Vec::new(),
+        contact_placement,
+    };
+    let mut qdot = DVector::zeros(n);
+    let offset = if free_flyer { 7 } else { 0 };
+    for step in 0..=steps {
+        let t = step as f64 * scenario.dt;
+        if step > 0 {
+            ev.update(model, pool, &q, &ov)?;
+        }
+        for (k, e) in scenario.stack.iter().enumerate() {
+            ev.error_jacobian(e.task, &targets[k], &mut errs[k], &mut jacs[k]);
+            if step == 0 {
+                e0[k].copy_from_slice(&errs[k]);
+            }
+            behaviours[k].desired_rate(t, &errs[k], &e0[k], &mut rates[k]);
+        }
+        out.times.push(t);
+        out.q.push(q.clone());
+        if step == steps {
+            out.qdot.push(qdot.as_slice().to_vec());
+            break;
+        }
+        let levels: Vec<Level<'_>> = jacs
+            .iter()
+            .zip(&rates)
+            .map(|(j, r)| Level {
+                jacobian: j,
+                desired: r,
+            })
+            .collect();
+        let reports = solve_stack(&levels, n, settings, &mut qdot);
+        out.reports.push(reports);
+        out.qdot.push(qdot.as_slice().to_vec());
+        for (i, v) in qdot.iter().enumerate() {
+            q[offset + i] += v * scenario.dt;
+        }
+        if let Some(c) = &contact_placement {
+            place_free_flyer(model, pool, &mut data, &mut q, c)?;
+        }
+    }
+    out.error_norms = e0
+        .iter()
+        .zip(&errs)
+        .map(|(a, b)| (norm(a), norm(b)))
+        .collect();
+    out.final_features = scenario.stack.iter().map(|e| *ev.feature(e.task)).collect();
+    Ok(out)
+}
+
+fn norm(x: &[f64]) -> f64 {
+    x.iter().map(|v| v * v).sum::<f64>().sqrt()
+}

@@ -1,0 +1,52 @@
+//! `Contact`: a sole fixed to the ground (6). Not a task of the stack but the
+//! constraint that resolves the free-flyer: `J_c v = 0` gives
+//! `v = S q̇` with `S = [−J_c,base⁻¹ J_c,joints ; I]` (DESIGN.md).
+
+use nalgebra::{DMatrix, Matrix6, Matrix6xX};
+
+use super::frame_task::evaluate_frame;
+use super::{TaskEval, TaskFunction};
+use crate::model::{FrameId, Kinematics, ModelError};
+
+/// Placement of a contact frame.
+#[derive(Debug, Clone)]
+pub struct Contact {
+    /// The sole frame.
+    pub frame: FrameId,
+}
+
+impl TaskFunction for Contact {
+    fn kind(&self) -> &'static str {
+        "contact"
+    }
+
+    fn evaluate(&self, kin: &Kinematics<'_>, scratch: &mut Matrix6xX<f64>, out: &mut TaskEval) {
+        evaluate_frame(kin, self.frame, true, true, scratch, out);
+    }
+}
+
+/// The free-flyer elimination through a contact: `K = J_c,base⁻¹ J_c,joints`
+/// (6 × n), so that `v = [−K q̇; q̇]` keeps the contact frame still.
+///
+/// `jc` is the contact's 6×nv frame Jacobian; the free-flyer must be joint 1
+/// (velocity columns 0..6).
+pub fn free_flyer_elimination(jc: &Matrix6xX<f64>, k: &mut DMatrix<f64>) -> Result<(), ModelError> {
+    let base: Matrix6<f64> = jc.fixed_columns::<6>(0).into_owned();
+    let lu = base.lu();
+    let n = jc.ncols() - 6;
+    let joints = jc.columns(6, n);
+    let sol = lu.solve(&joints).ok_or_else(|| ModelError::InvalidJoint {
+        joint: "root_joint".into(),
+        problem: "contact Jacobian is singular in the free-flyer".into(),
+    })?;
+    k.copy_from(&sol);
+    Ok(())
+}
+
+/// Projects a task Jacobian `J` (rows × nv) onto the actuated joints:
+/// `J S = J_joints − J_base K` (rows × n).
+pub fn reduce_jacobian(j: &DMatrix<f64>, k: &DMatrix<f64>, out: &mut DMatrix<f64>) {
+    let n = k.ncols();
+    out.copy_from(&j.columns(6, n));
+    out.gemm(-1.0, &j.columns(0, 6), k, 1.0);
+}

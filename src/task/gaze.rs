@@ -1,0 +1,44 @@
+//! `Gaze`: the image coordinates `(x/z, y/z)` of a 3-D point in the head
+//! camera frame (2); driven to 0 the camera looks at the point.
+
+use nalgebra::{Matrix2x3, Matrix6xX, Vector3};
+
+use super::{TaskEval, TaskFunction};
+use crate::model::se3::skew;
+use crate::model::{FrameId, Kinematics};
+
+/// Projection of a world point in a camera frame (z forward).
+#[derive(Debug, Clone)]
+pub struct Gaze {
+    /// The camera frame (z axis forward).
+    pub camera: FrameId,
+    /// The world point looked at.
+    pub point: Vector3<f64>,
+}
+
+impl TaskFunction for Gaze {
+    fn kind(&self) -> &'static str {
+        "gaze"
+    }
+
+    /// With `x_c = Rᵀ(P − p)` the point in the camera frame,
+    /// `ẋ_c = −Rᵀ ṗ + Rᵀ [P − p]× ω`, and `(u, v) = (x/z, y/z)` has
+    /// `d(u, v) = [[1/z, 0, −u/z], [0, 1/z, −v/z]] ẋ_c`.
+    fn evaluate(&self, kin: &Kinematics<'_>, scratch: &mut Matrix6xX<f64>, out: &mut TaskEval) {
+        let m = kin.frame_placement(self.camera);
+        kin.frame_jacobian(self.camera, scratch);
+        let d = self.point - m.translation;
+        let rt = m.rotation.transpose();
+        let xc = rt * d;
+        let z = if xc.z.abs() < 1e-9 { 1e-9 } else { xc.z };
+        let (u, v) = (xc.x / z, xc.y / z);
+        let proj = Matrix2x3::new(1.0 / z, 0.0, -u / z, 0.0, 1.0 / z, -v / z);
+        let a = proj * (-rt);
+        let b = proj * rt * skew(&d);
+        let j = a * scratch.fixed_rows::<3>(0) + b * scratch.fixed_rows::<3>(3);
+        out.feature.linear = Vector3::new(u, v, 0.0);
+        out.feature.linear_dim = 2;
+        out.feature.rotation = None;
+        out.j_lin.fixed_rows_mut::<2>(0).copy_from(&j);
+    }
+}

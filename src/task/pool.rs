@@ -1,0 +1,300 @@
+//! The task pool (`config/pools/*.toml`): every task the recogniser may
+//! select, with its kind, frames and behaviour model; the contacts; scene
+//! points for Gaze.
+
+use std::collections::BTreeMap;
+
+use nalgebra::Vector3;
+use serde::Deserialize;
+
+use super::{BehaviourKind, Chest, Com, Contact, Gaze, Grab, Head, Screw, TaskFunction, TwoFeet};
+use crate::model::{FrameId, Model};
+
+/// The shipped humanoid pool, embedded.
+pub const HUMANOID_POOL: &str = include_str!("../../config/pools/humanoid.toml");
+
+/// A pool file that cannot be used, naming the task and field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PoolError {
+    /// Not TOML, or not the schema.
+    #[error("{0}")]
+    Toml(String),
+    /// A task entry is wrong.
+    #[error("task '{task}', field '{field}': {problem}")]
+    Task {
+        /// Task name.
+        task: String,
+        /// Offending field.
+        field: &'static str,
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+enum PointToml {
+    Named(String),
+    At([f64; 3]),
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TaskToml {
+    name: String,
+    kind: String,
+    frame: Option<String>,
+    frames: Option<Vec<String>>,
+    point: Option<PointToml>,
+    dim: Option<usize>,
+    #[serde(default = "default_behaviour")]
+    behaviour: BehaviourKind,
+    description: Option<String>,
+}
+
+fn default_behaviour() -> BehaviourKind {
+    BehaviourKind::Exponential
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ContactToml {
+    name: String,
+    frame: String,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PoolToml {
+    name: Option<String>,
+    #[serde(default, rename = "contact")]
+    contacts: Vec<ContactToml>,
+    #[serde(default, rename = "task")]
+    tasks: Vec<TaskToml>,
+    #[serde(default)]
+    scene: BTreeMap<String, [f64; 3]>,
+}
+
+/// One task of the pool.
+#[derive(Debug)]
+pub struct Task {
+    /// Unique name (`"right_grab"`).
+    pub name: String,
+    /// Kind name (`"grab"`).
+    pub kind: &'static str,
+    /// Task-space dimension.
+    pub dim: usize,
+    /// The task function.
+    pub function: Box<dyn TaskFunction>,
+    /// Behaviour model its controller follows.
+    pub behaviour: BehaviourKind,
+    /// For Gaze: whether the scene point came from the pool (else it is to be estimated).
+    pub point_known: bool,
+    /// Names of the pool tasks this one contains (Screw ⊃ Grab of the same
+    /// frame, Head ⊃ Gaze from a camera on the head).
+    pub contains: Vec<String>,
+    /// Free text from the pool.
+    pub description: Option<String>,
+    frames: Vec<FrameId>,
+}
+
+impl Task {
+    /// The frames the task reads.
+    pub fn frames(&self) -> &[FrameId] {
+        &self.frames
+    }
+}
+
+/// A contact: a frame fixed to the ground.
+#[derive(Debug, Clone)]
+pub struct ContactSpec {
+    /// Name.
+    pub name: String,
+    /// The contact function.
+    pub contact: Contact,
+}
+
+/// The task pool, resolved against a robot model.
+#[derive(Debug)]
+pub struct Pool {
+    /// Pool name.
+    pub name: String,
+    /// Tasks, in file order.
+    pub tasks: Vec<Task>,
+    /// Contacts (the first one resolves the free-flyer).
+    pub contacts: Vec<ContactSpec>,
+    /// Named scene points.
+    pub scene: BTreeMap<String, Vector3<f64>>,
+}
+
+impl Pool {
+    /// The shipped humanoid pool on the given (humanoid) model.
+    pub fn humanoid(model: &Model) -> Result<Pool, PoolError> {
+        Pool::from_toml(HUMANOID_POOL, model)
+    }
+
+    /// Index of a task by name.
+    pub fn index(&self, name: &str) -> Option<usize> {
+        self.tasks.iter().position(|t| t.name == name)
+    }
+
+    /// A task by name.
+    pub fn task(&self, name: &str) -> Option<&Task> {
+        self.tasks.iter().find(|t| t.name == name)
+    }
+
+    /// Parses a pool and checks every frame against the model.
+    pub fn from_toml(text: &str, model: &Model) -> Result<Pool, PoolError> {
+        let raw: PoolToml = toml::from_str(text)
+            .map_err(|e| PoolError::Toml(crate::robot::one_line(&e.to_string())))?;
+        let scene: BTreeMap<String, Vector3<f64>> = raw
+            .scene
+            .iter()
+            .map(|(k, v)| (k.clone(), Vector3::from(*v)))
+            .collect();
+        let mut tasks: Vec<Task> = Vec::new();
+        for t in &raw.tasks {
+            let err = |field: &'static str, problem: String| PoolError::Task {
+                task: t.name.clone(),
+                field,
+                problem,
+            };
+            if tasks.iter().any(|o| o.name == t.name) {
+                return Err(err("name", "duplicate task name".into()));
+            }
+            let frame = |name: &str, field: &'static str| {
+                model.frame_id(name).map_err(|_| {
+                    err(
+                        field,
+                        format!("unknown frame '{name}' in robot '{}'", model.name),
+                    )
+                })
+            };
+            let one = |field: &'static str| -> Result<FrameId, PoolError> {
+                let f = t
+                    .frame
+                    .as_deref()
+                    .ok_or_else(|| err(field, format!("kind '{}' needs a frame", t.kind)))?;
+                frame(f, field)
+            };
+            let mut point_known = true;
+            let (function, dim, frames): (Box<dyn TaskFunction>, usize, Vec<FrameId>) = match t.kind.as_str() {
+                "com" => (Box::new(Com), 3, vec![]),
+                "grab" => {
+                    let f = one("frame")?;
+                    (Box::new(Grab { frame: f }), 3, vec![f])
+                }
+                "screw" => {
+                    let f = one("frame")?;
+                    (Box::new(Screw { frame: f }), 6, vec![f])
+                }
+                "head" => {
+                    let f = one("frame")?;
+                    (Box::new(Head { frame: f }), 6, vec![f])
+                }
+                "chest" => {
+                    let f = one("frame")?;
+                    (Box::new(Chest { frame: f }), 3, vec![f])
+                }
+                "two_feet" => {
+                    let fs = t
+                        .frames
+                        .as_ref()
+                        .filter(|f| f.len() == 2)
+                        .ok_or_else(|| err("frames", "two_feet needs frames = [left sole, right sole]".into()))?;
+                    let (l, r) = (frame(&fs[0], "frames")?, frame(&fs[1], "frames")?);
+                    (Box::new(TwoFeet { left: l, right: r }), 6, vec![l, r])
+                }
+                "gaze" => {
+                    let f = one("frame")?;
+                    let point = match &t.point {
+                        None => {
+                            point_known = false;
+                            Vector3::new(1.0, 0.0, 1.0)
+                        }
+                        Some(PointToml::At(p)) => Vector3::from(*p),
+                        Some(PointToml::Named(n)) => *scene
+                            .get(n)
+                            .ok_or_else(|| err("point", format!("no scene point '{n}' in [scene]")))?,
+                    };
+                    (Box::new(Gaze { camera: f, point }), 2, vec![f])
+                }
+                other => {
+                    return Err(err(
+                        "kind",
+                        format!(
+                            "unknown task kind '{other}' (known: com, gaze, two_feet, grab, screw, head, chest)"
+                        ),
+                    ))
+                }
+            };
+            if let Some(d) = t.dim {
+                if d != dim {
+                    return Err(err(
+                        "dim",
+                        format!("kind '{}' has dimension {dim}, not {d}", t.kind),
+                    ));
+                }
+            }
+            tasks.push(Task {
+                name: t.name.clone(),
+                kind: function.kind(),
+                dim,
+                function,
+                behaviour: t.behaviour,
+                point_known,
+                contains: Vec::new(),
+                description: t.description.clone(),
+                frames,
+            });
+        }
+        // Sub-tasks: Screw ⊃ Grab on the same frame; Head ⊃ Gaze whose camera
+        // moves with the head.
+        for i in 0..tasks.len() {
+            let mut contains = Vec::new();
+            for j in 0..tasks.len() {
+                let (a, b) = (&tasks[i], &tasks[j]);
+                let same_joint =
+                    |x: FrameId, y: FrameId| model.frame(x).joint == model.frame(y).joint;
+                let sub = match (a.kind, b.kind) {
+                    ("screw", "grab") => a.frames[0] == b.frames[0],
+                    ("head", "gaze") | ("head", "chest") | ("screw", "chest") => {
+                        b.kind != "chest" && same_joint(a.frames[0], b.frames[0])
+                    }
+                    _ => false,
+                };
+                if sub {
+                    contains.push(b.name.clone());
+                }
+            }
+            tasks[i].contains = contains;
+        }
+        let mut contacts = Vec::new();
+        for c in &raw.contacts {
+            let f = model.frame_id(&c.frame).map_err(|_| PoolError::Task {
+                task: c.name.clone(),
+                field: "frame",
+                problem: format!(
+                    "unknown contact frame '{}' in robot '{}'",
+                    c.frame, model.name
+                ),
+            })?;
+            contacts.push(ContactSpec {
+                name: c.name.clone(),
+                contact: Contact { frame: f },
+            });
+        }
+        if model.has_free_flyer() && contacts.is_empty() {
+            return Err(PoolError::Toml(
+                "the robot has a free-flyer: the pool needs a [[contact]] to resolve it".into(),
+            ));
+        }
+        Ok(Pool {
+            name: raw.name.unwrap_or_else(|| "pool".into()),
+            tasks,
+            contacts,
+            scene,
+        })
+    }
+}

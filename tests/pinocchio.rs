@@ -1,0 +1,82 @@
+//! Cross-check of `revctl model --json` against Pinocchio, the reference
+//! rigid-body library: `scripts/pinocchio_check.py` on 50 random
+//! configurations per robot (placements, frame Jacobians, CoM, CoM Jacobian,
+//! mass; tolerance 1e-9).
+//!
+//! Python: `$REVCTL_PYTHON` (set by scripts/test.sh), otherwise this test
+//! runs `scripts/setup-venv.sh` itself (network to PyPI on first run), so a
+//! plain `cargo test` works too.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+/// The reference venv's Python, set up at most once per test binary (the
+/// tests run in parallel and must not both create the venv).
+fn python() -> &'static Path {
+    static PYTHON: OnceLock<PathBuf> = OnceLock::new();
+    PYTHON.get_or_init(|| {
+        if let Some(p) = std::env::var_os("REVCTL_PYTHON").filter(|p| !p.is_empty()) {
+            return PathBuf::from(p);
+        }
+        let script = Path::new(ROOT).join("scripts/setup-venv.sh");
+        let out = Command::new("bash")
+            .arg(&script)
+            .current_dir(ROOT)
+            .output()
+            .unwrap_or_else(|e| panic!("cannot run {}: {e}", script.display()));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            out.status.success(),
+            "{} failed ({}):\n{stderr}",
+            script.display(),
+            out.status
+        );
+        eprint!("{stderr}");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let venv = stdout
+            .lines()
+            .last()
+            .map(str::trim)
+            .filter(|l| !l.is_empty())
+            .unwrap_or_else(|| panic!("{} printed no venv path", script.display()));
+        Path::new(venv).join("bin/python")
+    })
+}
+
+fn check(robot: &str) {
+    let python = python();
+    let revctl = env!("CARGO_BIN_EXE_revctl");
+    let out = Command::new(python)
+        .arg(Path::new(ROOT).join("scripts/pinocchio_check.py"))
+        .arg(revctl)
+        .args(["--trials", "50", "--robot", robot])
+        .current_dir(ROOT)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}", python.display()));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    println!("{stdout}");
+    eprintln!("{stderr}");
+    assert!(
+        out.status.success(),
+        "pinocchio_check.py --robot {robot} failed ({}):\n{stdout}\n{stderr}",
+        out.status
+    );
+    assert!(
+        stdout.contains(&format!("{robot}: 50 configurations")) && stdout.contains("-> OK"),
+        "unexpected output of pinocchio_check.py --robot {robot}:\n{stdout}"
+    );
+}
+
+#[test]
+fn hrp2_matches_pinocchio() {
+    check("hrp2");
+}
+
+#[test]
+fn talos_matches_pinocchio() {
+    check("talos");
+}
