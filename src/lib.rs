@@ -6,6 +6,7 @@
 
 pub mod model;
 pub mod noise;
+pub mod recognize;
 pub mod recording;
 pub mod robot;
 pub mod sot;

@@ -19,6 +19,35 @@ pub enum Command {
     Model(ModelArgs),
     /// Run a scenario's stack of tasks and write the joint trajectory (recording format).
     Simulate(SimulateArgs),
+    /// Reverse control on a recorded motion: which tasks of the pool are active.
+    Analyze(AnalyzeArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct AnalyzeArgs {
+    /// Recording (CSV, recording format).
+    pub file: PathBuf,
+    /// Task pool TOML (default: the shipped humanoid pool).
+    #[arg(long)]
+    pub pool: Option<PathBuf>,
+    /// Robot: a URDF or robot TOML (default: the shipped humanoid).
+    #[arg(long)]
+    pub robot: Option<PathBuf>,
+    /// Absolute stop threshold on ∫|Pq̇|²dt (default: relative, raised by the estimated noise).
+    #[arg(long)]
+    pub epsilon: Option<f64>,
+    /// Savitzky-Golay smoothing window in seconds (default: from the estimated noise; 0: central differences).
+    #[arg(long)]
+    pub smooth: Option<f64>,
+    /// Ignore the recording's velocity columns: differentiate positions.
+    #[arg(long)]
+    pub no_velocities: bool,
+    /// One JSON object (layout in README.md).
+    #[arg(long)]
+    pub json: bool,
+    /// Write SVG figures into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]

@@ -1,5 +1,6 @@
 //! One file per verb.
 
+mod analyze;
 mod model;
 mod simulate;
 
@@ -11,6 +12,7 @@ use crate::cli::{Cli, Command};
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Model(args) => model::run(args),
+        Command::Analyze(args) => analyze::run(args),
         Command::Simulate(args) => simulate::run(args),
     }
 }

@@ -1,0 +1,93 @@
+//! Per-sample quantities of a trajectory for every pool task: the velocity
+//! Jacobian over the actuated joints and the feature value. A Gaze task with
+//! no scene point keeps its camera's placement and Jacobian instead, for the
+//! point to be estimated.
+
+use nalgebra::{DMatrix, Matrix2x3, Matrix3, Vector3};
+
+use crate::model::se3::skew;
+use crate::model::{Model, ModelError};
+use crate::task::{Evaluator, Feature, Pool};
+
+/// One sample's task quantities.
+#[derive(Debug, Clone)]
+pub struct Sample {
+    /// Per pool task: velocity Jacobian (dim × n).
+    pub jacobians: Vec<DMatrix<f64>>,
+    /// Per pool task: feature.
+    pub features: Vec<Feature>,
+    /// Per pool task with an unknown gaze point: camera (R, p, 6×n Jacobian).
+    pub cameras: Vec<Option<(Matrix3<f64>, Vector3<f64>, DMatrix<f64>)>>,
+}
+
+/// Evaluates every pool task at every configuration.
+pub fn build_samples(
+    model: &Model,
+    pool: &Pool,
+    q: &[Vec<f64>],
+) -> Result<Vec<Sample>, ModelError> {
+    let mut ev = Evaluator::new(model, pool);
+    let n = ev.n();
+    let mut jc = nalgebra::Matrix6xX::zeros(model.nv);
+    let mut full = DMatrix::zeros(6, model.nv);
+    let mut data = crate::model::Data::new(model);
+    let mut out = Vec::with_capacity(q.len());
+    for qk in q {
+        ev.update(model, pool, qk, &[])?;
+        let mut cameras = vec![None; pool.tasks.len()];
+        let needs_camera = pool
+            .tasks
+            .iter()
+            .any(|t| t.kind == "gaze" && !t.point_known);
+        if needs_camera {
+            let kin = crate::model::forward_kinematics(model, &mut data, qk)?;
+            for (i, t) in pool.tasks.iter().enumerate() {
+                if t.kind == "gaze" && !t.point_known {
+                    let f = t.frames()[0];
+                    let m = kin.frame_placement(f);
+                    kin.frame_jacobian(f, &mut jc);
+                    full.copy_from(&jc);
+                    let mut red = DMatrix::zeros(6, n);
+                    crate::task::contact::reduce_jacobian(&full, ev.elimination(), &mut red);
+                    cameras[i] = Some((m.rotation, m.translation, red));
+                }
+            }
+        }
+        out.push(Sample {
+            jacobians: (0..pool.tasks.len())
+                .map(|i| ev.velocity_jacobian(i).clone())
+                .collect(),
+            features: (0..pool.tasks.len()).map(|i| *ev.feature(i)).collect(),
+            cameras,
+        });
+    }
+    Ok(out)
+}
+
+/// The Gaze Jacobian (2 × n) and image point of world point `p` for a camera
+/// at `(r, c)` with reduced Jacobian `jc` (6 × n); see `task::Gaze`.
+pub fn gaze_from_camera(
+    r: &Matrix3<f64>,
+    c: &Vector3<f64>,
+    jc: &DMatrix<f64>,
+    p: &Vector3<f64>,
+) -> (DMatrix<f64>, [f64; 2]) {
+    let d = p - c;
+    let rt = r.transpose();
+    let xc = rt * d;
+    let z = if xc.z.abs() < 1e-9 { 1e-9 } else { xc.z };
+    let (u, v) = (xc.x / z, xc.y / z);
+    let proj = Matrix2x3::new(1.0 / z, 0.0, -u / z, 0.0, 1.0 / z, -v / z);
+    let a = proj * (-rt);
+    let b = proj * rt * skew(&d);
+    let n = jc.ncols();
+    let mut j = DMatrix::zeros(2, n);
+    for k in 0..n {
+        let lin = Vector3::new(jc[(0, k)], jc[(1, k)], jc[(2, k)]);
+        let ang = Vector3::new(jc[(3, k)], jc[(4, k)], jc[(5, k)]);
+        let col = a * lin + b * ang;
+        j[(0, k)] = col.x;
+        j[(1, k)] = col.y;
+    }
+    (j, [u, v])
+}

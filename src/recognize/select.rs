@@ -1,0 +1,189 @@
+//! Algorithm 1 (paper §IV): greedy task selection by fitting, projection
+//! and coupling compensation, until the motion is explained.
+//!
+//! Per iteration, with `A` the tasks selected so far:
+//! - candidate `i`'s observed trajectory, eq. (9): `êᵢ = Jᵢ Pᴬ q̇ + Jᵢ Jᴬ⁺ ê_A`
+//!   with `ê_A` the *fitted* models of the selected tasks (with the observed
+//!   ones it would reduce to `Jᵢ q̇`, DESIGN.md);
+//! - its score: the residue of the behaviour fit (eq. 8) normalised by the
+//!   motion that would appear in its space, `∫‖Jᵢ Pᴬ q̇‖²` (equal to eq. 8's
+//!   denominator at the first iteration; a held task shows only once the
+//!   others are projected out); a candidate with no projected motion left is
+//!   skipped;
+//! - the best joins `A`; projection, eq. (4): `Pᴬ ← Pᴬ − (Jᵢ Pᴬ)⁺ (Jᵢ Pᴬ)`;
+//! - stop when `∫‖Pᴬ q̇‖² dt < ε`.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::fit_exponential::{evaluate, fit_exponential, ExponentialFit};
+use crate::sot::{pseudo_inverse, PinvSettings};
+
+/// One candidate's score at one iteration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CandidateScore {
+    /// Pool task index.
+    pub task: usize,
+    /// Normalised residue, `None` if skipped (no projected motion).
+    pub score: Option<f64>,
+    /// `∫‖Jᵢ Pᴬ q̇‖² dt`.
+    pub projected_energy: f64,
+    /// Fitted rate.
+    pub rate: f64,
+}
+
+/// One iteration of the selection.
+#[derive(Debug, Clone)]
+pub struct Iteration {
+    /// Selected pool task.
+    pub task: usize,
+    /// Its score.
+    pub score: f64,
+    /// Its fit.
+    pub fit: ExponentialFit,
+    /// Observed trajectory `êᵢ` (dim × N) of the selected task.
+    pub observed: Vec<Vec<f64>>,
+    /// `∫‖Pᴬ q̇‖² dt` after projecting it out.
+    pub norm_after: f64,
+    /// Every candidate's score at this iteration.
+    pub candidates: Vec<CandidateScore>,
+}
+
+/// Inputs of the selection, all over the same N samples.
+pub struct Problem<'a> {
+    /// Per sample, per pool task: velocity Jacobian (dim × n).
+    pub jacobian: &'a dyn Fn(usize, usize) -> &'a DMatrix<f64>,
+    /// Task dimensions.
+    pub dims: &'a [usize],
+    /// Which pool tasks are candidates.
+    pub enabled: &'a [bool],
+    /// Actuated joint velocities per sample.
+    pub qdot: &'a [DVector<f64>],
+    /// Seconds since the first sample.
+    pub tau: &'a [f64],
+    /// Sample period.
+    pub dt: f64,
+}
+
+/// Settings of the selection.
+#[derive(Debug, Clone, Copy)]
+pub struct SelectSettings {
+    /// Pseudo-inverse settings for the projections.
+    pub pinv: PinvSettings,
+    /// A candidate is skipped when its projected energy is below this
+    /// fraction of what an isotropic motion of the same size would show.
+    pub skip_ratio: f64,
+    /// At most this many iterations.
+    pub max_iterations: usize,
+}
+
+/// The result of the loop.
+#[derive(Debug, Clone)]
+pub struct Selection {
+    /// Iterations in order.
+    pub iterations: Vec<Iteration>,
+    /// `∫‖q̇‖² dt`.
+    pub norm_initial: f64,
+    /// `∫‖Pᴬ q̇‖² dt` at the end.
+    pub norm_final: f64,
+}
+
+fn energy(v: &[DVector<f64>], dt: f64) -> f64 {
+    v.iter().map(|x| x.norm_squared()).sum::<f64>() * dt
+}
+
+/// Runs Algorithm 1; `epsilon(rank)` is the stop threshold given the mean
+/// rank of the selected tasks' projection.
+pub fn select(
+    p: &Problem<'_>,
+    settings: SelectSettings,
+    epsilon: &dyn Fn(f64) -> f64,
+) -> Selection {
+    let nsamp = p.qdot.len();
+    let n = p.qdot.first().map_or(0, |v| v.len());
+    let mut proj: Vec<DMatrix<f64>> = vec![DMatrix::identity(n, n); nsamp];
+    let mut r: Vec<DVector<f64>> = p.qdot.to_vec();
+    let mut x: Vec<DVector<f64>> = vec![DVector::zeros(n); nsamp];
+    let mut selected: Vec<usize> = Vec::new();
+    let mut rank_sum = 0.0;
+    let norm_initial = energy(p.qdot, p.dt);
+    let mut norm = norm_initial;
+    let mut iterations = Vec::new();
+    while norm >= epsilon(rank_sum) && iterations.len() < settings.max_iterations {
+        let mut best: Option<(f64, usize, ExponentialFit, Vec<Vec<f64>>)> = None;
+        let mut candidates = Vec::new();
+        for task in 0..p.dims.len() {
+            if !p.enabled[task] || selected.contains(&task) {
+                continue;
+            }
+            let m = p.dims[task];
+            let mut y = vec![vec![0.0; nsamp]; m];
+            let (mut den, mut iso) = (0.0, 0.0);
+            for k in 0..nsamp {
+                let j = (p.jacobian)(k, task);
+                let jr = j * &r[k];
+                den += jr.norm_squared();
+                iso += j.norm_squared() / n as f64 * r[k].norm_squared();
+                let e = &jr + j * &x[k];
+                for d in 0..m {
+                    y[d][k] = e[d];
+                }
+            }
+            den *= p.dt;
+            iso *= p.dt;
+            if den <= settings.skip_ratio * iso || den <= 0.0 {
+                candidates.push(CandidateScore {
+                    task,
+                    score: None,
+                    projected_energy: den,
+                    rate: 0.0,
+                });
+                continue;
+            }
+            let rows: Vec<&[f64]> = y.iter().map(|v| v.as_slice()).collect();
+            let fit = fit_exponential(p.tau, &rows, p.dt);
+            let score = fit.residual / den;
+            candidates.push(CandidateScore {
+                task,
+                score: Some(score),
+                projected_energy: den,
+                rate: fit.rate,
+            });
+            if best.as_ref().is_none_or(|b| score < b.0) {
+                best = Some((score, task, fit, y));
+            }
+        }
+        let Some((score, task, fit, observed)) = best else {
+            break;
+        };
+        // eq. (4) and the compensation term of eq. (9), per sample
+        let m = p.dims[task];
+        let mut rank_total = 0usize;
+        let mut ainv = DMatrix::zeros(n, m);
+        for k in 0..nsamp {
+            let j = (p.jacobian)(k, task);
+            let a = j * &proj[k];
+            rank_total += pseudo_inverse(&a, settings.pinv, &mut ainv);
+            let fitted = DVector::from_fn(m, |d, _| evaluate(&fit, d, p.tau[k]));
+            let dx = &ainv * (fitted - j * &x[k]);
+            x[k] += dx;
+            proj[k] -= &ainv * &a;
+            r[k] = &proj[k] * &p.qdot[k];
+        }
+        rank_sum += rank_total as f64 / nsamp.max(1) as f64;
+        norm = energy(&r, p.dt);
+        selected.push(task);
+        iterations.push(Iteration {
+            task,
+            score,
+            fit,
+            observed,
+            norm_after: norm,
+            candidates,
+        });
+    }
+    Selection {
+        iterations,
+        norm_initial,
+        norm_final: norm,
+    }
+}

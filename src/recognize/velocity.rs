@@ -1,0 +1,60 @@
+//! Joint velocities from recorded configurations: the Lie-group difference
+//! of successive samples, smoothed by a Savitzky–Golay differentiator
+//! (local quadratic fit) for noisy data; `half_width` samples are trimmed at
+//! each edge.
+
+use crate::model::{difference, Model, ModelError};
+
+/// Savitzky–Golay first-derivative weights for a centred window of
+/// `2h + 1` samples, quadratic fit (equal to the linear fit's): `w_k = k / Σ k²`.
+pub fn savitzky_golay_weights(h: usize) -> Vec<f64> {
+    let h = h as i64;
+    let s: f64 = (-h..=h).map(|k| (k * k) as f64).sum();
+    (-h..=h).map(|k| k as f64 / s).collect()
+}
+
+/// Velocities (nv each) at samples `h..N−h` of `q`, for sample period `dt`:
+/// `v(t_j) = Σ_k w_k (q_{j+k} ⊖ q_j) / dt`.
+pub fn differentiate(
+    model: &Model,
+    q: &[Vec<f64>],
+    dt: f64,
+    h: usize,
+) -> Result<Vec<Vec<f64>>, ModelError> {
+    let h = h.max(1);
+    let w = savitzky_golay_weights(h);
+    let n = q.len();
+    let mut out = Vec::with_capacity(n.saturating_sub(2 * h));
+    let mut d = vec![0.0; model.nv];
+    for j in h..n.saturating_sub(h) {
+        let mut v = vec![0.0; model.nv];
+        for (k, wk) in w.iter().enumerate() {
+            if *wk == 0.0 {
+                continue;
+            }
+            difference(model, &q[j], &q[j + k - h], &mut d)?;
+            for (vi, di) in v.iter_mut().zip(&d) {
+                *vi += wk * di / dt;
+            }
+        }
+        out.push(v);
+    }
+    Ok(out)
+}
+
+/// Noise standard deviation of joint angles estimated from second
+/// differences (robust: median absolute deviation), `σ = 1.4826 MAD / √6`.
+pub fn estimate_noise(q: &[Vec<f64>], first: usize) -> f64 {
+    let mut d2: Vec<f64> = Vec::new();
+    for k in 1..q.len().saturating_sub(1) {
+        for i in first..q[k].len() {
+            d2.push((q[k + 1][i] - 2.0 * q[k][i] + q[k - 1][i]).abs());
+        }
+    }
+    if d2.is_empty() {
+        return 0.0;
+    }
+    let mid = d2.len() / 2;
+    d2.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
+    1.4826 * d2[mid] / 6f64.sqrt()
+}
