@@ -13,6 +13,9 @@ fn pool_with(tasks: &str) -> String {
 
 const UNKNOWN_KIND: &str = "[[task]]\nname = \"reach\"\nkind = \"grasp\"\nframe = \"right_hand\"\n";
 const UNKNOWN_FRAME: &str = "[[task]]\nname = \"reach\"\nkind = \"grab\"\nframe = \"right_palm\"\n";
+/// Twofeet and a Gaze whose point the pool does not give (to be estimated by
+/// the recogniser): a scenario must then give it.
+const GAZE_NO_POINT_POOL: &str = "[[task]]\nname = \"twofeet\"\nkind = \"two_feet\"\nframes = [\"left_sole\", \"right_sole\"]\n\n[[task]]\nname = \"gaze\"\nkind = \"gaze\"\nframe = \"head_camera\"\n";
 const UNKNOWN_FEET: &str =
     "[[task]]\nname = \"feet\"\nkind = \"two_feet\"\nframes = [\"left_sole\", \"right_heel\"]\n";
 
@@ -39,13 +42,16 @@ fn pool_error(tasks: &str) -> PoolError {
 
 fn scenario_error(text: &str) -> ScenarioError {
     let r = robot();
-    let pool = Pool::humanoid(&r.model).unwrap();
-    let mut s = match Scenario::from_toml(text, &pool) {
+    scenario_error_in(text, &r, &Pool::humanoid(&r.model).unwrap())
+}
+
+fn scenario_error_in(text: &str, r: &Robot, pool: &Pool) -> ScenarioError {
+    let mut s = match Scenario::from_toml(text, pool) {
         Err(e) => return e,
         Ok(s) => s,
     };
     let mut read = |rel: &str| -> Result<String, String> { Err(format!("cannot read {rel}")) };
-    resolve_targets(&r, &pool, &mut s, &mut read).expect_err("the scenario must be refused")
+    resolve_targets(r, pool, &mut s, &mut read).expect_err("the scenario must be refused")
 }
 
 fn assert_mentions(message: &str, words: &[&str]) {
@@ -146,7 +152,10 @@ fn screw_target_table_without_fields_is_a_missing_target() {
 
 #[test]
 fn gaze_entry_without_point_names_field_point() {
-    let e = scenario_error(&scenario_with(GAZE_WITHOUT_POINT));
+    let r = robot();
+    let pool = Pool::from_toml(&pool_with(GAZE_NO_POINT_POOL), &r.model).unwrap();
+    assert!(!pool.task("gaze").unwrap().point_known);
+    let e = scenario_error_in(&scenario_with(GAZE_WITHOUT_POINT), &r, &pool);
     let (index, task, field, problem) = entry(&e);
     assert_eq!((index, task, field), (2, "gaze", "point"));
     assert!(problem.contains("missing"), "{problem}");
@@ -325,10 +334,13 @@ mod cli {
     #[test]
     fn gaze_without_point() {
         let d = Dir::new("gaze");
-        let s = d.write(
-            "gaze_without_point.toml",
-            &scenario_with(GAZE_WITHOUT_POINT),
+        d.write("gaze_pool.toml", &pool_with(GAZE_NO_POINT_POOL));
+        let text = scenario_with(GAZE_WITHOUT_POINT).replacen(
+            "duration",
+            "pool = \"gaze_pool.toml\"\nduration",
+            1,
         );
+        let s = d.write("gaze_without_point.toml", &text);
         refused(&d, &s, &["gaze_without_point.toml", "'gaze'", "'point'"]);
     }
 

@@ -188,7 +188,7 @@ fn check_convergence(name: &str) {
             if e0 > 0.0 { e1 / e0 } else { 0.0 }
         );
         if e0 > HELD_INITIAL {
-            if !(e1 < CONVERGED * e0) {
+            if e1.is_nan() || e1 >= CONVERGED * e0 {
                 failures.push(format!(
                     "'{}' (gain {}): final error {e1:.3e} is {:.2}% of the initial {e0:.3e} (want < {}%)",
                     e.name,
@@ -197,7 +197,7 @@ fn check_convergence(name: &str) {
                     100.0 * CONVERGED
                 ));
             }
-        } else if !(e1 <= HELD_FINAL) {
+        } else if e1.is_nan() || e1 > HELD_FINAL {
             failures.push(format!(
                 "held '{}': final error {e1:.3e} > {HELD_FINAL:e}",
                 e.name
@@ -491,19 +491,19 @@ fn pair_2a_2b_look_alike() {
 }
 
 #[test]
-#[ignore = "3b's rotate_rpy [0, -0.5, 0.3] turns the right hand away from where 3a leaves it: distance/motion 0.88 (right arm 85%); a 3b target of 3a's final hand pose (final_of) gives 0.13"]
+#[ignore = "3b's rotate_rpy [0, -0.5, 0.3] turns the right hand away from the orientation 3a ends with: distance/motion ~0.88, 85% of it in the right arm; a 3b target of 3a's final hand pose (final_of = \"3a.toml\") gives 0.13"]
 fn pair_3a_3b_look_alike() {
     check_pair("3a", "3b")
 }
 
 #[test]
-#[ignore = "4a's min-norm gaze turns the neck (41% of its motion); in 4b no task moves the neck: distance/motion 0.80 (head joints 66%)"]
+#[ignore = "4a's minimum-norm gaze turns the neck and no 4b task moves the neck joints: distance/motion ~0.90, 59% of it in the head joints"]
 fn pair_4a_4b_look_alike() {
     check_pair("4a", "4b")
 }
 
 #[test]
-#[ignore = "5a's min-norm gaze pitches the neck (51% of its motion); in 5b no task moves the neck: distance/motion 0.88 (head joints 70%)"]
+#[ignore = "5a's minimum-norm gaze pitches the neck and no 5b task moves the neck joints: distance/motion ~0.85, 69% of it in the head joints"]
 fn pair_5a_5b_look_alike() {
     check_pair("5a", "5b")
 }

@@ -118,9 +118,9 @@ impl Setup {
     fn random_configuration(&self, rng: &mut ChaCha8Rng, data: &mut Data) -> Vec<f64> {
         let m = self.model();
         let mut q = self.half_sitting.clone();
-        for j in 7..m.nq {
-            let (lo, hi) = (m.lower_limit[j] + 1e-3, m.upper_limit[j] - 1e-3);
-            q[j] = (q[j] + rng.random_range(-0.35..0.35)).clamp(lo, hi);
+        let limits = m.lower_limit.iter().zip(&m.upper_limit).skip(7);
+        for (x, (lo, hi)) in q.iter_mut().skip(7).zip(limits) {
+            *x = (*x + rng.random_range(-0.35..0.35)).clamp(lo + 1e-3, hi - 1e-3);
         }
         self.place(data, &mut q);
         q

@@ -142,6 +142,21 @@ pub struct Recognition {
     pub times: Vec<f64>,
 }
 
+/// The smoothing window (s) for an estimated joint-angle noise σ (rad):
+/// none for clean data, wider as the noise grows (measured on the paper
+/// scenarios at 0.5–5 mrad, 200 Hz; README "Recognition under noise").
+pub fn auto_window(sigma: f64) -> f64 {
+    if sigma < 5e-5 {
+        0.0
+    } else if sigma < 1.5e-3 {
+        0.3
+    } else if sigma < 3e-3 {
+        0.4
+    } else {
+        0.6
+    }
+}
+
 /// Runs reverse control on a trajectory.
 pub fn recognize(
     model: &Model,
@@ -184,13 +199,7 @@ pub fn recognize(
                 .collect(),
         ),
         _ => {
-            let window = settings.smooth.unwrap_or(if sigma < 5e-5 {
-                0.0
-            } else if sigma < 1.5e-3 {
-                0.15
-            } else {
-                0.25
-            });
+            let window = settings.smooth.unwrap_or_else(|| auto_window(sigma));
             let h = ((window / dt / 2.0).round() as usize).max(1);
             if nq < 2 * h + 3 {
                 return Err(RecognizeError::TooShort {
@@ -230,10 +239,17 @@ pub fn recognize(
     let enabled = vec![true; dims.len()];
     let smp_ref = &smp;
     let jac = move |k: usize, i: usize| &smp_ref[k].jacobians[i];
+    let contains = |a: usize, b: usize| {
+        pool.tasks[a]
+            .contains
+            .iter()
+            .any(|c| *c == pool.tasks[b].name)
+    };
     let problem = Problem {
         jacobian: &jac,
         dims: &dims,
         enabled: &enabled,
+        contains: &contains,
         qdot: &qdot,
         tau: &tau,
         dt,

@@ -56,6 +56,8 @@ pub struct Problem<'a> {
     pub dims: &'a [usize],
     /// Which pool tasks are candidates.
     pub enabled: &'a [bool],
+    /// Whether task `a` contains task `b` as a sub-task.
+    pub contains: &'a dyn Fn(usize, usize) -> bool,
     /// Actuated joint velocities per sample.
     pub qdot: &'a [DVector<f64>],
     /// Seconds since the first sample.
@@ -152,9 +154,46 @@ pub fn select(
                 best = Some((score, task, fit, y));
             }
         }
-        let Some((score, task, fit, observed)) = best else {
+        let Some((mut score, mut task, mut fit, mut observed)) = best else {
             break;
         };
+        // A task and its sub-tasks form a family (Screw ⊃ Grab): when the
+        // family wins, its smallest member that still beats every other
+        // candidate is taken first; the larger one must then explain its
+        // extra rows on its own at a later iteration.
+        let others = candidates
+            .iter()
+            .filter(|c| c.task != task && !(p.contains)(task, c.task))
+            .filter_map(|c| c.score)
+            .fold(f64::INFINITY, f64::min);
+        if let Some(sub) = candidates
+            .iter()
+            .filter(|c| (p.contains)(task, c.task))
+            .filter(|c| c.score.is_some_and(|s| s < others))
+            .min_by(|a, b| {
+                p.dims[a.task].cmp(&p.dims[b.task]).then(
+                    a.score
+                        .partial_cmp(&b.score)
+                        .unwrap_or(std::cmp::Ordering::Equal),
+                )
+            })
+        {
+            let (sub_task, sub_score) = (sub.task, sub.score.expect("scored"));
+            let m = p.dims[sub_task];
+            let mut y = vec![vec![0.0; nsamp]; m];
+            for k in 0..nsamp {
+                let j = (p.jacobian)(k, sub_task);
+                let e = j * (&r[k] + &x[k]);
+                for d in 0..m {
+                    y[d][k] = e[d];
+                }
+            }
+            let rows: Vec<&[f64]> = y.iter().map(|v| v.as_slice()).collect();
+            fit = fit_exponential(p.tau, &rows, p.dt);
+            observed = y;
+            score = sub_score;
+            task = sub_task;
+        }
         // eq. (4) and the compensation term of eq. (9), per sample
         let m = p.dims[task];
         let mut rank_total = 0usize;
