@@ -301,7 +301,6 @@ mod residuals {
 
 mod convergence {
     #[test]
-    #[ignore = "config/scenarios/1a.toml: left_grab gain 1.5 over 3 s decays to exp(-4.5) = 1.09% > 1% (needs gain >= 1.54 or duration >= 3.1 s)"]
     fn s1a() {
         super::check_convergence("1a")
     }
@@ -310,7 +309,6 @@ mod convergence {
         super::check_convergence("2a")
     }
     #[test]
-    #[ignore = "config/scenarios/2b.toml: left_grab gain 1.5 over 3 s decays to exp(-4.5) = 1.09% > 1% (needs gain >= 1.54 or duration >= 3.1 s)"]
     fn s2b() {
         super::check_convergence("2b")
     }
@@ -491,19 +489,18 @@ fn pair_2a_2b_look_alike() {
 }
 
 #[test]
-#[ignore = "3b's rotate_rpy [0, -0.5, 0.3] turns the right hand away from the orientation 3a ends with: distance/motion ~0.88, 85% of it in the right arm; a 3b target of 3a's final hand pose (final_of = \"3a.toml\") gives 0.13"]
 fn pair_3a_3b_look_alike() {
     check_pair("3a", "3b")
 }
 
 #[test]
-#[ignore = "4a's minimum-norm gaze turns the neck and no 4b task moves the neck joints: distance/motion ~0.90, 59% of it in the head joints"]
+#[ignore = "known, reported: 4a's minimum-norm gaze turns the neck and no 4b task moves the neck joints: distance/motion ~0.90, 59% of it in the head joints"]
 fn pair_4a_4b_look_alike() {
     check_pair("4a", "4b")
 }
 
 #[test]
-#[ignore = "5a's minimum-norm gaze pitches the neck and no 5b task moves the neck joints: distance/motion ~0.85, 69% of it in the head joints"]
+#[ignore = "known, reported: 5a's minimum-norm gaze pitches the neck and no 5b task moves the neck joints: distance/motion ~0.85, 69% of it in the head joints"]
 fn pair_5a_5b_look_alike() {
     check_pair("5a", "5b")
 }

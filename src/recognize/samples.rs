@@ -9,6 +9,9 @@ use crate::model::se3::skew;
 use crate::model::{Model, ModelError};
 use crate::task::{Evaluator, Feature, Pool};
 
+/// A camera's rotation, position and reduced 6×n Jacobian.
+pub type Camera = (Matrix3<f64>, Vector3<f64>, DMatrix<f64>);
+
 /// One sample's task quantities.
 #[derive(Debug, Clone)]
 pub struct Sample {
@@ -16,8 +19,8 @@ pub struct Sample {
     pub jacobians: Vec<DMatrix<f64>>,
     /// Per pool task: feature.
     pub features: Vec<Feature>,
-    /// Per pool task with an unknown gaze point: camera (R, p, 6×n Jacobian).
-    pub cameras: Vec<Option<(Matrix3<f64>, Vector3<f64>, DMatrix<f64>)>>,
+    /// Per pool task with an unknown gaze point: the camera.
+    pub cameras: Vec<Option<Camera>>,
 }
 
 /// Evaluates every pool task at every configuration.

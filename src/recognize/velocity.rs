@@ -46,10 +46,14 @@ pub fn differentiate(
 /// differences (robust: median absolute deviation), `σ = 1.4826 MAD / √6`.
 pub fn estimate_noise(q: &[Vec<f64>], first: usize) -> f64 {
     let mut d2: Vec<f64> = Vec::new();
-    for k in 1..q.len().saturating_sub(1) {
-        for i in first..q[k].len() {
-            d2.push((q[k + 1][i] - 2.0 * q[k][i] + q[k - 1][i]).abs());
-        }
+    for w in q.windows(3) {
+        let (a, b, c) = (&w[0][first..], &w[1][first..], &w[2][first..]);
+        d2.extend(
+            a.iter()
+                .zip(b)
+                .zip(c)
+                .map(|((x, y), z)| (z - 2.0 * y + x).abs()),
+        );
     }
     if d2.is_empty() {
         return 0.0;

@@ -1,0 +1,171 @@
+//! The recogniser on the nine paper motions (paper Tables II–VI): exact
+//! detection on clean data, with velocity columns and with velocities
+//! differentiated from positions; each projection decreases the motion norm.
+
+use std::path::Path;
+
+use revctl::recognize::{recognize, Settings};
+use revctl::recording::{Recording, RecordingError, Trajectory};
+use revctl::robot::Robot;
+use revctl::sot::{resolve_targets, simulate, PinvSettings, Scenario};
+use revctl::task::Pool;
+
+const MOTIONS: [&str; 9] = ["1a", "2a", "2b", "3a", "3b", "4a", "4b", "5a", "5b"];
+
+fn run(name: &str) -> (Robot, Pool, Vec<String>, Trajectory) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios");
+    let robot = Robot::hrp2();
+    let pool = Pool::humanoid(&robot.model).unwrap();
+    let text = std::fs::read_to_string(dir.join(format!("{name}.toml"))).unwrap();
+    let mut sc = Scenario::from_toml(&text, &pool).unwrap();
+    let mut read = |p: &str| std::fs::read_to_string(dir.join(p)).map_err(|e| e.to_string());
+    resolve_targets(&robot, &pool, &mut sc, &mut read).unwrap();
+    let q0 = robot.posture(&sc.posture).unwrap().to_vec();
+    let sim = simulate(
+        &robot.model,
+        &pool,
+        &sc,
+        &q0,
+        sc.duration,
+        PinvSettings::default(),
+    )
+    .unwrap();
+    let stack = sc.stack.iter().map(|e| e.name.clone()).collect();
+    let traj = Trajectory {
+        times: sim.times,
+        q: sim.q,
+        qdot: Some(sim.qdot),
+    };
+    (robot, pool, stack, traj)
+}
+
+fn sorted(mut v: Vec<String>) -> Vec<String> {
+    v.sort();
+    v
+}
+
+#[test]
+fn clean_paper_motions_are_recognised_exactly() {
+    for name in MOTIONS {
+        let (robot, pool, stack, traj) = run(name);
+        for use_velocities in [true, false] {
+            let settings = Settings {
+                use_velocities,
+                ..Settings::default()
+            };
+            let r = recognize(&robot.model, &pool, &traj, &settings).unwrap();
+            assert_eq!(
+                sorted(r.detected.clone()),
+                sorted(stack.clone()),
+                "motion {name}, velocity columns {use_velocities}: order {:?}",
+                r.order
+            );
+            let ratio = r.norm_final / r.norm_initial;
+            assert!(ratio < 0.01, "motion {name}: residual motion {ratio}");
+            eprintln!("{name} (velocities {use_velocities}): ∫|q̇|² {:.4}, ∫|Pq̇|² {:.2e} ({:.1e}), order {:?}", r.norm_initial, r.norm_final, ratio, r.order);
+            // each projection strictly decreases the motion norm (paper Fig. 6)
+            let mut previous = r.norm_initial;
+            for s in &r.steps {
+                assert!(
+                    s.norm_after < previous,
+                    "motion {name}: {} did not decrease the norm",
+                    s.task
+                );
+                previous = s.norm_after;
+            }
+        }
+    }
+}
+
+#[test]
+fn screwing_implies_grabbing() {
+    let (robot, pool, _, traj) = run("3b");
+    let r = recognize(&robot.model, &pool, &traj, &Settings::default()).unwrap();
+    assert!(r.detected.contains(&"right_screw".to_owned()));
+    assert!(!r.detected.contains(&"right_grab".to_owned()));
+    assert!(r.implied.contains(&"right_grab".to_owned()));
+}
+
+#[test]
+fn fitted_gain_and_target_match_the_generator() {
+    let (robot, pool, _, traj) = run("2a");
+    let r = recognize(&robot.model, &pool, &traj, &Settings::default()).unwrap();
+    let s = r.steps.iter().find(|s| s.task == "right_grab").unwrap();
+    assert!((s.rate - 2.0).abs() < 0.05, "gain {}", s.rate);
+    let want = [0.45, -0.35, 0.55];
+    for d in 0..3 {
+        assert!(
+            (s.target[d] - want[d]).abs() < 5e-3,
+            "target {:?}",
+            s.target
+        );
+    }
+}
+
+#[test]
+fn bad_recordings_name_line_and_column() {
+    let robot = Robot::hrp2();
+    let (_, _, _, traj) = run("2a");
+    let text = revctl::recording::write_recording(
+        &[],
+        &robot.model,
+        &traj.times[..20],
+        &traj.q[..20],
+        None,
+    );
+    // missing joint column
+    let missing = text.replacen(",RLEG_JOINT5", ",XLEG", 1);
+    let e = Recording::parse(&missing)
+        .unwrap()
+        .trajectory(&robot.model)
+        .unwrap_err();
+    assert!(
+        matches!(e, RecordingError::MissingColumn { ref column, .. } if column == "RLEG_JOINT5"),
+        "{e}"
+    );
+    // non-numeric cell
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    lines[5] = lines[5].replacen(",0", ",abc", 1);
+    let e = Recording::parse(&lines.join("\n")).unwrap_err();
+    assert!(
+        matches!(e, RecordingError::NotNumber { line: 6, .. }),
+        "{e}"
+    );
+    // time not increasing
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    let row4 = lines[4].clone();
+    lines[6] = row4;
+    let e = Recording::parse(&lines.join("\n")).unwrap_err();
+    assert!(
+        matches!(e, RecordingError::TimeNotIncreasing { line: 7, .. }),
+        "{e}"
+    );
+    // NaN in a sample
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    let mut cells: Vec<&str> = lines[8].split(',').collect();
+    cells[12] = "NaN";
+    lines[8] = cells.join(",");
+    let e = Recording::parse(&lines.join("\n"))
+        .unwrap()
+        .trajectory(&robot.model)
+        .unwrap_err();
+    assert!(matches!(e, RecordingError::Sample { line: 9, .. }), "{e}");
+    // fewer samples than the smoother needs
+    let short = Trajectory {
+        times: traj.times[..5].to_vec(),
+        q: traj.q[..5].to_vec(),
+        qdot: None,
+    };
+    let pool = Pool::humanoid(&robot.model).unwrap();
+    let e = recognize(
+        &robot.model,
+        &pool,
+        &short,
+        &Settings {
+            smooth: Some(0.3),
+            ..Settings::default()
+        },
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("samples"), "{e}");
+}
