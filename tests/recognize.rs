@@ -93,12 +93,8 @@ fn fitted_gain_and_target_match_the_generator() {
     let s = r.steps.iter().find(|s| s.task == "right_grab").unwrap();
     assert!((s.rate - 2.0).abs() < 0.05, "gain {}", s.rate);
     let want = [0.45, -0.35, 0.55];
-    for d in 0..3 {
-        assert!(
-            (s.target[d] - want[d]).abs() < 5e-3,
-            "target {:?}",
-            s.target
-        );
+    for (d, w) in want.iter().enumerate() {
+        assert!((s.target[d] - w).abs() < 5e-3, "target {:?}", s.target);
     }
 }
 
