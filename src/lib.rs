@@ -11,3 +11,4 @@ pub mod recording;
 pub mod robot;
 pub mod sot;
 pub mod task;
+pub mod window;
