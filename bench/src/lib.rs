@@ -263,3 +263,5 @@ impl Workload {
         black_box(&buf.com_jacobian);
     }
 }
+
+pub mod recognize_fixture;

@@ -28,6 +28,47 @@ enum Cmd {
     /// Talos, then Pinocchio's for the same set (scripts/pinocchio_timing.py),
     /// and print both with their ratio.
     ComparePinocchio(CompareArgs),
+    /// Samples per second of the batch recogniser (`revctl analyze`'s engine)
+    /// on a 3 s, 200 Hz paper motion with the 9-task pool, one thread.
+    AnalyzeThroughput(ThroughputArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct ThroughputArgs {
+    /// Paper scenario.
+    #[arg(long, default_value = "2b")]
+    scenario: String,
+    /// Joint noise (rad).
+    #[arg(long, default_value_t = 0.001)]
+    noise: f64,
+    /// Timed runs (median reported).
+    #[arg(long, default_value_t = 20)]
+    runs: usize,
+}
+
+fn analyze_throughput(args: &ThroughputArgs) -> anyhow::Result<()> {
+    let f = revctl_bench::recognize_fixture::Fixture::new(&args.scenario, args.noise);
+    let samples = f.traj.q.len();
+    let _ = f.run();
+    let mut times: Vec<f64> = (0..args.runs)
+        .map(|_| {
+            let t = std::time::Instant::now();
+            std::hint::black_box(f.run());
+            t.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    let med = times[times.len() / 2];
+    println!(
+        "analyze {} (noise {} rad): {} samples, median {:.2} ms, min {:.2} ms -> {:.0} samples/s",
+        args.scenario,
+        args.noise,
+        samples,
+        med * 1e3,
+        times[0] * 1e3,
+        samples as f64 / med
+    );
+    Ok(())
 }
 
 #[derive(Debug, clap::Args)]
@@ -53,6 +94,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let res = match cli.command {
         Cmd::ComparePinocchio(args) => compare_pinocchio(&args),
+        Cmd::AnalyzeThroughput(args) => analyze_throughput(&args),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,

@@ -40,10 +40,27 @@ fn residual_at(
 ) -> f64 {
     let n = tau.len() as f64;
     let (mut s11, mut s1) = (0.0, 0.0);
-    for (p, t) in phi.iter_mut().zip(tau) {
-        *p = (-rate * t).exp();
-        s11 += *p * *p;
-        s1 += *p;
+    // Uniform samples: e^(−λτ_k) = r^k (one multiplication per sample).
+    let uniform = tau.len() > 2 && {
+        let step = tau[1] - tau[0];
+        (tau[tau.len() - 1] - tau[0] - step * (tau.len() - 1) as f64).abs()
+            < 1e-9 * (1.0 + tau[tau.len() - 1])
+    };
+    if uniform {
+        let ratio = (-rate * (tau[1] - tau[0])).exp();
+        let mut p = (-rate * tau[0]).exp();
+        for slot in phi.iter_mut() {
+            *slot = p;
+            s11 += p * p;
+            s1 += p;
+            p *= ratio;
+        }
+    } else {
+        for (p, t) in phi.iter_mut().zip(tau) {
+            *p = (-rate * t).exp();
+            s11 += *p * *p;
+            s1 += *p;
+        }
     }
     let det = s11 * n - s1 * s1;
     let mut total = 0.0;

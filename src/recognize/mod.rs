@@ -12,6 +12,7 @@
 //! at the first iteration.
 
 pub mod fit_exponential;
+pub mod projector;
 pub mod samples;
 pub mod select;
 pub mod velocity;

@@ -16,7 +16,8 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::fit_exponential::{evaluate, fit_exponential, ExponentialFit};
-use crate::sot::{pseudo_inverse, PinvSettings};
+use super::projector::Projector;
+use crate::sot::PinvSettings;
 
 /// One candidate's score at one iteration.
 #[derive(Debug, Clone, PartialEq)]
@@ -102,7 +103,7 @@ pub fn select(
 ) -> Selection {
     let nsamp = p.qdot.len();
     let n = p.qdot.first().map_or(0, |v| v.len());
-    let mut proj: Vec<DMatrix<f64>> = vec![DMatrix::identity(n, n); nsamp];
+    let mut proj: Vec<Projector> = vec![Projector::new(n); nsamp];
     let mut r: Vec<DVector<f64>> = p.qdot.to_vec();
     let mut x: Vec<DVector<f64>> = vec![DVector::zeros(n); nsamp];
     let mut selected: Vec<usize> = Vec::new();
@@ -197,16 +198,14 @@ pub fn select(
         // eq. (4) and the compensation term of eq. (9), per sample
         let m = p.dims[task];
         let mut rank_total = 0usize;
-        let mut ainv = DMatrix::zeros(n, m);
         for k in 0..nsamp {
             let j = (p.jacobian)(k, task);
-            let a = j * &proj[k];
-            rank_total += pseudo_inverse(&a, settings.pinv, &mut ainv);
+            let added = proj[k].add(j, settings.pinv);
+            rank_total += added.rank();
             let fitted = DVector::from_fn(m, |d, _| evaluate(&fit, d, p.tau[k]));
-            let dx = &ainv * (fitted - j * &x[k]);
+            let dx = added.apply_pinv(&(fitted - j * &x[k]));
             x[k] += dx;
-            proj[k] -= &ainv * &a;
-            r[k] = &proj[k] * &p.qdot[k];
+            r[k] = proj[k].project(&p.qdot[k]);
         }
         rank_sum += rank_total as f64 / nsamp.max(1) as f64;
         norm = energy(&r, p.dt);

@@ -13,8 +13,11 @@ pub fn savitzky_golay_weights(h: usize) -> Vec<f64> {
     (-h..=h).map(|k| k as f64 / s).collect()
 }
 
-/// Velocities (nv each) at samples `h..N−h` of `q`, for sample period `dt`:
-/// `v(t_j) = Σ_k w_k (q_{j+k} ⊖ q_j) / dt`.
+/// Velocities (nv each) at samples `h..N−h` of `q`, for sample period `dt`.
+///
+/// Joint rates (a vector space): `v_j = Σ_k w_k q_{j+k} / dt`, the
+/// Savitzky–Golay derivative. Free-flyer velocity (SE(3)): the Lie-group
+/// difference of the two samples around `j`, `(q_{j+1} ⊖ q_{j−1}) / 2dt`.
 pub fn differentiate(
     model: &Model,
     q: &[Vec<f64>],
@@ -24,17 +27,25 @@ pub fn differentiate(
     let h = h.max(1);
     let w = savitzky_golay_weights(h);
     let n = q.len();
+    let free_flyer = model.has_free_flyer();
+    let (first_q, first_v) = if free_flyer { (7, 6) } else { (0, 0) };
     let mut out = Vec::with_capacity(n.saturating_sub(2 * h));
     let mut d = vec![0.0; model.nv];
     for j in h..n.saturating_sub(h) {
         let mut v = vec![0.0; model.nv];
+        if free_flyer {
+            difference(model, &q[j - 1], &q[j + 1], &mut d)?;
+            for i in 0..6 {
+                v[i] = d[i] / (2.0 * dt);
+            }
+        }
         for (k, wk) in w.iter().enumerate() {
             if *wk == 0.0 {
                 continue;
             }
-            difference(model, &q[j], &q[j + k - h], &mut d)?;
-            for (vi, di) in v.iter_mut().zip(&d) {
-                *vi += wk * di / dt;
+            let qk = &q[j + k - h][first_q..];
+            for (vi, x) in v[first_v..].iter_mut().zip(qk) {
+                *vi += wk * x / dt;
             }
         }
         out.push(v);
