@@ -60,7 +60,7 @@ impl Projector {
     /// `Pᴬ x`.
     pub fn project(&self, x: &DVector<f64>) -> DVector<f64> {
         let u = self.u.columns(0, self.rank);
-        x - &u * u.tr_mul(x)
+        x - u * u.tr_mul(x)
     }
 
     /// `J Pᴬ` (m × n).
@@ -73,7 +73,7 @@ impl Projector {
     pub fn matrix(&self) -> DMatrix<f64> {
         let n = self.u.nrows();
         let u = self.u.columns(0, self.rank);
-        DMatrix::identity(n, n) - &u * u.transpose()
+        DMatrix::identity(n, n) - u * u.transpose()
     }
 
     /// Eq. (4): adds the rows of `J` (m × n); returns `A = J Pᴬ`'s pseudo-inverse factors.
