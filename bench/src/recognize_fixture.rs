@@ -17,6 +17,8 @@ pub struct Fixture {
     pub pool: Pool,
     /// The trajectory (positions only, optionally noisy).
     pub traj: Trajectory,
+    /// The scenario's stack (task names).
+    pub stack: Vec<String>,
 }
 
 impl Fixture {
@@ -42,6 +44,7 @@ impl Fixture {
         .expect("simulation");
         let mut q = sim.q;
         revctl::noise::add_joint_noise(&mut q, 7, sigma, 1);
+        let stack = sc.stack.iter().map(|e| e.name.clone()).collect();
         Fixture {
             robot,
             pool,
@@ -50,6 +53,7 @@ impl Fixture {
                 q,
                 qdot: None,
             },
+            stack,
         }
     }
 

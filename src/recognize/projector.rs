@@ -57,6 +57,11 @@ impl Projector {
         self.rank
     }
 
+    /// Keeps only the first `rank` directions (the first levels).
+    pub fn truncate(&mut self, rank: usize) {
+        self.rank = self.rank.min(rank);
+    }
+
     /// `Pᴬ x`.
     pub fn project(&self, x: &DVector<f64>) -> DVector<f64> {
         let u = self.u.columns(0, self.rank);
