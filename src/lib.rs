@@ -4,7 +4,9 @@
 //! See DESIGN.md for the data flow and the mapping onto the paper.
 #![warn(missing_docs)]
 
+pub mod config;
 pub mod model;
+pub mod msg;
 pub mod noise;
 pub mod recognize;
 pub mod recording;

@@ -21,6 +21,121 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Reverse control on a recorded motion: which tasks of the pool are active.
     Analyze(AnalyzeArgs),
+    /// Simulate a set of scenarios (or random stacks), add noise, recognise,
+    /// and print exact-match rates per scenario and noise level.
+    Evaluate(EvaluateArgs),
+    /// Live: print the daemon's hypotheses (a terminal view, or JSON lines).
+    Watch(WatchArgs),
+    /// Live: ask the daemon for its state (exit code 1 if none answers within 1 s).
+    Status(StatusArgs),
+    /// Live: start revctld and the example controller over the shipped
+    /// scenarios (1a..5b, cycling), and show the live view.
+    Demo(DemoArgs),
+    /// Publish faulty joint states (tests).
+    #[command(hide = true)]
+    Inject(InjectArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct WatchArgs {
+    /// One JSON object per hypothesis per line instead of the terminal view.
+    #[arg(long)]
+    pub json: bool,
+    /// Stop after N hypotheses.
+    #[arg(long, value_name = "N")]
+    pub count: Option<u64>,
+    /// Daemon configuration (service names; default: REVCTL_CONFIG, else the built-in one).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct StatusArgs {
+    /// One JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Daemon configuration (service names; default: REVCTL_CONFIG, else the built-in one).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct DemoArgs {
+    /// JSON lines instead of the terminal view.
+    #[arg(long)]
+    pub json: bool,
+    /// Stop after N hypotheses.
+    #[arg(long, value_name = "N")]
+    pub count: Option<u64>,
+    /// Scenario directory (default: config/scenarios here, else in the source tree).
+    #[arg(long, value_name = "DIR")]
+    pub scenarios: Option<PathBuf>,
+    /// Daemon configuration, passed on to revctld.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Fault {
+    /// Good samples only.
+    None,
+    /// A NaN coordinate.
+    Nan,
+    /// One coordinate too few.
+    Nq,
+    /// Another robot's layout hash.
+    Layout,
+    /// A stamp before the previous one.
+    Backwards,
+    /// A non-unit free-flyer quaternion.
+    Quaternion,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct InjectArgs {
+    /// The faulty sample, sent between good ones from one publisher.
+    #[arg(long, value_enum)]
+    pub fault: Fault,
+    /// Good samples before and after the faulty one.
+    #[arg(long, default_value_t = 10)]
+    pub good: u64,
+    /// Daemon configuration (service names).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct EvaluateArgs {
+    /// Directory of scenario TOMLs (every `*.toml` whose name has no `seq`).
+    #[arg(long, value_name = "DIR", default_value = "config/scenarios")]
+    pub scenarios: PathBuf,
+    /// Joint-angle noise levels σ (rad), one column each.
+    #[arg(long, value_name = "SIGMA", num_args = 1.., default_values_t = [0.0])]
+    pub noise: Vec<f64>,
+    /// Noise seeds per level σ > 0 (seeds 1..=N; σ = 0 runs once).
+    #[arg(long, value_name = "N", default_value_t = 20)]
+    pub seeds: u64,
+    /// Instead of the scenario files: N random compatible stacks of the shipped pool.
+    #[arg(long, value_name = "N")]
+    pub random: Option<usize>,
+    /// Seed of the random stacks.
+    #[arg(long, value_name = "S", default_value_t = 1, requires = "random")]
+    pub seed: u64,
+    /// One JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Absolute stop threshold on ∫|Pq̇|²dt (default: relative, raised by the estimated noise).
+    #[arg(long)]
+    pub epsilon: Option<f64>,
+    /// Savitzky-Golay smoothing window in seconds (default: from the estimated noise).
+    #[arg(long)]
+    pub smooth: Option<f64>,
+    /// Worker threads (default: the available cores).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Write every failing run as a recording DIR/<case>-sigma<σ>-seed<s>.csv.
+    #[arg(long, value_name = "DIR", hide = true)]
+    pub dump_failures: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -52,9 +167,9 @@ pub struct AnalyzeArgs {
 
 #[derive(Debug, clap::Args)]
 pub struct SimulateArgs {
-    /// Scenario TOML (config/scenarios/).
-    #[arg(long)]
-    pub scenario: PathBuf,
+    /// Scenario TOML (config/scenarios/); with --publish, several run one after the other.
+    #[arg(long, required = true)]
+    pub scenario: Vec<PathBuf>,
     /// Output CSV (default: stdout).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -73,6 +188,19 @@ pub struct SimulateArgs {
     /// No summary on stderr.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Be the example controller: publish each sample as a JointState over
+    /// iceoryx2 (stamp: CLOCK_MONOTONIC) instead of writing the trajectory.
+    #[arg(long, conflicts_with = "out")]
+    pub publish: bool,
+    /// Samples per second (default: the scenario's 1/dt; 0: as fast as possible).
+    #[arg(long, value_name = "HZ", requires = "publish")]
+    pub rate: Option<f64>,
+    /// Repeat forever (the sequence number continues; 0.5 s pause between runs).
+    #[arg(long = "loop", requires = "publish")]
+    pub repeat: bool,
+    /// Daemon configuration (service names; default: REVCTL_CONFIG, else the built-in one).
+    #[arg(long, value_name = "FILE", requires = "publish")]
+    pub config: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]

@@ -1,1 +1,58 @@
-fn main() {}
+//! `revctld`: the live recognition daemon. Subscribes to the controller's
+//! joint states over iceoryx2, runs the streaming recogniser, publishes a
+//! hypothesis every hop and answers status requests. Thin: arguments,
+//! configuration and logging here; the loop in `serve.rs`.
+
+mod ingest;
+mod serve;
+mod stats;
+mod transport;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Parser;
+use revctl::config::LogLevel;
+
+/// revctld: live task recognition over iceoryx2 (stop with Ctrl-C or SIGTERM).
+#[derive(Debug, Parser)]
+#[command(name = "revctld", version, about)]
+struct Args {
+    /// Configuration TOML (default: REVCTL_CONFIG, else the built-in config/daemon.toml).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    transport::init_iceoryx_log();
+    let (cfg, origin) = match transport::load_config(args.config.as_deref()) {
+        Ok(c) => c,
+        Err(e) => return fail(&e),
+    };
+    let level = match cfg.log_level {
+        LogLevel::Error => tracing::Level::ERROR,
+        LogLevel::Warn => tracing::Level::WARN,
+        LogLevel::Info => tracing::Level::INFO,
+        LogLevel::Debug => tracing::Level::DEBUG,
+        LogLevel::Trace => tracing::Level::TRACE,
+    };
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_max_level(level)
+        .with_target(false)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .init();
+    match serve::run(cfg, &origin) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => fail(&e),
+    }
+}
+
+fn fail(e: &anyhow::Error) -> ExitCode {
+    eprintln!(
+        "revctld: error: {}",
+        revctl::robot::one_line(&format!("{e:#}"))
+    );
+    ExitCode::from(2)
+}

@@ -2,16 +2,23 @@
 //! eq. (3) with augmented null-space projectors, scenarios, simulation.
 
 mod pseudo_inverse;
+pub mod random;
 mod resolve;
 mod scenario;
+mod sequence;
 mod simulate;
 mod stack;
 
 pub use pseudo_inverse::{pseudo_inverse, PinvSettings};
+pub use random::{random_case, random_cases, RandomCase, RandomError, Rejection};
 pub use resolve::{resolve_targets, ReadScenario};
 pub use scenario::{
     Entry, LinearSpec, RotationSpec, Scenario, ScenarioError, Target, TargetTable, TargetToml,
     DEFAULT_GAIN,
+};
+pub use sequence::{
+    is_sequence, resolve_sequence_targets, simulate_sequence, Phase, Sequence, SequenceError,
+    SequenceSimulation, TaskSpan,
 };
 pub use simulate::{feature_at, place_free_flyer, simulate, SimError, Simulation};
 pub use stack::{solve_stack, Level, LevelReport};

@@ -24,6 +24,9 @@ pub enum SimError {
     /// The robot has a free-flyer but the pool no contact.
     #[error("the pool has no contact to hold the free-flyer")]
     NoContact,
+    /// A sequence that is not valid (phase times, tasks added or removed).
+    #[error("sequence: {0}")]
+    Sequence(String),
 }
 
 /// A simulated motion.
@@ -100,7 +103,7 @@ pub fn feature_at(
     Ok(*ev.feature(task))
 }
 
-fn resolve(initial: &Feature, target: &Target, name: &str) -> Result<Feature, SimError> {
+pub(crate) fn resolve(initial: &Feature, target: &Target, name: &str) -> Result<Feature, SimError> {
     Ok(match target {
         Target::Hold => *initial,
         Target::Fixed(f) => *f,

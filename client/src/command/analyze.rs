@@ -1,7 +1,8 @@
 //! `revctl analyze`: reverse control on a recorded motion; prints the paper's
 //! table (Reference, Detected, ∫‖q̇‖²dt, ∫‖Pq̇‖²dt) and every iteration.
 
-use std::io::Write;
+use std::io::{IsTerminal, Write};
+use std::time::Duration;
 
 use anyhow::{Context, Result};
 use revctl::recognize::{recognize, Settings};
@@ -10,6 +11,21 @@ use serde_json::json;
 
 use crate::cli::AnalyzeArgs;
 use crate::load;
+
+/// Recordings longer than this get a spinner while the engine runs.
+const SPINNER_SAMPLES: usize = 2000;
+
+/// A spinner on stderr while `recognize()` runs (it has no progress
+/// callback), for long recordings when stderr is a terminal.
+fn spinner(samples: usize) -> Option<indicatif::ProgressBar> {
+    if samples <= SPINNER_SAMPLES || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let pb = indicatif::ProgressBar::new_spinner();
+    pb.set_message(format!("recognising tasks in {samples} samples…"));
+    pb.enable_steady_tick(Duration::from_millis(100));
+    Some(pb)
+}
 
 pub fn run(args: AnalyzeArgs) -> Result<()> {
     let robot = load::robot(args.robot.as_deref(), false)?;
@@ -27,10 +43,15 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
     if args.no_velocities {
         settings.use_velocities = false;
     }
-    let r = recognize(model, &pool, &traj, &settings).with_context(|| file.clone())?;
+    let spinner = spinner(traj.q.len());
+    let r = recognize(model, &pool, &traj, &settings);
+    if let Some(pb) = spinner {
+        pb.finish_and_clear();
+    }
+    let r = r.with_context(|| file.clone())?;
     let reference = rec.stack();
     if let Some(dir) = &args.plot {
-        crate::plot::write(dir, &r).with_context(|| format!("plots in {}", dir.display()))?;
+        crate::plot::write(dir, &args.file, &r, &pool)?;
     }
     let stdout = std::io::stdout();
     let mut w = stdout.lock();

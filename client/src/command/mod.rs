@@ -1,8 +1,15 @@
 //! One file per verb.
 
 mod analyze;
+mod demo;
+mod evaluate;
 mod model;
+mod publish;
 mod simulate;
+mod status;
+#[path = "../../../daemon/src/transport.rs"]
+mod transport;
+mod watch;
 
 use anyhow::Result;
 
@@ -14,5 +21,10 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Model(args) => model::run(args),
         Command::Analyze(args) => analyze::run(args),
         Command::Simulate(args) => simulate::run(args),
+        Command::Evaluate(args) => evaluate::run(args),
+        Command::Watch(args) => watch::run(args),
+        Command::Status(args) => status::run(args),
+        Command::Demo(args) => demo::run(args),
+        Command::Inject(args) => publish::inject(args),
     }
 }

@@ -2,30 +2,40 @@
 //! trajectory in the recording format.
 
 use std::io::Write;
+use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
 use revctl::recording::write_recording;
-use revctl::sot::{simulate, PinvSettings};
+use revctl::sot::{simulate, PinvSettings, Simulation};
 
 use crate::cli::SimulateArgs;
 use crate::load;
 
-pub fn run(args: SimulateArgs) -> Result<()> {
-    let started = Instant::now();
-    let l = load::scenario(&args.scenario)?;
+/// A simulated scenario: the loaded files, the simulation, and its joint
+/// trajectory with the requested noise.
+pub struct Generated {
+    pub loaded: load::LoadedScenario,
+    pub sim: Simulation,
+    pub q: Vec<Vec<f64>>,
+    pub duration: f64,
+}
+
+/// Loads and simulates one scenario file with `args`' duration and noise.
+pub fn generate(path: &Path, args: &SimulateArgs) -> Result<Generated> {
+    let l = load::scenario(path)?;
     let (robot, pool, sc) = (&l.robot, &l.pool, &l.scenario);
     let model = &robot.model;
     let q0 = robot
         .posture(&sc.posture)
-        .with_context(|| format!("file {}", args.scenario.display()))?;
+        .with_context(|| format!("file {}", path.display()))?;
     let duration = args.duration.unwrap_or(sc.duration);
     anyhow::ensure!(
         duration > 0.0 && duration.is_finite(),
         "--duration {duration} is not a positive duration"
     );
     let sim = simulate(model, pool, sc, q0, duration, PinvSettings::default())
-        .with_context(|| format!("file {}", args.scenario.display()))?;
+        .with_context(|| format!("file {}", path.display()))?;
     let mut q = sim.q.clone();
     let first = if model.has_free_flyer() { 7 } else { 0 };
     if let Some(sigma) = args.noise {
@@ -35,6 +45,31 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         );
         revctl::noise::add_joint_noise(&mut q, first, sigma, args.seed);
     }
+    Ok(Generated {
+        loaded: l,
+        sim,
+        q,
+        duration,
+    })
+}
+
+pub fn run(args: SimulateArgs) -> Result<()> {
+    if args.publish {
+        return super::publish::simulate_and_publish(&args);
+    }
+    anyhow::ensure!(
+        args.scenario.len() == 1,
+        "several --scenario files need --publish (a file or stdout holds one trajectory)"
+    );
+    let started = Instant::now();
+    let Generated {
+        loaded: l,
+        sim,
+        q,
+        duration,
+    } = generate(&args.scenario[0], &args)?;
+    let (robot, pool, sc) = (&l.robot, &l.pool, &l.scenario);
+    let model = &robot.model;
     let mut meta = vec![
         ("robot".to_owned(), model.name.clone()),
         ("scenario".to_owned(), sc.name.clone()),

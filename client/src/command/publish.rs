@@ -1,0 +1,185 @@
+//! The example controller (`revctl simulate --publish`): publishes a
+//! simulated motion as JointState samples over iceoryx2, at the scenario's
+//! rate, stamped with CLOCK_MONOTONIC; and `revctl inject` (hidden), which
+//! sends a faulty sample between good ones, for the tests.
+//!
+//! Stamps are the sampling instants of a fixed-period controller: the
+//! run's start plus k periods on CLOCK_MONOTONIC, i.e. "now" when the
+//! process is on time. The recogniser needs uniformly spaced samples; a
+//! late wake-up delays the publication, not the stamp. `--rate 0` stamps
+//! with the actual time of each publication.
+
+use std::io::Write;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use revctl::msg::{layout_hash, JointState};
+use revctl::robot::Robot;
+
+use super::simulate::generate;
+use super::transport::{self, ControllerPorts};
+use crate::cli::{Fault, InjectArgs, SimulateArgs};
+
+/// Pause between runs of `--loop` and between scenarios.
+const PAUSE: Duration = Duration::from_millis(500);
+/// After the last sample, before dropping the publisher.
+const LINGER: Duration = Duration::from_millis(200);
+
+struct Motion {
+    name: String,
+    dt: f64,
+    q: Vec<Vec<f64>>,
+    layout_hash: u64,
+}
+
+pub fn simulate_and_publish(args: &SimulateArgs) -> Result<()> {
+    transport::init_iceoryx_log();
+    if let Some(r) = args.rate {
+        anyhow::ensure!(
+            r >= 0.0 && r.is_finite(),
+            "--rate {r} is not a rate (Hz, 0: as fast as possible)"
+        );
+    }
+    let mut motions = Vec::new();
+    for path in &args.scenario {
+        let g = generate(path, args)?;
+        motions.push(Motion {
+            name: g.loaded.scenario.name.clone(),
+            dt: g.loaded.scenario.dt,
+            layout_hash: layout_hash(&g.loaded.robot.model),
+            q: g.q,
+        });
+    }
+    let (cfg, _) = transport::load_config(args.config.as_deref())?;
+    let ports = ControllerPorts::open(&cfg, "revctl-simulate")?;
+    let mut seq = 0u64;
+    let mut first = true;
+    loop {
+        for m in &motions {
+            if !first && !pause(&ports, PAUSE) {
+                return Ok(());
+            }
+            first = false;
+            let rate = args.rate.unwrap_or(1.0 / m.dt);
+            let started = transport::now_ns();
+            let Some(sent) = publish_run(&ports, m, rate, &mut seq)? else {
+                return Ok(());
+            };
+            if !args.quiet {
+                let secs = (transport::now_ns() - started) as f64 * 1e-9;
+                writeln!(
+                    std::io::stderr(),
+                    "scenario {}: published {sent} samples in {secs:.2} s ({:.0} Hz) on '{}'",
+                    m.name,
+                    sent as f64 / secs.max(1e-9),
+                    cfg.services.joint_state
+                )?;
+            }
+        }
+        if !args.repeat {
+            break;
+        }
+    }
+    pause(&ports, LINGER);
+    Ok(())
+}
+
+/// Sleeps (waking on SIGINT/SIGTERM); false if a signal asks to stop.
+fn pause(ports: &ControllerPorts, d: Duration) -> bool {
+    ports.node.wait(d).is_ok()
+}
+
+/// Publishes one motion at `rate` Hz (0: as fast as possible); the number
+/// of samples sent, or `None` if a signal stopped it.
+fn publish_run(
+    ports: &ControllerPorts,
+    m: &Motion,
+    rate: f64,
+    seq: &mut u64,
+) -> Result<Option<usize>> {
+    let start = transport::now_ns();
+    let period_ns = if rate > 0.0 { 1e9 / rate } else { 0.0 };
+    let mut last_stamp = 0u64;
+    for (k, q) in m.q.iter().enumerate() {
+        let stamp = if rate > 0.0 {
+            let due = start + (k as f64 * period_ns).round() as u64;
+            let now = transport::now_ns();
+            if due > now && !pause(ports, Duration::from_nanos(due - now)) {
+                return Ok(None);
+            }
+            due
+        } else {
+            if k % 64 == 0 && !pause(ports, Duration::ZERO) {
+                return Ok(None);
+            }
+            transport::now_ns().max(last_stamp + 1)
+        };
+        last_stamp = stamp;
+        let sample = JointState::new(*seq, stamp, m.layout_hash, q, None).with_context(|| {
+            format!(
+                "scenario {}: nq {} exceeds the wire format's 64",
+                m.name,
+                q.len()
+            )
+        })?;
+        ports.send(sample)?;
+        *seq += 1;
+    }
+    Ok(Some(m.q.len()))
+}
+
+/// `revctl inject`: `good` samples of the half-sitting posture at 200 Hz,
+/// the faulty one, `good` more, from one publisher, sequence continuous.
+pub fn inject(args: InjectArgs) -> Result<()> {
+    transport::init_iceoryx_log();
+    let (cfg, _) = transport::load_config(args.config.as_deref())?;
+    let robot = Robot::hrp2();
+    let hash = layout_hash(&robot.model);
+    let q = robot
+        .posture("half_sitting")
+        .context("shipped posture")?
+        .to_vec();
+    let ports = ControllerPorts::open(&cfg, "revctl-inject")?;
+    let period = 5_000_000u64;
+    let start = transport::now_ns();
+    let mut seq = 0u64;
+    let mut stamp = start;
+    let send = |s: JointState| -> Result<()> {
+        ports.send(s)?;
+        std::thread::sleep(Duration::from_nanos(period));
+        Ok(())
+    };
+    for _ in 0..args.good {
+        send(JointState::new(seq, stamp, hash, &q, None).expect("fits"))?;
+        seq += 1;
+        stamp += period;
+    }
+    let bad = match args.fault {
+        Fault::None => None,
+        Fault::Nan => {
+            let mut b = q.clone();
+            b[10] = f64::NAN;
+            JointState::new(seq, stamp, hash, &b, None)
+        }
+        Fault::Nq => JointState::new(seq, stamp, hash, &q[..q.len() - 1], None),
+        Fault::Layout => JointState::new(seq, stamp, hash ^ 0x5a5a, &q, None),
+        Fault::Backwards => JointState::new(seq, stamp - 3 * period, hash, &q, None),
+        Fault::Quaternion => {
+            let mut b = q.clone();
+            b[6] = 2.0;
+            JointState::new(seq, stamp, hash, &b, None)
+        }
+    };
+    if let Some(b) = bad {
+        send(b)?;
+        seq += 1;
+        stamp += period;
+    }
+    for _ in 0..args.good {
+        send(JointState::new(seq, stamp, hash, &q, None).expect("fits"))?;
+        seq += 1;
+        stamp += period;
+    }
+    pause(&ports, LINGER);
+    Ok(())
+}

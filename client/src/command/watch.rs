@@ -1,0 +1,505 @@
+//! `revctl watch`: the daemon's hypotheses, live. `--json`: one object per
+//! hypothesis per line; otherwise a terminal view (active tasks with
+//! residues and gains, a timeline, latency, counters; q or Ctrl-C quits).
+//!
+//! Task names come from this binary's copy of the shipped pool; the
+//! hypothesis carries the daemon's pool hash, and a mismatch is reported
+//! (names then read `#index`).
+
+use std::collections::VecDeque;
+use std::io::Write;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers};
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::{Color, Modifier, Style};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Borders, Cell, Paragraph, Row, Sparkline, Table};
+use ratatui::Frame;
+use revctl::config::DaemonConfig;
+use revctl::msg::{pool_hash, Hypothesis, Status};
+use revctl::robot::Robot;
+use revctl::task::Pool;
+
+use super::transport::{self, StatusPoller, WatchPorts};
+use crate::cli::WatchArgs;
+
+/// Timeline span of the terminal view.
+const TIMELINE: Duration = Duration::from_secs(10);
+/// Status refresh of the terminal view.
+const STATUS_PERIOD: Duration = Duration::from_millis(500);
+
+pub fn run(args: WatchArgs) -> Result<()> {
+    transport::init_iceoryx_log();
+    let (cfg, _) = transport::load_config(args.config.as_deref())?;
+    let opts = LiveOptions {
+        json: args.json,
+        count: args.count,
+    };
+    live(&cfg, &opts, &mut || None)
+}
+
+/// What the live loop shows and for how long.
+pub struct LiveOptions {
+    /// JSON lines instead of the terminal view.
+    pub json: bool,
+    /// Stop after this many hypotheses.
+    pub count: Option<u64>,
+}
+
+/// Task names of the shipped pool, checked against the daemon's pool hash.
+pub struct Names {
+    names: Vec<String>,
+    hash: u64,
+}
+
+impl Names {
+    /// The shipped robot's pool.
+    pub fn shipped() -> Result<Names> {
+        let robot = Robot::hrp2();
+        let pool = Pool::humanoid(&robot.model).context("shipped pool")?;
+        Ok(Names {
+            names: pool.tasks.iter().map(|t| t.name.clone()).collect(),
+            hash: pool_hash(&robot.model, &pool),
+        })
+    }
+
+    /// Whether the daemon's pool is ours.
+    pub fn matches(&self, daemon_pool_hash: u64) -> bool {
+        daemon_pool_hash == self.hash
+    }
+
+    /// The name of pool index `i` (`#i` if the pools differ or it is out of range).
+    pub fn name(&self, i: u8, daemon_pool_hash: u64) -> String {
+        match self.names.get(i as usize) {
+            Some(n) if self.matches(daemon_pool_hash) => n.clone(),
+            _ => format!("#{i}"),
+        }
+    }
+
+    /// Names of a list of indices.
+    pub fn names(&self, active: &[u8], daemon_pool_hash: u64) -> Vec<String> {
+        active
+            .iter()
+            .map(|&i| self.name(i, daemon_pool_hash))
+            .collect()
+    }
+
+    /// Pool size.
+    pub fn len(&self) -> usize {
+        self.names.len()
+    }
+}
+
+/// One hypothesis as a JSON object (the `revctl watch --json` line).
+pub fn hypothesis_json(h: &Hypothesis, names: &Names, latency_us: f64) -> serde_json::Value {
+    serde_json::json!({
+        "seq": h.seq,
+        "stamp_ns": h.stamp_ns,
+        "window": [h.window_start_ns, h.window_end_ns],
+        "active": names.names(h.active(), h.pool_hash),
+        "residues": h.residues(),
+        "gains": h.gains(),
+        "latency_us": (latency_us * 10.0).round() / 10.0,
+        "switched": h.switched != 0,
+        "samples": h.samples,
+        "norm_initial": h.norm_initial,
+        "norm_final": h.norm_final,
+        "accepted": h.accepted,
+        "rejected": h.rejected,
+        "dropped": h.dropped,
+    })
+}
+
+/// The live loop of `watch` and `demo`. `watchdog` is called between
+/// waits; `Some(reason)` stops the loop with that error.
+pub fn live(
+    cfg: &DaemonConfig,
+    opts: &LiveOptions,
+    watchdog: &mut dyn FnMut() -> Option<String>,
+) -> Result<()> {
+    let names = Names::shipped()?;
+    let ports = WatchPorts::open(cfg, "revctl-watch")?;
+    if opts.json {
+        json_loop(&ports, &names, opts.count, watchdog)
+    } else {
+        anyhow::ensure!(
+            std::io::IsTerminal::is_terminal(&std::io::stdout()),
+            "stdout is not a terminal: use --json for a stream of JSON lines"
+        );
+        let poller = StatusPoller::new(&ports.node, cfg)?;
+        tui_loop(&ports, poller, &names, cfg, opts.count, watchdog)
+    }
+}
+
+fn json_loop(
+    ports: &WatchPorts,
+    names: &Names,
+    count: Option<u64>,
+    watchdog: &mut dyn FnMut() -> Option<String>,
+) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    let mut seen = 0u64;
+    let mut warned = false;
+    while count.is_none_or(|n| seen < n) {
+        if let Some(reason) = watchdog() {
+            anyhow::bail!(reason);
+        }
+        let Some(batch) = ports.wait(Duration::from_millis(100))? else {
+            return Ok(()); // SIGINT / SIGTERM
+        };
+        for h in batch {
+            let latency_us = transport::now_ns().saturating_sub(h.stamp_ns) as f64 * 1e-3;
+            if !warned && !names.matches(h.pool_hash) {
+                warned = true;
+                eprintln!(
+                    "revctl: warning: the daemon's task pool (hash {:#018x}) is not the shipped one: tasks are shown as #index",
+                    h.pool_hash
+                );
+            }
+            writeln!(out, "{}", hypothesis_json(&h, names, latency_us))?;
+            seen += 1;
+            if count.is_some_and(|n| seen >= n) {
+                break;
+            }
+        }
+        out.flush()?;
+    }
+    Ok(())
+}
+
+/// What the terminal view remembers.
+struct View {
+    latest: Option<Hypothesis>,
+    history: VecDeque<(Instant, u64)>,
+    latency_us: VecDeque<f64>,
+    status: Option<(Instant, Status)>,
+    received: u64,
+}
+
+impl View {
+    fn add(&mut self, h: Hypothesis, latency_us: f64) {
+        let now = Instant::now();
+        let mask = h
+            .active()
+            .iter()
+            .filter(|&&i| i < 64)
+            .fold(0u64, |m, &i| m | 1 << i);
+        self.history.push_back((now, mask));
+        while self
+            .history
+            .front()
+            .is_some_and(|(t, _)| now.duration_since(*t) > TIMELINE)
+        {
+            self.history.pop_front();
+        }
+        if self.latency_us.len() == 200 {
+            self.latency_us.pop_front();
+        }
+        self.latency_us.push_back(latency_us);
+        self.latest = Some(h);
+        self.received += 1;
+    }
+}
+
+/// Restores the terminal however the view ends.
+struct TerminalGuard;
+
+impl Drop for TerminalGuard {
+    fn drop(&mut self) {
+        ratatui::restore();
+    }
+}
+
+fn tui_loop(
+    ports: &WatchPorts,
+    mut poller: StatusPoller,
+    names: &Names,
+    cfg: &DaemonConfig,
+    count: Option<u64>,
+    watchdog: &mut dyn FnMut() -> Option<String>,
+) -> Result<()> {
+    let mut terminal = ratatui::try_init().context("cannot set up the terminal")?;
+    let _guard = TerminalGuard;
+    let mut view = View {
+        latest: None,
+        history: VecDeque::new(),
+        latency_us: VecDeque::new(),
+        status: None,
+        received: 0,
+    };
+    let frame_period = Duration::from_millis(50);
+    let mut last_draw: Option<Instant> = None;
+    loop {
+        if let Some(reason) = watchdog() {
+            anyhow::bail!(reason);
+        }
+        let Some(batch) = ports.wait(Duration::from_millis(20))? else {
+            return Ok(()); // SIGTERM (Ctrl-C arrives as a key in raw mode)
+        };
+        for h in batch {
+            let latency_us = transport::now_ns().saturating_sub(h.stamp_ns) as f64 * 1e-3;
+            view.add(h, latency_us);
+        }
+        if let Some(s) = poller.poll(STATUS_PERIOD) {
+            view.status = Some((Instant::now(), s));
+        }
+        while event::poll(Duration::ZERO).context("reading the terminal")? {
+            if let Event::Key(k) = event::read().context("reading the terminal")? {
+                let ctrl_c =
+                    k.code == KeyCode::Char('c') && k.modifiers.contains(KeyModifiers::CONTROL);
+                if k.kind == KeyEventKind::Press
+                    && (k.code == KeyCode::Char('q') || k.code == KeyCode::Esc || ctrl_c)
+                {
+                    return Ok(());
+                }
+            }
+        }
+        if count.is_some_and(|n| view.received >= n) {
+            return Ok(());
+        }
+        if last_draw.is_none_or(|t| t.elapsed() >= frame_period) {
+            terminal
+                .draw(|f| draw(f, &view, names, cfg))
+                .context("drawing")?;
+            last_draw = Some(Instant::now());
+        }
+    }
+}
+
+fn us(v: f64) -> String {
+    if v >= 1000.0 {
+        format!("{:.2} ms", v * 1e-3)
+    } else {
+        format!("{v:.0} µs")
+    }
+}
+
+fn quantile(v: &VecDeque<f64>, p: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mut s: Vec<f64> = v.iter().copied().collect();
+    s.sort_by(f64::total_cmp);
+    s[((p * s.len() as f64).ceil() as usize).clamp(1, s.len()) - 1]
+}
+
+fn draw(f: &mut Frame, v: &View, names: &Names, cfg: &DaemonConfig) {
+    let n_tasks = names.len() as u16;
+    let [header, middle, timeline, counters, footer] = Layout::vertical([
+        Constraint::Length(3),
+        Constraint::Min(8),
+        Constraint::Length(n_tasks + 2),
+        Constraint::Length(4),
+        Constraint::Length(1),
+    ])
+    .areas(f.area());
+    let [tasks, latency] =
+        Layout::horizontal([Constraint::Percentage(55), Constraint::Percentage(45)]).areas(middle);
+
+    let status = v
+        .status
+        .as_ref()
+        .filter(|(t, _)| t.elapsed() < Duration::from_secs(2))
+        .map(|(_, s)| s);
+    let head = match status {
+        Some(s) => format!(
+            " revctld pid {} · up {:.0} s · {:.0} Hz · window {} s · hop {} · {} hypotheses",
+            s.pid,
+            s.now_ns.saturating_sub(s.up_since_ns) as f64 * 1e-9,
+            s.rate_hz,
+            s.window_s,
+            s.hop,
+            s.hypotheses
+        ),
+        None => format!(
+            " no answer from the daemon on '{}' (is revctld running?)",
+            cfg.services.status
+        ),
+    };
+    f.render_widget(
+        Paragraph::new(head).block(
+            Block::default()
+                .borders(Borders::ALL)
+                .title(" revctl — live task recognition "),
+        ),
+        header,
+    );
+
+    draw_tasks(f, tasks, v, names);
+    draw_latency(f, latency, v, status);
+    draw_timeline(f, timeline, v, names);
+
+    let c = match status {
+        Some(s) => vec![
+            Line::from(format!(
+                " accepted {} · dropped {} · controller sessions {}",
+                s.accepted, s.dropped, s.sessions
+            )),
+            Line::from(format!(
+                " rejected {} (nan {}, nq {}, layout {}, time {}, other {})",
+                s.rejected(),
+                s.rejected_nan,
+                s.rejected_nq,
+                s.rejected_layout,
+                s.rejected_time,
+                s.rejected_other
+            )),
+        ],
+        None => match &v.latest {
+            Some(h) => vec![Line::from(format!(
+                " accepted {} · rejected {} · dropped {}",
+                h.accepted, h.rejected, h.dropped
+            ))],
+            None => vec![Line::from(" no hypothesis yet")],
+        },
+    };
+    f.render_widget(
+        Paragraph::new(c).block(Block::default().borders(Borders::ALL).title(" Counters ")),
+        counters,
+    );
+    f.render_widget(
+        Paragraph::new(" q / Esc / Ctrl-C: quit").style(Style::default().fg(Color::DarkGray)),
+        footer,
+    );
+}
+
+fn draw_tasks(f: &mut Frame, area: Rect, v: &View, names: &Names) {
+    let block = Block::default()
+        .borders(Borders::ALL)
+        .title(" Active tasks (selection order) ");
+    let Some(h) = &v.latest else {
+        f.render_widget(
+            Paragraph::new(" waiting for hypotheses…").block(block),
+            area,
+        );
+        return;
+    };
+    let rows: Vec<Row> = h
+        .active()
+        .iter()
+        .enumerate()
+        .map(|(k, &i)| {
+            Row::new(vec![
+                Cell::from(format!("{}", k + 1)),
+                Cell::from(names.name(i, h.pool_hash))
+                    .style(Style::default().add_modifier(Modifier::BOLD)),
+                Cell::from(format!("{:.2e}", h.residues[k])),
+                Cell::from(format!("{:.2}", h.gains[k])),
+            ])
+        })
+        .collect();
+    let age = transport::now_ns().saturating_sub(h.stamp_ns) as f64 * 1e-9;
+    let title = format!(
+        " window {:.2} s · {} samples · |Pq̇|² {:.1e} → {:.1e}{} ",
+        h.window_end_ns.saturating_sub(h.window_start_ns) as f64 * 1e-9,
+        h.samples,
+        h.norm_initial,
+        h.norm_final,
+        if age > 1.0 {
+            format!(" · {age:.0} s old")
+        } else {
+            String::new()
+        }
+    );
+    let table = Table::new(
+        rows,
+        [
+            Constraint::Length(3),
+            Constraint::Length(14),
+            Constraint::Length(10),
+            Constraint::Length(8),
+        ],
+    )
+    .header(
+        Row::new(vec!["#", "task", "residue", "gain 1/s"])
+            .style(Style::default().add_modifier(Modifier::UNDERLINED)),
+    )
+    .block(block.title_bottom(title));
+    f.render_widget(table, area);
+}
+
+fn draw_latency(f: &mut Frame, area: Rect, v: &View, status: Option<&Status>) {
+    let block = Block::default()
+        .borders(Borders::ALL)
+        .title(" Latency (sample stamp → here) ");
+    let inner = block.inner(area);
+    f.render_widget(block, area);
+    let [text, spark] = Layout::vertical([Constraint::Length(3), Constraint::Min(1)]).areas(inner);
+    let mut lines = vec![Line::from(format!(
+        " received   p50 {}  p99 {}",
+        us(quantile(&v.latency_us, 0.5)),
+        us(quantile(&v.latency_us, 0.99))
+    ))];
+    if let Some(s) = status {
+        lines.push(Line::from(format!(
+            " published  p50 {}  p99 {}",
+            us(s.latency_p50_us),
+            us(s.latency_p99_us)
+        )));
+        lines.push(Line::from(format!(
+            " recognise  p50 {}  p99 {}",
+            us(s.hop_p50_us),
+            us(s.hop_p99_us)
+        )));
+    }
+    f.render_widget(Paragraph::new(lines), text);
+    let data: Vec<u64> = v
+        .latency_us
+        .iter()
+        .rev()
+        .take(spark.width as usize)
+        .rev()
+        .map(|&x| x as u64)
+        .collect();
+    f.render_widget(
+        Sparkline::default()
+            .data(&data)
+            .style(Style::default().fg(Color::Cyan)),
+        spark,
+    );
+}
+
+fn draw_timeline(f: &mut Frame, area: Rect, v: &View, names: &Names) {
+    let block = Block::default().borders(Borders::ALL).title(format!(
+        " Timeline (last {} s, newest right) ",
+        TIMELINE.as_secs()
+    ));
+    let inner = block.inner(area);
+    f.render_widget(block, area);
+    let label = 13usize;
+    let cols = (inner.width as usize).saturating_sub(label + 1).max(1);
+    let now = Instant::now();
+    // Per column: the mask of the newest hypothesis received in its span.
+    let mut masks: Vec<Option<u64>> = vec![None; cols];
+    for &(t, m) in &v.history {
+        let age = now.duration_since(t).as_secs_f64();
+        let from_right = (age / TIMELINE.as_secs_f64() * cols as f64) as usize;
+        if from_right < cols {
+            masks[cols - 1 - from_right] = Some(m);
+        }
+    }
+    let pool_hash = v.latest.map_or(names.hash, |h| h.pool_hash);
+    let lines: Vec<Line> = (0..names.len())
+        .map(|i| {
+            let bar: String = masks
+                .iter()
+                .map(|m| match m {
+                    Some(m) if m & (1 << i) != 0 => '█',
+                    Some(_) => '·',
+                    None => ' ',
+                })
+                .collect();
+            Line::from(vec![
+                Span::raw(format!(
+                    " {:<w$}",
+                    names.name(i as u8, pool_hash),
+                    w = label - 1
+                )),
+                Span::styled(bar, Style::default().fg(Color::Green)),
+            ])
+        })
+        .collect();
+    f.render_widget(Paragraph::new(lines), inner);
+}

@@ -1,0 +1,116 @@
+/* revctl wire format for C and C++ controllers and clients.
+ *
+ * The same layout as src/msg.rs (#[repr(C)]); tests/stream_c_header.rs
+ * compiles this header and compares every field's offset and size.
+ * iceoryx2 type names: "revctl::JointState", "revctl::Hypothesis",
+ * "revctl::StatusRequest", "revctl::Status"; service names in
+ * config/daemon.toml (default "revctl/joint_state", "revctl/hypothesis",
+ * "revctl/status"). A controller publishes a JointState per control step,
+ * then notifies the event service of the same name as the pub/sub service.
+ *
+ * Times are CLOCK_MONOTONIC nanoseconds. layout_hash is FNV-1a 64 of the
+ * robot's coordinate names in model order joined by '\n' (see
+ * revctl_fnv1a64 below; `revctl model --json` lists the names). Task
+ * indices in Hypothesis.active index the daemon's task pool, whose hash is
+ * pool_hash: load the same pool to name them.
+ */
+#ifndef REVCTL_MSG_H
+#define REVCTL_MSG_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define REVCTL_MAX_NQ 64
+#define REVCTL_MAX_ACTIVE 16
+/* JointState.flags bit 0: v holds valid velocities. */
+#define REVCTL_FLAG_VELOCITIES 1u
+/* StatusRequest.kind */
+#define REVCTL_REQUEST_STATUS 0u
+
+typedef struct revctl_JointState {
+    uint64_t seq;         /* +1 per sample; going back = controller restarted */
+    uint64_t stamp_ns;    /* CLOCK_MONOTONIC */
+    uint64_t layout_hash; /* FNV-1a 64 of the coordinate names */
+    uint32_t nq;          /* valid coordinates in q */
+    uint32_t flags;       /* REVCTL_FLAG_VELOCITIES */
+    double q[REVCTL_MAX_NQ]; /* free-flyer [x y z qx qy qz qw], then joints */
+    double v[REVCTL_MAX_NQ]; /* nv velocities if flags & REVCTL_FLAG_VELOCITIES */
+} revctl_JointState;
+
+typedef struct revctl_Hypothesis {
+    uint64_t seq;
+    uint64_t stamp_ns;        /* newest sample used */
+    uint64_t window_start_ns;
+    uint64_t window_end_ns;
+    uint64_t layout_hash;
+    uint64_t pool_hash;
+    uint32_t n_active;        /* valid entries of active, residues, gains */
+    uint32_t switched;        /* 1: window restarted at a task switch */
+    uint8_t active[REVCTL_MAX_ACTIVE]; /* pool indices, selection order */
+    double residues[REVCTL_MAX_ACTIVE];
+    double gains[REVCTL_MAX_ACTIVE];
+    double norm_initial;
+    double norm_final;
+    double norms_after[REVCTL_MAX_ACTIVE]; /* n_norms valid */
+    uint32_t samples;
+    uint32_t n_norms;
+    uint64_t accepted;
+    uint64_t rejected;
+    uint64_t dropped;
+} revctl_Hypothesis;
+
+typedef struct revctl_StatusRequest {
+    uint32_t kind; /* REVCTL_REQUEST_STATUS */
+    uint32_t reserved;
+} revctl_StatusRequest;
+
+typedef struct revctl_Status {
+    uint64_t up_since_ns;      /* CLOCK_MONOTONIC */
+    uint64_t up_since_unix_ns; /* CLOCK_REALTIME */
+    uint64_t now_ns;           /* CLOCK_MONOTONIC */
+    uint32_t pid;
+    uint32_t hop;
+    uint64_t layout_hash;
+    uint64_t pool_hash;
+    uint64_t accepted;
+    uint64_t rejected_nan;
+    uint64_t rejected_nq;
+    uint64_t rejected_layout;
+    uint64_t rejected_time;
+    uint64_t rejected_other;
+    uint64_t dropped;
+    uint64_t sessions;
+    uint64_t hypotheses;
+    uint64_t last_sample_ns;
+    double window_s;
+    double rate_hz;
+    double latency_p50_us; /* hypothesis publish time - newest sample stamp */
+    double latency_p99_us;
+    double latency_max_us;
+    double hop_p50_us;     /* processing time per hypothesis: pushes + selection */
+    double hop_p99_us;
+    uint32_t latency_count;
+    uint32_t n_active;
+    uint8_t active[REVCTL_MAX_ACTIVE];
+} revctl_Status;
+
+/* FNV-1a 64 of n bytes: the layout hash is
+ * revctl_fnv1a64("root.x\nroot.y\n...\nlast_joint", len). */
+static inline uint64_t revctl_fnv1a64(const char *bytes, size_t n) {
+    uint64_t h = 0xcbf29ce484222325ull;
+    for (size_t i = 0; i < n; ++i) {
+        h ^= (uint8_t)bytes[i];
+        h *= 0x00000100000001b3ull;
+    }
+    return h;
+}
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* REVCTL_MSG_H */

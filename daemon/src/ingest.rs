@@ -1,0 +1,297 @@
+//! From received joint states to the engine's stream: layout and size
+//! checks, controller sessions (a restart resets the window), drop and
+//! rejection counters. No transport and no clock here: the loop in
+//! `serve.rs` hands in each sample with its publisher's id.
+
+use revctl::model::ModelError;
+use revctl::msg::{self, JointState};
+use revctl::window::{SampleError, Stream};
+
+/// A stamp jump larger than this (ns) means the controller restarted.
+pub const SESSION_GAP_NS: u64 = 1_000_000_000;
+
+/// Why a sample was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reject {
+    /// A NaN or infinite coordinate.
+    Nan,
+    /// `nq` is not the model's.
+    Nq,
+    /// Layout hash of another robot.
+    Layout,
+    /// The stamp does not increase.
+    Time,
+    /// Anything else (non-unit quaternion, …).
+    Other,
+}
+
+impl Reject {
+    /// The reason's name in logs and JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Reject::Nan => "nan",
+            Reject::Nq => "nq",
+            Reject::Layout => "layout",
+            Reject::Time => "time",
+            Reject::Other => "other",
+        }
+    }
+
+    fn of(e: &SampleError) -> Reject {
+        match e {
+            SampleError::TimeNotIncreasing { .. } => Reject::Time,
+            SampleError::Model(ModelError::NonFinite { .. }) => Reject::Nan,
+            SampleError::Model(ModelError::SizeMismatch { .. }) => Reject::Nq,
+            _ => Reject::Other,
+        }
+    }
+}
+
+/// What became of a sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// In the window.
+    Accepted {
+        /// It started a new controller session (the window was reset).
+        new_session: bool,
+    },
+    /// Refused, the stream unchanged.
+    Rejected(Reject),
+}
+
+/// Counters, by reason.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Samples in the window.
+    pub accepted: u64,
+    /// Rejected, indexed like [`Reject`]: nan, nq, layout, time, other.
+    pub rejected: [u64; 5],
+    /// Lost: sequence gaps of the session's publisher.
+    pub dropped: u64,
+    /// Controller sessions.
+    pub sessions: u64,
+}
+
+impl Counters {
+    /// Rejected, every reason.
+    pub fn rejected_total(&self) -> u64 {
+        self.rejected.iter().sum()
+    }
+
+    fn reject(&mut self, r: Reject) {
+        self.rejected[r as usize] += 1;
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Session {
+    publisher: u128,
+    origin_ns: u64,
+    last_seq: u64,
+    last_stamp_ns: u64,
+}
+
+/// The daemon's view of the controller feeding the stream.
+#[derive(Debug)]
+pub struct Ingest {
+    stream: Stream,
+    layout_hash: u64,
+    pool_hash: u64,
+    session: Option<Session>,
+    counters: Counters,
+    newest_stamp_ns: u64,
+    since_hypothesis: usize,
+}
+
+impl Ingest {
+    /// Around a stream (whose own hop is not used: see [`Ingest::due`]).
+    pub fn new(stream: Stream) -> Ingest {
+        let layout_hash = msg::layout_hash(stream.model());
+        let pool_hash = msg::pool_hash(stream.model(), stream.pool());
+        Ingest {
+            stream,
+            layout_hash,
+            pool_hash,
+            session: None,
+            counters: Counters::default(),
+            newest_stamp_ns: 0,
+            since_hypothesis: 0,
+        }
+    }
+
+    /// The robot's layout hash.
+    pub fn layout_hash(&self) -> u64 {
+        self.layout_hash
+    }
+
+    /// The pool's hash.
+    pub fn pool_hash(&self) -> u64 {
+        self.pool_hash
+    }
+
+    /// Counters so far.
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+
+    /// Stamp of the newest accepted sample (ns), 0 if none.
+    pub fn newest_stamp_ns(&self) -> u64 {
+        self.newest_stamp_ns
+    }
+
+    /// Takes one sample from publisher `publisher`.
+    pub fn push(&mut self, publisher: u128, s: &JointState) -> Verdict {
+        let model_nq = self.stream.model().nq;
+        if s.layout_hash != self.layout_hash {
+            self.advance_seq(publisher, s.seq);
+            return self.rejected(Reject::Layout);
+        }
+        if s.nq as usize != model_nq {
+            self.advance_seq(publisher, s.seq);
+            return self.rejected(Reject::Nq);
+        }
+        let restart = match &self.session {
+            None => true,
+            Some(x) => {
+                x.publisher != publisher
+                    || s.seq <= x.last_seq
+                    || s.stamp_ns > x.last_stamp_ns.saturating_add(SESSION_GAP_NS)
+            }
+        };
+        if restart {
+            self.stream.reset();
+            self.since_hypothesis = 0;
+            self.counters.sessions += 1;
+            self.session = Some(Session {
+                publisher,
+                origin_ns: s.stamp_ns,
+                last_seq: s.seq,
+                last_stamp_ns: s.stamp_ns,
+            });
+        } else {
+            self.advance_seq(publisher, s.seq);
+        }
+        let session = self.session.as_mut().expect("session");
+        let t = (s.stamp_ns as i128 - session.origin_ns as i128) as f64 * 1e-9;
+        match self.stream.push(t, s.positions()) {
+            Ok(_) => {
+                session.last_stamp_ns = s.stamp_ns;
+                self.newest_stamp_ns = s.stamp_ns;
+                self.counters.accepted += 1;
+                self.since_hypothesis += 1;
+                Verdict::Accepted {
+                    new_session: restart,
+                }
+            }
+            Err(e) => self.rejected(Reject::of(&e)),
+        }
+    }
+
+    fn rejected(&mut self, r: Reject) -> Verdict {
+        self.counters.reject(r);
+        Verdict::Rejected(r)
+    }
+
+    /// Counts a gap in the session publisher's sequence as drops.
+    fn advance_seq(&mut self, publisher: u128, seq: u64) {
+        if let Some(x) = self.session.as_mut() {
+            if x.publisher == publisher && seq > x.last_seq {
+                self.counters.dropped += seq - x.last_seq - 1;
+                x.last_seq = seq;
+            }
+        }
+    }
+
+    /// Whether a hypothesis is due: `hop` samples accepted since the last one.
+    pub fn due(&self, hop: usize) -> bool {
+        self.since_hypothesis >= hop.max(1)
+    }
+
+    /// Runs the selection over the window; the hypothesis on the wire
+    /// (counters and hashes filled in), or `None` while the window is too short.
+    pub fn hypothesis(&mut self, seq: u64) -> Option<msg::Hypothesis> {
+        self.since_hypothesis = 0;
+        let origin = self.session?.origin_ns;
+        let h = self.stream.hypothesis()?;
+        let mut m = msg::Hypothesis::encode(&h, seq, self.newest_stamp_ns, origin);
+        m.layout_hash = self.layout_hash;
+        m.pool_hash = self.pool_hash;
+        m.accepted = self.counters.accepted;
+        m.rejected = self.counters.rejected_total();
+        m.dropped = self.counters.dropped;
+        Some(m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use revctl::robot::Robot;
+    use revctl::task::Pool;
+    use revctl::window::StreamSettings;
+
+    fn ingest() -> (Ingest, Vec<f64>) {
+        let robot = Robot::hrp2();
+        let pool = Pool::humanoid(&robot.model).unwrap();
+        let q = robot.posture("half_sitting").unwrap().to_vec();
+        let settings = StreamSettings {
+            hop: usize::MAX,
+            ..StreamSettings::default()
+        };
+        (Ingest::new(Stream::new(robot.model, pool, settings)), q)
+    }
+
+    fn sample(i: &Ingest, seq: u64, stamp_ns: u64, q: &[f64]) -> JointState {
+        JointState::new(seq, stamp_ns, i.layout_hash(), q, None).unwrap()
+    }
+
+    const MS5: u64 = 5_000_000;
+
+    #[test]
+    fn faults_are_counted_by_reason() {
+        let (mut i, q) = ingest();
+        for k in 0..3 {
+            let s = sample(&i, k, 1_000 + k * MS5, &q);
+            assert!(matches!(i.push(1, &s), Verdict::Accepted { .. }));
+        }
+        let mut nan = q.clone();
+        nan[10] = f64::NAN;
+        let s = sample(&i, 3, 1_000 + 3 * MS5, &nan);
+        assert_eq!(i.push(1, &s), Verdict::Rejected(Reject::Nan));
+        let s = sample(&i, 4, 1_000 + 4 * MS5, &q[..q.len() - 1]);
+        assert_eq!(i.push(1, &s), Verdict::Rejected(Reject::Nq));
+        let mut s = sample(&i, 5, 1_000 + 5 * MS5, &q);
+        s.layout_hash ^= 1;
+        assert_eq!(i.push(1, &s), Verdict::Rejected(Reject::Layout));
+        let s = sample(&i, 6, 1_000 + MS5, &q);
+        assert_eq!(i.push(1, &s), Verdict::Rejected(Reject::Time));
+        let s = sample(&i, 7, 1_000 + 7 * MS5, &q);
+        assert_eq!(i.push(1, &s), Verdict::Accepted { new_session: false });
+        let c = i.counters();
+        assert_eq!(c.accepted, 4);
+        assert_eq!(c.rejected, [1, 1, 1, 1, 0]);
+        assert_eq!(c.dropped, 0);
+        assert_eq!(c.sessions, 1);
+    }
+
+    #[test]
+    fn gaps_are_drops_and_restarts_are_sessions() {
+        let (mut i, q) = ingest();
+        let s = sample(&i, 10, MS5, &q);
+        assert_eq!(i.push(7, &s), Verdict::Accepted { new_session: true });
+        let s = sample(&i, 14, 2 * MS5, &q);
+        assert_eq!(i.push(7, &s), Verdict::Accepted { new_session: false });
+        assert_eq!(i.counters().dropped, 3);
+        // Sequence going back: the controller restarted.
+        let s = sample(&i, 0, 3 * MS5, &q);
+        assert_eq!(i.push(7, &s), Verdict::Accepted { new_session: true });
+        // A new publisher.
+        let s = sample(&i, 1, 4 * MS5, &q);
+        assert_eq!(i.push(8, &s), Verdict::Accepted { new_session: true });
+        // A pause longer than the gap.
+        let s = sample(&i, 2, 4 * MS5 + SESSION_GAP_NS + 1, &q);
+        assert_eq!(i.push(8, &s), Verdict::Accepted { new_session: true });
+        assert_eq!(i.counters().sessions, 4);
+        assert_eq!(i.counters().dropped, 3);
+    }
+}

@@ -1,0 +1,350 @@
+//! The daemon's loop: receive joint states, feed the stream, publish
+//! hypotheses and notify, answer status requests. One thread; iceoryx2's
+//! node and WaitSet turn SIGINT/SIGTERM into a clean return.
+
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use revctl::config::{DaemonConfig, Wake};
+use revctl::msg::{self, Status, MAX_ACTIVE};
+use revctl::robot::Robot;
+use revctl::task::Pool;
+use revctl::window::{Stream, StreamSettings};
+use tracing::{debug, info, trace, warn};
+
+use crate::ingest::{Ingest, Verdict};
+use crate::stats::{Rate, Recent};
+use crate::transport::{self, Ctx, HypothesisPublisher, JointStateSubscriber, StatusServer, Svc};
+
+/// Longest sleep of the event loop: status requests and late joiners are
+/// served at least this often.
+const TICK: Duration = Duration::from_millis(10);
+/// Latency percentiles over this many hypotheses.
+const RECENT: usize = 1024;
+/// A summary log line this often.
+const SUMMARY: Duration = Duration::from_secs(10);
+
+struct Daemon {
+    cfg: DaemonConfig,
+    ingest: Ingest,
+    seq: u64,
+    hypotheses: u64,
+    active: Vec<u8>,
+    latency_us: Recent,
+    hop_us: Recent,
+    rate: Rate,
+    up_since_ns: u64,
+    up_since_unix_ns: u64,
+    warned: [bool; 5],
+    /// Time spent pushing samples since the last hypothesis.
+    work: Duration,
+}
+
+/// Runs the daemon until SIGINT/SIGTERM.
+pub fn run(cfg: DaemonConfig, origin: &str) -> Result<()> {
+    let robot = Robot::hrp2();
+    let pool = Pool::humanoid(&robot.model).context("shipped pool")?;
+    // The daemon decides when to run the selection (every hop, or at the
+    // newest sample when it falls behind): the stream's own hop is unused.
+    let settings = StreamSettings {
+        window: cfg.window.seconds,
+        hop: usize::MAX,
+        ..StreamSettings::default()
+    };
+    let ingest = Ingest::new(Stream::new(robot.model, pool, settings));
+
+    let (node, cleaned) = transport::node("revctld")?;
+    if cleaned > 0 {
+        info!(
+            cleaned,
+            "removed the stale resources of dead iceoryx2 nodes"
+        );
+    }
+    let _claim = transport::claim_daemon(&node, &cfg)?;
+    let s = &cfg.services;
+    let subscriber: JointStateSubscriber = transport::joint_state_service(&node, &cfg)?
+        .subscriber_builder()
+        .buffer_size(cfg.capacities.subscriber_buffer)
+        .create()
+        .ctx(|| format!("service '{}': creating the subscriber", s.joint_state))?;
+    let listener = transport::event_service(&node, &cfg, &s.joint_state)?
+        .listener_builder()
+        .create()
+        .ctx(|| format!("service '{}' (event): creating the listener", s.joint_state))?;
+    let publisher: HypothesisPublisher = transport::hypothesis_service(&node, &cfg)?
+        .publisher_builder()
+        .create()
+        .ctx(|| format!("service '{}': creating the publisher", s.hypothesis))?;
+    let notifier = transport::event_service(&node, &cfg, &s.hypothesis)?
+        .notifier_builder()
+        .create()
+        .ctx(|| format!("service '{}' (event): creating the notifier", s.hypothesis))?;
+    let server: StatusServer = transport::status_service(&node, &cfg)?
+        .server_builder()
+        .create()
+        .ctx(|| format!("service '{}': creating the server", s.status))?;
+    info!(
+        pid = std::process::id(),
+        config = origin,
+        joint_state = %s.joint_state,
+        hypothesis = %s.hypothesis,
+        status = %s.status,
+        wake = ?cfg.wake,
+        window_s = cfg.window.seconds,
+        hop = cfg.window.hop,
+        layout_hash = format_args!("{:#018x}", ingest.layout_hash()),
+        pool_hash = format_args!("{:#018x}", ingest.pool_hash()),
+        "revctld up"
+    );
+
+    let mut d = Daemon {
+        cfg,
+        ingest,
+        seq: 0,
+        hypotheses: 0,
+        active: Vec::new(),
+        latency_us: Recent::new(RECENT),
+        hop_us: Recent::new(RECENT),
+        rate: Rate::new(201),
+        up_since_ns: transport::now_ns(),
+        up_since_unix_ns: transport::unix_now_ns(),
+        warned: [false; 5],
+        work: Duration::ZERO,
+    };
+    let mut last_summary = Instant::now();
+    let mut last_refresh = Instant::now();
+    let mut housekeeping = |d: &mut Daemon, server: &StatusServer| -> Result<()> {
+        d.serve_status(server)?;
+        if last_refresh.elapsed() >= TICK {
+            // Delivers the history (the latest hypothesis) to late joiners.
+            publisher.update_connections().ok();
+            last_refresh = Instant::now();
+        }
+        if last_summary.elapsed() >= SUMMARY {
+            d.summary();
+            last_summary = Instant::now();
+        }
+        Ok(())
+    };
+
+    match d.cfg.wake {
+        Wake::Event => {
+            let waitset = WaitSetBuilder::new()
+                .create::<Svc>()
+                .ctx(|| "creating the WaitSet".into())?;
+            let guard = waitset
+                .attach_notification(&listener)
+                .ctx(|| "attaching the joint-state listener to the WaitSet".into())?;
+            loop {
+                let r = waitset
+                    .wait_and_process_once_with_timeout(
+                        |id| {
+                            if id.has_event_from(&guard) {
+                                // Consume the notifications; the samples are drained below.
+                                listener.try_wait(|_| {}).ok();
+                            }
+                            CallbackProgression::Continue
+                        },
+                        TICK,
+                    )
+                    .ctx(|| "waiting on the WaitSet".into())?;
+                if matches!(
+                    r,
+                    WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+                ) {
+                    info!(reason = ?r, "stopping");
+                    break;
+                }
+                d.drain(&subscriber, &publisher, &notifier)?;
+                housekeeping(&mut d, &server)?;
+            }
+        }
+        Wake::Spin => {
+            let mut idle = 0u32;
+            loop {
+                let n = d.drain(&subscriber, &publisher, &notifier)?;
+                if n == 0 {
+                    idle = idle.wrapping_add(1);
+                    std::hint::spin_loop();
+                } else {
+                    idle = 0;
+                }
+                if idle % 1024 == 1 {
+                    if let Err(e) = node.wait(Duration::ZERO) {
+                        info!(reason = ?e, "stopping");
+                        break;
+                    }
+                    housekeeping(&mut d, &server)?;
+                }
+            }
+        }
+    }
+    d.summary();
+    Ok(())
+}
+
+impl Daemon {
+    /// Takes every queued sample (at most a buffer's worth), then, if due,
+    /// one hypothesis at the newest: a daemon slower than the controller
+    /// skips hypotheses, never samples, unless its buffer overflows
+    /// (then the lost samples are counted as dropped).
+    fn drain(
+        &mut self,
+        subscriber: &JointStateSubscriber,
+        publisher: &HypothesisPublisher,
+        notifier: &iceoryx2::port::notifier::Notifier<Svc>,
+    ) -> Result<usize> {
+        let mut n = 0;
+        while n < self.cfg.capacities.subscriber_buffer {
+            let Some(sample) = subscriber
+                .receive()
+                .ctx(|| format!("service '{}': receiving", self.cfg.services.joint_state))?
+            else {
+                break;
+            };
+            let from = sample.header().publisher_id().value();
+            let js = *sample.payload();
+            drop(sample);
+            n += 1;
+            let t0 = Instant::now();
+            let verdict = self.ingest.push(from, &js);
+            self.work += t0.elapsed();
+            match verdict {
+                Verdict::Accepted { new_session } => {
+                    self.rate.push(js.stamp_ns);
+                    if new_session {
+                        info!(
+                            session = self.ingest.counters().sessions,
+                            publisher = format_args!("{from:x}"),
+                            seq = js.seq,
+                            "controller session starts"
+                        );
+                    }
+                    trace!(seq = js.seq, stamp_ns = js.stamp_ns, "accepted");
+                }
+                Verdict::Rejected(r) => {
+                    trace!(seq = js.seq, reason = r.name(), "rejected");
+                    if !std::mem::replace(&mut self.warned[r as usize], true) {
+                        warn!(
+                            seq = js.seq,
+                            reason = r.name(),
+                            "first sample rejected for this reason (counted in the status from now on)"
+                        );
+                    }
+                }
+            }
+        }
+        if n > 0 && self.ingest.due(self.cfg.window.hop) {
+            self.publish(publisher, notifier);
+        }
+        Ok(n)
+    }
+
+    fn publish(
+        &mut self,
+        publisher: &HypothesisPublisher,
+        notifier: &iceoryx2::port::notifier::Notifier<Svc>,
+    ) {
+        let t0 = Instant::now();
+        let h = self.ingest.hypothesis(self.seq);
+        // The hop's cost: its samples' pushes (per-sample caches) and the selection.
+        let work = std::mem::take(&mut self.work) + t0.elapsed();
+        self.hop_us.push(work.as_secs_f64() * 1e6);
+        let Some(h) = h else { return };
+        let sent = publisher
+            .loan_uninit()
+            .map_err(|e| format!("{e:?}"))
+            .and_then(|s| s.write_payload(h).send().map_err(|e| format!("{e:?}")));
+        if let Err(e) = sent {
+            warn!(error = %e, service = %self.cfg.services.hypothesis, "cannot publish the hypothesis");
+            return;
+        }
+        let latency_ns = transport::now_ns().saturating_sub(h.stamp_ns);
+        if let Err(e) = notifier.notify() {
+            warn!(error = ?e, service = %self.cfg.services.hypothesis, "cannot notify");
+        }
+        self.latency_us.push(latency_ns as f64 * 1e-3);
+        self.active = h.active().to_vec();
+        self.seq += 1;
+        self.hypotheses += 1;
+        trace!(seq = h.seq, active = ?self.active, latency_ns, "hypothesis");
+    }
+
+    fn status(&self) -> Status {
+        let c = self.ingest.counters();
+        let now = transport::now_ns();
+        let mut s = Status {
+            up_since_ns: self.up_since_ns,
+            up_since_unix_ns: self.up_since_unix_ns,
+            now_ns: now,
+            pid: std::process::id(),
+            hop: self.cfg.window.hop.min(u32::MAX as usize) as u32,
+            layout_hash: self.ingest.layout_hash(),
+            pool_hash: self.ingest.pool_hash(),
+            accepted: c.accepted,
+            rejected_nan: c.rejected[0],
+            rejected_nq: c.rejected[1],
+            rejected_layout: c.rejected[2],
+            rejected_time: c.rejected[3],
+            rejected_other: c.rejected[4],
+            dropped: c.dropped,
+            sessions: c.sessions,
+            hypotheses: self.hypotheses,
+            last_sample_ns: self.ingest.newest_stamp_ns(),
+            window_s: self.cfg.window.seconds,
+            rate_hz: self.rate.hz(now, 1_000_000_000),
+            latency_p50_us: self.latency_us.quantile(0.5),
+            latency_p99_us: self.latency_us.quantile(0.99),
+            latency_max_us: self.latency_us.max(),
+            hop_p50_us: self.hop_us.quantile(0.5),
+            hop_p99_us: self.hop_us.quantile(0.99),
+            latency_count: self.latency_us.len() as u32,
+            n_active: 0,
+            ..Status::ZERO
+        };
+        let n = self.active.len().min(MAX_ACTIVE);
+        s.active[..n].copy_from_slice(&self.active[..n]);
+        s.n_active = n as u32;
+        s
+    }
+
+    fn serve_status(&self, server: &StatusServer) -> Result<()> {
+        while let Some(request) = server.receive().ctx(|| {
+            format!(
+                "service '{}': receiving a request",
+                self.cfg.services.status
+            )
+        })? {
+            if request.payload().kind != msg::REQUEST_STATUS {
+                debug!(kind = request.payload().kind, "unknown request kind");
+                continue;
+            }
+            if let Err(e) = request.send_copy(self.status()) {
+                warn!(error = ?e, service = %self.cfg.services.status, "cannot answer a status request");
+            }
+        }
+        Ok(())
+    }
+
+    fn summary(&self) {
+        let c = self.ingest.counters();
+        if c.accepted + c.rejected_total() == 0 {
+            return;
+        }
+        info!(
+            accepted = c.accepted,
+            rejected = c.rejected_total(),
+            dropped = c.dropped,
+            sessions = c.sessions,
+            hypotheses = self.hypotheses,
+            hop_p50_us = format_args!("{:.0}", self.hop_us.quantile(0.5)),
+            hop_p99_us = format_args!("{:.0}", self.hop_us.quantile(0.99)),
+            latency_p50_us = format_args!("{:.0}", self.latency_us.quantile(0.5)),
+            latency_p99_us = format_args!("{:.0}", self.latency_us.quantile(0.99)),
+            "summary"
+        );
+    }
+}

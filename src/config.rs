@@ -1,0 +1,259 @@
+//! The daemon's configuration, `config/daemon.toml`: iceoryx2 service names
+//! and capacities, how the daemon waits for samples, the rolling window.
+//! Shared by `revctld` and the live client commands, which must agree on
+//! the service names.
+
+use serde::Deserialize;
+
+/// The shipped `config/daemon.toml`, embedded: the default configuration.
+pub const DEFAULT_DAEMON_TOML: &str = include_str!("../config/daemon.toml");
+
+/// A daemon configuration that cannot be used; the message is one line and
+/// names the key.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// Not TOML, an unknown key, or a value of the wrong type.
+    #[error("{}{message}{}", key.as_ref().map(|k| format!("key '{k}': ")).unwrap_or_default(), position.map(|(l, c)| format!(" (line {l}, column {c})")).unwrap_or_default())]
+    Toml {
+        /// The offending key (`window.seconds`), where it could be located.
+        key: Option<String>,
+        /// The parser's message, on one line.
+        message: String,
+        /// Line and column (1-based).
+        position: Option<(usize, usize)>,
+    },
+    /// A value of the right type that cannot be used.
+    #[error("key '{key}': {problem}")]
+    Invalid {
+        /// The offending key.
+        key: &'static str,
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+/// How the daemon waits for samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Wake {
+    /// WaitSet on the joint-state event: no CPU while idle.
+    Event,
+    /// Busy-poll the subscriber: lowest latency, one core.
+    Spin,
+}
+
+/// Log verbosity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LogLevel {
+    /// Errors only.
+    Error,
+    /// And warnings.
+    Warn,
+    /// And start/stop, sessions.
+    Info,
+    /// And more.
+    Debug,
+    /// Everything, per sample.
+    Trace,
+}
+
+/// `[services]`: iceoryx2 service names.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Services {
+    /// Pub/sub (and event) service of [`crate::msg::JointState`].
+    pub joint_state: String,
+    /// Pub/sub (and event) service of [`crate::msg::Hypothesis`].
+    pub hypothesis: String,
+    /// Request-response service of [`crate::msg::Status`].
+    pub status: String,
+    /// Held by the running daemon alone (one publisher at most).
+    pub daemon: String,
+}
+
+/// `[capacities]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Capacities {
+    /// Samples buffered by the daemon's subscriber.
+    pub subscriber_buffer: usize,
+    /// Hypotheses kept for late joiners.
+    pub history: usize,
+    /// Publishers per pub/sub service.
+    pub max_publishers: usize,
+    /// Subscribers per pub/sub service.
+    pub max_subscribers: usize,
+    /// Clients of the status service.
+    pub max_clients: usize,
+}
+
+/// `[window]`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindowConfig {
+    /// Window length (s).
+    pub seconds: f64,
+    /// A hypothesis every `hop` samples.
+    pub hop: usize,
+}
+
+/// The whole of `daemon.toml`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DaemonConfig {
+    /// Log verbosity.
+    pub log_level: LogLevel,
+    /// How the daemon waits.
+    pub wake: Wake,
+    /// Service names.
+    pub services: Services,
+    /// Capacities.
+    pub capacities: Capacities,
+    /// The rolling window.
+    pub window: WindowConfig,
+}
+
+impl Default for DaemonConfig {
+    fn default() -> Self {
+        DaemonConfig::from_toml(DEFAULT_DAEMON_TOML).expect("shipped config/daemon.toml")
+    }
+}
+
+impl DaemonConfig {
+    /// Parses and checks a configuration; every key is required (start
+    /// from the shipped file).
+    pub fn from_toml(text: &str) -> Result<DaemonConfig, ConfigError> {
+        let c: DaemonConfig = toml::from_str(text).map_err(|e| toml_error(text, &e))?;
+        c.check()?;
+        Ok(c)
+    }
+
+    fn check(&self) -> Result<(), ConfigError> {
+        let bad = |key: &'static str, problem: String| Err(ConfigError::Invalid { key, problem });
+        if !(self.window.seconds.is_finite() && self.window.seconds > 0.0) {
+            return bad(
+                "window.seconds",
+                format!("{} is not a positive duration", self.window.seconds),
+            );
+        }
+        if self.window.hop == 0 {
+            return bad("window.hop", "must be at least 1".into());
+        }
+        let caps = [
+            (
+                "capacities.subscriber_buffer",
+                self.capacities.subscriber_buffer,
+            ),
+            ("capacities.max_publishers", self.capacities.max_publishers),
+            (
+                "capacities.max_subscribers",
+                self.capacities.max_subscribers,
+            ),
+            ("capacities.max_clients", self.capacities.max_clients),
+        ];
+        for (key, v) in caps {
+            if v == 0 {
+                return bad(key, "must be at least 1".into());
+            }
+        }
+        let names = [
+            ("services.joint_state", &self.services.joint_state),
+            ("services.hypothesis", &self.services.hypothesis),
+            ("services.status", &self.services.status),
+            ("services.daemon", &self.services.daemon),
+        ];
+        for (key, v) in names {
+            if v.trim().is_empty() {
+                return bad(key, "empty service name".into());
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A toml error on one line, with the key it is about: the key on the
+/// error's line, prefixed by the enclosing `[table]`.
+fn toml_error(text: &str, e: &toml::de::Error) -> ConfigError {
+    let message = crate::robot::one_line(e.message());
+    let Some(span) = e.span() else {
+        return ConfigError::Toml {
+            key: None,
+            message,
+            position: None,
+        };
+    };
+    let start = span.start.min(text.len());
+    let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+    let line_no = text[..start].matches('\n').count() + 1;
+    let column = text[line_start..start].chars().count() + 1;
+    let line = text[line_start..].lines().next().unwrap_or("");
+    let local = line
+        .split_once('=')
+        .map(|(k, _)| k.trim().trim_matches('"').to_owned())
+        .filter(|k| !k.is_empty() && !k.starts_with('['));
+    let table = text[..line_start].lines().rev().find_map(|l| {
+        let l = l.trim();
+        (l.starts_with('[') && !l.starts_with("[["))
+            .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_owned())
+    });
+    // A table header line itself (`[windw]`) names the key.
+    let header = line.trim();
+    let key = match (local, table) {
+        (Some(k), Some(t)) => Some(format!("{t}.{k}")),
+        (Some(k), None) => Some(k),
+        (None, _) if header.starts_with('[') => Some(
+            header
+                .trim_matches(|c| c == '[' || c == ']')
+                .trim()
+                .to_owned(),
+        ),
+        (None, t) => t,
+    };
+    ConfigError::Toml {
+        key,
+        message,
+        position: Some((line_no, column)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_config_parses() {
+        let c = DaemonConfig::default();
+        assert_eq!(c.services.joint_state, "revctl/joint_state");
+        assert_eq!(c.wake, Wake::Event);
+        assert_eq!(c.window.hop, 1);
+        assert_eq!(c.window.seconds, 1.0);
+    }
+
+    #[test]
+    fn unknown_key_is_named_on_one_line() {
+        let text = DEFAULT_DAEMON_TOML.replace("hop = 1", "hop = 1\nhopp = 2");
+        let e = DaemonConfig::from_toml(&text).unwrap_err().to_string();
+        assert!(e.contains("hopp"), "{e}");
+        assert!(!e.contains('\n'), "{e}");
+    }
+
+    #[test]
+    fn wrong_type_names_the_key() {
+        let text = DEFAULT_DAEMON_TOML.replace("seconds = 1.0", "seconds = \"long\"");
+        let e = DaemonConfig::from_toml(&text).unwrap_err().to_string();
+        assert!(e.contains("window.seconds"), "{e}");
+        assert!(!e.contains('\n'), "{e}");
+        let text = DEFAULT_DAEMON_TOML.replace("wake = \"event\"", "wake = \"sleep\"");
+        let e = DaemonConfig::from_toml(&text).unwrap_err().to_string();
+        assert!(e.contains("wake"), "{e}");
+    }
+
+    #[test]
+    fn invalid_values_are_refused() {
+        let text = DEFAULT_DAEMON_TOML.replace("hop = 1", "hop = 0");
+        let e = DaemonConfig::from_toml(&text).unwrap_err().to_string();
+        assert!(e.contains("window.hop"), "{e}");
+    }
+}
