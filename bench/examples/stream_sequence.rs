@@ -13,7 +13,10 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let sigma: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(0.0);
     let smooth: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(0.0);
-    let file = args.get(3).cloned().unwrap_or_else(|| "seq_reach_release.toml".into());
+    let file = args
+        .get(3)
+        .cloned()
+        .unwrap_or_else(|| "seq_reach_release.toml".into());
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios");
     let robot = Robot::hrp2();
     let pool = Pool::humanoid(&robot.model).unwrap();
@@ -26,11 +29,22 @@ fn main() {
     let mut q = sim.q.clone();
     revctl::noise::add_joint_noise(&mut q, 7, sigma, 1);
     let pool2 = Pool::humanoid(&robot.model).unwrap();
-    let mut s = Stream::new(robot.model.clone(), pool2, StreamSettings { smooth, ..StreamSettings::default() });
+    let mut s = Stream::new(
+        robot.model.clone(),
+        pool2,
+        StreamSettings {
+            smooth,
+            ..StreamSettings::default()
+        },
+    );
     let mut hyps: Vec<(f64, Vec<String>)> = Vec::new();
     for (t, qk) in sim.times.iter().zip(&q) {
         if let Some(h) = s.push(*t, qk).unwrap() {
-            let mut names: Vec<String> = h.active.iter().map(|&i| s.pool().tasks[i].name.clone()).collect();
+            let mut names: Vec<String> = h
+                .active
+                .iter()
+                .map(|&i| s.pool().tasks[i].name.clone())
+                .collect();
             names.sort();
             if h.switched {
                 println!("  window restarted at t={:.3}", h.stamp);
@@ -42,7 +56,10 @@ fn main() {
         let end = sim.phases.get(k + 1).map_or(f64::INFINITY, |p| p.0);
         let mut want = stack.clone();
         want.sort();
-        let inside: Vec<&(f64, Vec<String>)> = hyps.iter().filter(|(t, _)| *t >= *start && *t < end).collect();
+        let inside: Vec<&(f64, Vec<String>)> = hyps
+            .iter()
+            .filter(|(t, _)| *t >= *start && *t < end)
+            .collect();
         // first time from which the hypothesis equals the phase's stack until the phase ends
         let mut settled = None;
         for (i, (t, n)) in inside.iter().enumerate() {

@@ -122,6 +122,11 @@ const HYSTERESIS: f64 = 10.0;
 /// converged and there is nothing new to explain.
 const STILL: f64 = 1e-2;
 
+/// A relative change of the joint velocity between two samples above this
+/// marks a task switch (an exponential decreases by λ·dt per sample, ~2 %
+/// at λ = 4/s and 200 Hz; a task added or released changes it by O(1)).
+const JUMP: f64 = 0.15;
+
 /// One sample of the window with everything the hop needs.
 #[derive(Debug, Clone)]
 struct Entry {
@@ -379,6 +384,22 @@ impl Stream {
             .push(e.jac.iter().map(|j| (j * &qdot).norm_squared()).collect());
         for &task in &self.order {
             extend(&mut e, task, self.settings.recognize.pinv);
+        }
+        // a task onset or release makes the commanded velocity jump: restart there
+        if self.settings.detect_switches {
+            if let Some(prev) = self.window.back() {
+                let jump = (&e.qdot - &prev.qdot).norm();
+                let scale = prev.qdot.norm().max(e.qdot.norm());
+                if scale > 1e-9 && jump > JUMP * scale {
+                    self.restart_window();
+                    self.switched = true;
+                    self.switches += 1;
+                    e.proj.truncate(0);
+                    e.rank.truncate(1);
+                    e.norm.truncate(1);
+                    e.den.truncate(1);
+                }
+            }
         }
         // slide: drop samples older than the window
         while let Some(front) = self.window.front() {

@@ -1,0 +1,142 @@
+//! The streaming recogniser (src/window/): the paper motions sample by
+//! sample, a sequence with task switches, and refused samples.
+
+use std::path::Path;
+
+use revctl::robot::Robot;
+use revctl::sot::{
+    resolve_sequence_targets, resolve_targets, simulate, simulate_sequence, PinvSettings, Scenario,
+    Sequence,
+};
+use revctl::task::Pool;
+use revctl::window::{SampleError, Stream, StreamSettings};
+
+fn dir() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios")
+}
+
+fn stream(robot: &Robot) -> Stream {
+    Stream::new(
+        robot.model.clone(),
+        Pool::humanoid(&robot.model).unwrap(),
+        StreamSettings::default(),
+    )
+}
+
+fn names(s: &Stream, active: &[usize]) -> Vec<String> {
+    let mut v: Vec<String> = active
+        .iter()
+        .map(|&i| s.pool().tasks[i].name.clone())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn paper_motions_streamed_end_with_their_stack() {
+    let robot = Robot::hrp2();
+    let pool = Pool::humanoid(&robot.model).unwrap();
+    for name in ["1a", "2a", "2b", "3a", "3b", "4a", "4b", "5a", "5b"] {
+        let text = std::fs::read_to_string(dir().join(format!("{name}.toml"))).unwrap();
+        let mut sc = Scenario::from_toml(&text, &pool).unwrap();
+        let mut read = |p: &str| std::fs::read_to_string(dir().join(p)).map_err(|e| e.to_string());
+        resolve_targets(&robot, &pool, &mut sc, &mut read).unwrap();
+        let sim = simulate(
+            &robot.model,
+            &pool,
+            &sc,
+            robot.posture(&sc.posture).unwrap(),
+            sc.duration,
+            PinvSettings::default(),
+        )
+        .unwrap();
+        let mut want: Vec<String> = sc.stack.iter().map(|e| e.name.clone()).collect();
+        want.sort();
+        let mut s = stream(&robot);
+        let mut hyps = Vec::new();
+        for (t, q) in sim.times.iter().zip(&sim.q) {
+            if let Some(h) = s.push(*t, q).unwrap() {
+                hyps.push(names(&s, &h.active));
+            }
+        }
+        let good = hyps.iter().filter(|h| **h == want).count();
+        assert!(
+            hyps.iter().rev().take(20).all(|h| *h == want),
+            "motion {name}: last hypotheses {:?}",
+            &hyps[hyps.len() - 3..]
+        );
+        // no flicker: every hypothesis once the first exact one appeared is exact
+        let first = hyps.iter().position(|h| *h == want).unwrap();
+        assert_eq!(
+            good,
+            hyps.len() - first,
+            "motion {name}: flicker after the first exact hypothesis"
+        );
+    }
+}
+
+#[test]
+fn sequence_switches_are_followed_within_300_ms_without_flicker() {
+    let robot = Robot::hrp2();
+    let pool = Pool::humanoid(&robot.model).unwrap();
+    let text = std::fs::read_to_string(dir().join("seq_reach_release.toml")).unwrap();
+    let mut seq = Sequence::from_toml(&text, &pool).unwrap();
+    let mut read = |p: &str| std::fs::read_to_string(dir().join(p)).map_err(|e| e.to_string());
+    resolve_sequence_targets(&robot, &pool, &mut seq, &mut read).unwrap();
+    let sim = simulate_sequence(
+        &robot.model,
+        &pool,
+        &seq,
+        robot.posture(&seq.posture).unwrap(),
+        PinvSettings::default(),
+    )
+    .unwrap();
+    let mut s = stream(&robot);
+    let mut hyps: Vec<(f64, Vec<String>)> = Vec::new();
+    for (t, q) in sim.times.iter().zip(&sim.q) {
+        if let Some(h) = s.push(*t, q).unwrap() {
+            hyps.push((h.stamp, names(&s, &h.active)));
+        }
+    }
+    for (k, (start, stack)) in sim.phases.iter().enumerate() {
+        let end = sim.phases.get(k + 1).map_or(f64::INFINITY, |p| p.0);
+        let mut want = stack.clone();
+        want.sort();
+        let inside: Vec<&(f64, Vec<String>)> = hyps
+            .iter()
+            .filter(|(t, _)| *t >= *start && *t < end)
+            .collect();
+        let first = inside
+            .iter()
+            .position(|(_, n)| *n == want)
+            .unwrap_or_else(|| panic!("phase {k}: never {want:?}"));
+        let delay = inside[first].0 - start;
+        eprintln!("phase {k} at {start} s: right after {:.0} ms", delay * 1e3);
+        assert!(delay <= 0.3, "phase {k}: {delay} s after the switch");
+        assert!(
+            inside[first..].iter().all(|(_, n)| *n == want),
+            "phase {k}: flicker inside the phase"
+        );
+    }
+}
+
+#[test]
+fn refused_samples_leave_the_stream_working() {
+    let robot = Robot::hrp2();
+    let mut s = stream(&robot);
+    let q = robot.posture("half_sitting").unwrap().to_vec();
+    s.push(0.0, &q).unwrap();
+    s.push(0.005, &q).unwrap();
+    let mut nan = q.clone();
+    nan[12] = f64::NAN;
+    assert!(matches!(s.push(0.010, &nan), Err(SampleError::Model(_))));
+    assert!(matches!(
+        s.push(0.010, &q[..36]),
+        Err(SampleError::Model(_))
+    ));
+    assert!(matches!(
+        s.push(0.001, &q),
+        Err(SampleError::TimeNotIncreasing { .. })
+    ));
+    assert!(s.push(0.010, &q).is_ok());
+}
