@@ -2,11 +2,24 @@
 //! motion of every velocity column, and subtree centres of mass — one pass
 //! over the tree per configuration.
 
-use nalgebra::{Matrix3xX, Matrix6xX, Vector3};
+use nalgebra::{Matrix3, Matrix3xX, Matrix6xX, Vector3};
 
 use super::configuration::check_configuration;
 use super::se3::{axis_angle, quaternion_to_matrix};
 use super::{Data, FrameId, JointKind, Model, ModelError, Se3};
+
+/// `R · R_k(θ)` for a rotation about coordinate axis `k`: only the two
+/// other columns of `R` mix.
+#[inline]
+fn rotate_about_column(r: &Matrix3<f64>, k: usize, theta: f64) -> Matrix3<f64> {
+    let (s, c) = theta.sin_cos();
+    let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+    let mut out = *r;
+    let (ca, cb) = (r.column(a).into_owned(), r.column(b).into_owned());
+    out.set_column(a, &(ca * c + cb * s));
+    out.set_column(b, &(cb * c - ca * s));
+    out
+}
 
 /// The result of [`forward_kinematics`]: the model evaluated at one
 /// configuration. Frame Jacobians and the centre of mass are read from it, so
@@ -31,7 +44,15 @@ pub fn forward_kinematics<'a>(
     data.q.copy_from_slice(q);
     for (i, joint) in model.joints.iter().enumerate().skip(1) {
         let parent = data.omi[joint.parent];
-        let ref_placement = parent.compose(&joint.placement);
+        let shape = model.shapes[i];
+        let ref_placement = if shape.translation_only {
+            Se3::new(
+                parent.rotation,
+                parent.rotation * joint.placement.translation + parent.translation,
+            )
+        } else {
+            parent.compose(&joint.placement)
+        };
         let qi = &mut data.q[joint.idx_q..joint.idx_q + joint.nq];
         let omi = match &joint.kind {
             JointKind::Universe => Se3::identity(),
@@ -46,10 +67,14 @@ pub fn forward_kinematics<'a>(
                 );
                 ref_placement.compose(&local)
             }
-            JointKind::Revolute { axis } => Se3::new(
-                ref_placement.rotation * axis_angle(axis, qi[0]),
-                ref_placement.translation,
-            ),
+            JointKind::Revolute { axis } => {
+                let r = if shape.axis < 3 {
+                    rotate_about_column(&ref_placement.rotation, shape.axis, shape.sign * qi[0])
+                } else {
+                    ref_placement.rotation * axis_angle(axis, qi[0])
+                };
+                Se3::new(r, ref_placement.translation)
+            }
             JointKind::Prismatic { axis } => Se3::new(
                 ref_placement.rotation,
                 ref_placement.translation + ref_placement.rotation * (axis * qi[0]),

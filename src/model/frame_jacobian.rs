@@ -16,14 +16,15 @@ pub fn frame_jacobian(kin: &Kinematics<'_>, frame: FrameId, out: &mut Matrix6xX<
     assert_eq!(out.ncols(), model.nv, "frame Jacobian buffer must be 6×nv");
     let f = model.frame(frame);
     let p = kin.data.omi[f.joint].act(&f.placement.translation);
-    out.fill(0.0);
+    let buf = out.as_mut_slice();
+    buf.fill(0.0);
     for &k in &model.supports[f.joint] {
         let (v0, w) = &kin.data.motion[k];
-        let lin = v0 + w.cross(&p);
-        let mut col = out.column_mut(k);
-        col[0] = lin.x;
-        col[1] = lin.y;
-        col[2] = lin.z;
+        // column-major storage: column k is buf[6k..6k+6]
+        let col = &mut buf[6 * k..6 * k + 6];
+        col[0] = v0.x + w.y * p.z - w.z * p.y;
+        col[1] = v0.y + w.z * p.x - w.x * p.z;
+        col[2] = v0.z + w.x * p.y - w.y * p.x;
         col[3] = w.x;
         col[4] = w.y;
         col[5] = w.z;

@@ -56,6 +56,42 @@ pub enum JointKind {
     },
 }
 
+/// The shape of a joint for fast forward kinematics: whether its placement
+/// is a pure translation and which coordinate axis (if any) it moves along.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct JointShape {
+    /// The placement's rotation is the identity.
+    pub translation_only: bool,
+    /// 0, 1, 2 for an axis along x, y, z (sign in `sign`); 3 otherwise.
+    pub axis: usize,
+    /// Sign of the aligned axis.
+    pub sign: f64,
+}
+
+impl JointShape {
+    fn of(j: &Joint) -> Self {
+        let translation_only = j.placement.rotation == Matrix3::identity();
+        let (axis, sign) = match &j.kind {
+            JointKind::Revolute { axis } | JointKind::Prismatic { axis } => {
+                let mut found = (3, 1.0);
+                for k in 0..3 {
+                    let others = (0..3).filter(|&o| o != k).all(|o| axis[o] == 0.0);
+                    if others && axis[k].abs() == 1.0 {
+                        found = (k, axis[k]);
+                    }
+                }
+                found
+            }
+            _ => (3, 1.0),
+        };
+        Self {
+            translation_only,
+            axis,
+            sign,
+        }
+    }
+}
+
 /// One joint of the tree.
 #[derive(Debug, Clone)]
 pub struct Joint {
@@ -180,6 +216,9 @@ pub struct Model {
     pub supports: Vec<Vec<usize>>,
     /// For each velocity column, the joint it belongs to.
     pub column_joint: Vec<JointIndex>,
+    /// Per joint: precomputed shape of its placement and axis, for fast
+    /// forward kinematics.
+    pub(crate) shapes: Vec<JointShape>,
     /// Total mass of the moving bodies (a fixed base's root link excluded, as Pinocchio).
     pub total_mass: f64,
 }
@@ -288,6 +327,7 @@ impl Model {
             supports.push(s);
         }
         // The universe's body (a fixed base's root link) does not count, as in Pinocchio.
+        let shapes = joints.iter().map(JointShape::of).collect();
         let total_mass = bodies.iter().skip(1).map(|b| b.mass).sum();
         Model {
             name,
@@ -302,6 +342,7 @@ impl Model {
             coordinate_names,
             supports,
             column_joint,
+            shapes,
             total_mass,
         }
     }
