@@ -99,3 +99,21 @@ pub fn scenario(path: &Path) -> Result<LoadedScenario> {
         scenario,
     })
 }
+
+/// A sequence file (phases adding and removing tasks) with its robot and
+/// pool, every `final_of` target resolved.
+pub fn sequence(path: &Path) -> Result<(Robot, revctl::task::Pool, revctl::sot::Sequence)> {
+    let text = read_text(path)?;
+    let ctx = || format!("file {}", path.display());
+    let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let (robot_path, pool_path) = revctl::sot::Sequence::header(&text).with_context(ctx)?;
+    let robot = robot_rel(&base, robot_path.as_deref())?;
+    let pool = pool(pool_path.map(|p| base.join(p)).as_deref(), &robot.model)?;
+    let mut seq = revctl::sot::Sequence::from_toml(&text, &pool).with_context(ctx)?;
+    let mut read = |rel: &str| -> std::result::Result<String, String> {
+        std::fs::read_to_string(base.join(rel))
+            .map_err(|e| format!("cannot read {}: {e}", base.join(rel).display()))
+    };
+    revctl::sot::resolve_sequence_targets(&robot, &pool, &mut seq, &mut read).with_context(ctx)?;
+    Ok((robot, pool, seq))
+}

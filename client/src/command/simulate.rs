@@ -19,10 +19,70 @@ pub struct Generated {
     pub sim: Simulation,
     pub q: Vec<Vec<f64>>,
     pub duration: f64,
+    /// For a sequence file: each phase's start time and stack.
+    pub phases: Option<Vec<(f64, Vec<String>)>>,
+}
+
+/// A sequence file simulated: its phases, as a `Generated` whose scenario
+/// has an empty stack.
+fn generate_sequence(path: &Path, args: &SimulateArgs) -> Result<Generated> {
+    let (robot, pool, seq) = load::sequence(path)?;
+    let ctx = || format!("file {}", path.display());
+    anyhow::ensure!(
+        args.duration.is_none(),
+        "file {}: --duration does not apply to a sequence (its phases set it)",
+        path.display()
+    );
+    let q0 = robot.posture(&seq.posture).with_context(ctx)?.to_vec();
+    let s = revctl::sot::simulate_sequence(&robot.model, &pool, &seq, &q0, PinvSettings::default())
+        .with_context(ctx)?;
+    let mut q = s.q.clone();
+    if let Some(sigma) = args.noise {
+        anyhow::ensure!(
+            sigma >= 0.0 && sigma.is_finite(),
+            "--noise {sigma} is not a standard deviation"
+        );
+        let first = if robot.model.has_free_flyer() { 7 } else { 0 };
+        revctl::noise::add_joint_noise(&mut q, first, sigma, args.seed);
+    }
+    let scenario = revctl::sot::Scenario {
+        name: seq.name.clone(),
+        description: seq.description.clone(),
+        pool: seq.pool.clone(),
+        robot: seq.robot.clone(),
+        posture: seq.posture.clone(),
+        duration: seq.duration,
+        dt: seq.dt,
+        stack: Vec::new(),
+    };
+    let sim = Simulation {
+        times: s.times,
+        q: s.q,
+        qdot: s.qdot,
+        reports: Vec::new(),
+        error_norms: Vec::new(),
+        targets: Vec::new(),
+        final_features: Vec::new(),
+        contact_placement: s.contact_placement,
+    };
+    Ok(Generated {
+        loaded: load::LoadedScenario {
+            robot,
+            pool,
+            scenario,
+        },
+        sim,
+        q,
+        duration: seq.duration,
+        phases: Some(s.phases),
+    })
 }
 
 /// Loads and simulates one scenario file with `args`' duration and noise.
 pub fn generate(path: &Path, args: &SimulateArgs) -> Result<Generated> {
+    if revctl::sot::is_sequence(&load::read_text(path)?) {
+        return generate_sequence(path, args);
+    }
     let l = load::scenario(path)?;
     let (robot, pool, sc) = (&l.robot, &l.pool, &l.scenario);
     let model = &robot.model;
@@ -50,6 +110,7 @@ pub fn generate(path: &Path, args: &SimulateArgs) -> Result<Generated> {
         sim,
         q,
         duration,
+        phases: None,
     })
 }
 
@@ -67,6 +128,7 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         sim,
         q,
         duration,
+        phases,
     } = generate(&args.scenario[0], &args)?;
     let (robot, pool, sc) = (&l.robot, &l.pool, &l.scenario);
     let model = &robot.model;
@@ -98,6 +160,16 @@ pub fn run(args: SimulateArgs) -> Result<()> {
                 format!("{}=[{}, {}, {}]", e.name, p.x, p.y, p.z),
             ));
         }
+    }
+    if phases.is_some() {
+        meta.retain(|(k, _)| k != "stack" && k != "gains");
+    }
+    if let Some(phases) = &phases {
+        let text: Vec<String> = phases
+            .iter()
+            .map(|(t, s)| format!("{t}={}", s.join("+")))
+            .collect();
+        meta.push(("phases".to_owned(), text.join("; ")));
     }
     if let Some(sigma) = args.noise {
         meta.push((
