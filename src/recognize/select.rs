@@ -111,6 +111,17 @@ pub fn select(
     let norm_initial = energy(p.qdot, p.dt);
     let mut norm = norm_initial;
     let mut iterations = Vec::new();
+    assert!(
+        p.dims.iter().all(|&m| m <= 6),
+        "task dimensions are at most 6"
+    );
+    let jnorm: Vec<Vec<f64>> = (0..p.dims.len())
+        .map(|task| {
+            (0..nsamp)
+                .map(|k| (p.jacobian)(k, task).norm_squared())
+                .collect()
+        })
+        .collect();
     while norm >= epsilon(rank_sum) && iterations.len() < settings.max_iterations {
         let mut best: Option<(f64, usize, ExponentialFit, Vec<Vec<f64>>)> = None;
         let mut candidates = Vec::new();
@@ -123,12 +134,22 @@ pub fn select(
             let (mut den, mut iso) = (0.0, 0.0);
             for k in 0..nsamp {
                 let j = (p.jacobian)(k, task);
-                let jr = j * &r[k];
-                den += jr.norm_squared();
-                iso += j.norm_squared() / n as f64 * r[k].norm_squared();
-                let e = &jr + j * &x[k];
+                // J r and J x without allocating (column-major J: m × n)
+                let (mut jr, mut jx) = ([0.0f64; 6], [0.0f64; 6]);
+                let js = j.as_slice();
+                let (rk, xk) = (r[k].as_slice(), x[k].as_slice());
+                for c in 0..n {
+                    let col = &js[c * m..c * m + m];
+                    let (rc, xc) = (rk[c], xk[c]);
+                    for d in 0..m {
+                        jr[d] += col[d] * rc;
+                        jx[d] += col[d] * xc;
+                    }
+                }
+                den += jr[..m].iter().map(|v| v * v).sum::<f64>();
+                iso += jnorm[task][k] / n as f64 * r[k].norm_squared();
                 for d in 0..m {
-                    y[d][k] = e[d];
+                    y[d][k] = jr[d] + jx[d];
                 }
             }
             den *= p.dt;

@@ -47,6 +47,21 @@ pub fn free_flyer_elimination(jc: &Matrix6xX<f64>, k: &mut DMatrix<f64>) -> Resu
 /// `J S = J_joints − J_base K` (rows × n).
 pub fn reduce_jacobian(j: &DMatrix<f64>, k: &DMatrix<f64>, out: &mut DMatrix<f64>) {
     let n = k.ncols();
-    out.copy_from(&j.columns(6, n));
-    out.gemm(-1.0, &j.columns(0, 6), k, 1.0);
+    let m = j.nrows();
+    // column-major: out[:, c] = J[:, 6 + c] − Σ_b J[:, b] K[b, c]
+    let (js, ks) = (j.as_slice(), k.as_slice());
+    let os = out.as_mut_slice();
+    for c in 0..n {
+        let dst = &mut os[c * m..c * m + m];
+        dst.copy_from_slice(&js[(6 + c) * m..(7 + c) * m]);
+        for b in 0..6 {
+            let kb = ks[c * 6 + b];
+            if kb != 0.0 {
+                let src = &js[b * m..b * m + m];
+                for (o, s) in dst.iter_mut().zip(src) {
+                    *o -= s * kb;
+                }
+            }
+        }
+    }
 }

@@ -34,7 +34,7 @@ pub use feature::{so3_left_jacobian_inverse, Feature, TaskEval};
 pub use gaze::Gaze;
 pub use grab::Grab;
 pub use head::Head;
-pub use pool::{ContactSpec, Pool, PoolError, Task};
+pub use pool::{ContactSpec, Pool, PoolError, Task, HUMANOID_POOL};
 pub use screw::Screw;
 pub use two_feet::TwoFeet;
 
