@@ -119,6 +119,9 @@ pub struct Recognition {
     pub detected: Vec<String>,
     /// Pool tasks implied by a detected one (Grab inside Screw, Gaze inside Head).
     pub implied: Vec<String>,
+    /// Selected by the greedy loop but made unnecessary by the others (dropped
+    /// from the minimal explanation).
+    pub pruned: Vec<String>,
     /// The raw greedy order.
     pub order: Vec<String>,
     /// Iterations.
@@ -324,13 +327,26 @@ pub fn recognize(
         rank += t.dim as f64;
     }
     let order: Vec<String> = steps.iter().map(|s| s.task.clone()).collect();
+    // The minimal explanation: tasks the others make unnecessary are dropped.
+    let selected: Vec<usize> = sel.iterations.iter().map(|it| it.task).collect();
+    let converged = sel.norm_final < eps(rank.min(n as f64));
+    let (kept, dropped) = if converged {
+        select::prune(&problem, &selected, settings.pinv, &eps)
+    } else {
+        (selected.clone(), Vec::new())
+    };
+    let kept: Vec<String> = kept.iter().map(|&i| pool.tasks[i].name.clone()).collect();
+    let pruned: Vec<String> = dropped
+        .iter()
+        .map(|&i| pool.tasks[i].name.clone())
+        .collect();
     let contained = |name: &str| {
-        order.iter().any(|o| {
+        kept.iter().any(|o| {
             pool.task(o)
                 .is_some_and(|t| t.contains.iter().any(|c| c == name))
         })
     };
-    let detected: Vec<String> = order.iter().filter(|o| !contained(o)).cloned().collect();
+    let detected: Vec<String> = kept.iter().filter(|o| !contained(o)).cloned().collect();
     let mut implied: Vec<String> = Vec::new();
     for d in &detected {
         for c in &pool.task(d).expect("pool task").contains {
@@ -342,6 +358,7 @@ pub fn recognize(
     Ok(Recognition {
         detected,
         implied,
+        pruned,
         order,
         steps,
         norm_initial: sel.norm_initial,

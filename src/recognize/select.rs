@@ -246,3 +246,54 @@ pub fn select(
         norm_final: norm,
     }
 }
+
+/// `∫‖P^S q̇‖² dt` and the mean rank of `J_S` for a subset `S` of the pool's
+/// tasks, projected in the given order (eq. 4).
+pub fn residual_energy(p: &Problem<'_>, subset: &[usize], pinv: PinvSettings) -> (f64, f64) {
+    let n = p.qdot.first().map_or(0, |v| v.len());
+    let mut energy = 0.0;
+    let mut rank = 0usize;
+    for (k, qd) in p.qdot.iter().enumerate() {
+        let mut proj = Projector::new(n);
+        for &task in subset {
+            proj.add((p.jacobian)(k, task), pinv);
+        }
+        rank += proj.rank();
+        energy += proj.project(qd).norm_squared();
+    }
+    (energy * p.dt, rank as f64 / p.qdot.len().max(1) as f64)
+}
+
+/// The minimal explanation: drops, one at a time, the selected task whose
+/// removal leaves the least unexplained motion, while what is left stays
+/// below the stop threshold (a task picked on noise early in the greedy
+/// order is not needed once the true ones are in). Returns the kept tasks
+/// in selection order and the dropped ones.
+pub fn prune(
+    p: &Problem<'_>,
+    selected: &[usize],
+    pinv: PinvSettings,
+    epsilon: &dyn Fn(f64) -> f64,
+) -> (Vec<usize>, Vec<usize>) {
+    let mut kept = selected.to_vec();
+    let mut dropped = Vec::new();
+    while kept.len() > 1 {
+        let best = (0..kept.len())
+            .map(|i| {
+                let rest: Vec<usize> = kept
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != i)
+                    .map(|(_, &t)| t)
+                    .collect();
+                let (e, r) = residual_energy(p, &rest, pinv);
+                (i, e, r)
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        match best {
+            Some((i, e, r)) if e < epsilon(r) => dropped.push(kept.remove(i)),
+            _ => break,
+        }
+    }
+    (kept, dropped)
+}

@@ -76,6 +76,7 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
             "file": args.file.display().to_string(),
             "detected": r.detected,
             "implied": r.implied,
+            "pruned": r.pruned,
             "order": r.order,
             "reference": reference,
             "norm_initial": r.norm_initial,
