@@ -125,7 +125,7 @@ pub fn select(
     while norm >= epsilon(rank_sum) && iterations.len() < settings.max_iterations {
         let mut best: Option<(f64, usize, ExponentialFit, Vec<Vec<f64>>)> = None;
         let mut candidates = Vec::new();
-        for task in 0..p.dims.len() {
+        for (task, jnorm_task) in jnorm.iter().enumerate() {
             if !p.enabled[task] || selected.contains(&task) {
                 continue;
             }
@@ -147,7 +147,7 @@ pub fn select(
                     }
                 }
                 den += jr[..m].iter().map(|v| v * v).sum::<f64>();
-                iso += jnorm[task][k] / n as f64 * r[k].norm_squared();
+                iso += jnorm_task[k] / n as f64 * r[k].norm_squared();
                 for d in 0..m {
                     y[d][k] = jr[d] + jx[d];
                 }
