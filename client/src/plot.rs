@@ -621,6 +621,7 @@ mod tests {
         Recognition {
             detected: steps.iter().map(|s| s.task.clone()).collect(),
             implied: vec![],
+            pruned: vec![],
             order: steps.iter().map(|s| s.task.clone()).collect(),
             steps,
             norm_initial: 0.5,
