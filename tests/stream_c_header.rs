@@ -17,10 +17,12 @@ macro_rules! fields {
     }};
 }
 
-fn layout() -> (
-    Vec<(&'static str, usize)>,
-    Vec<(&'static str, &'static str, usize, usize)>,
-) {
+/// `(c struct, size)`.
+type StructSize = (&'static str, usize);
+/// `(c struct, field, offset, size)`.
+type FieldLayout = (&'static str, &'static str, usize, usize);
+
+fn layout() -> (Vec<StructSize>, Vec<FieldLayout>) {
     let structs = vec![
         ("revctl_JointState", size_of::<JointState>()),
         ("revctl_Hypothesis", size_of::<Hypothesis>()),

@@ -24,6 +24,9 @@ use crate::transport::{self, Ctx, HypothesisPublisher, JointStateSubscriber, Sta
 const TICK: Duration = Duration::from_millis(10);
 /// Latency percentiles over this many hypotheses.
 const RECENT: usize = 1024;
+/// Most work per batch of samples before a hypothesis and the status
+/// requests are served (when the daemon falls behind).
+const BATCH: Duration = Duration::from_millis(20);
 /// A summary log line this often.
 const SUMMARY: Duration = Duration::from_secs(10);
 
@@ -138,7 +141,18 @@ pub fn run(cfg: DaemonConfig, origin: &str) -> Result<()> {
             let guard = waitset
                 .attach_notification(&listener)
                 .ctx(|| "attaching the joint-state listener to the WaitSet".into())?;
+            let mut backlog = false;
             loop {
+                if backlog {
+                    // Behind: no waiting, but still stop on a signal.
+                    if let Err(e) = node.wait(Duration::ZERO) {
+                        info!(reason = ?e, "stopping");
+                        break;
+                    }
+                    backlog = d.drain(&subscriber, &publisher, &notifier)?.1;
+                    housekeeping(&mut d, &server)?;
+                    continue;
+                }
                 let r = waitset
                     .wait_and_process_once_with_timeout(
                         |id| {
@@ -158,21 +172,21 @@ pub fn run(cfg: DaemonConfig, origin: &str) -> Result<()> {
                     info!(reason = ?r, "stopping");
                     break;
                 }
-                d.drain(&subscriber, &publisher, &notifier)?;
+                backlog = d.drain(&subscriber, &publisher, &notifier)?.1;
                 housekeeping(&mut d, &server)?;
             }
         }
         Wake::Spin => {
             let mut idle = 0u32;
             loop {
-                let n = d.drain(&subscriber, &publisher, &notifier)?;
+                let (n, backlog) = d.drain(&subscriber, &publisher, &notifier)?;
                 if n == 0 {
                     idle = idle.wrapping_add(1);
                     std::hint::spin_loop();
                 } else {
                     idle = 0;
                 }
-                if idle % 1024 == 1 {
+                if idle % 1024 == 1 || backlog {
                     if let Err(e) = node.wait(Duration::ZERO) {
                         info!(reason = ?e, "stopping");
                         break;
@@ -187,18 +201,27 @@ pub fn run(cfg: DaemonConfig, origin: &str) -> Result<()> {
 }
 
 impl Daemon {
-    /// Takes every queued sample (at most a buffer's worth), then, if due,
-    /// one hypothesis at the newest: a daemon slower than the controller
-    /// skips hypotheses, never samples, unless its buffer overflows
-    /// (then the lost samples are counted as dropped).
+    /// Takes the queued samples (at most a buffer's worth, or [`BATCH`] of
+    /// work), then, if due, one hypothesis at the newest: a daemon slower
+    /// than the controller skips hypotheses, never samples, unless its
+    /// buffer overflows (the lost samples are then counted as dropped).
+    /// Returns how many samples it took, and whether it stopped with
+    /// samples possibly left (the caller serves status requests, then
+    /// drains again without waiting).
     fn drain(
         &mut self,
         subscriber: &JointStateSubscriber,
         publisher: &HypothesisPublisher,
         notifier: &iceoryx2::port::notifier::Notifier<Svc>,
-    ) -> Result<usize> {
+    ) -> Result<(usize, bool)> {
         let mut n = 0;
-        while n < self.cfg.capacities.subscriber_buffer {
+        let started = Instant::now();
+        let mut backlog = false;
+        loop {
+            if n >= self.cfg.capacities.subscriber_buffer || started.elapsed() >= BATCH {
+                backlog = true;
+                break;
+            }
             let Some(sample) = subscriber
                 .receive()
                 .ctx(|| format!("service '{}': receiving", self.cfg.services.joint_state))?
@@ -226,11 +249,11 @@ impl Daemon {
                     trace!(seq = js.seq, stamp_ns = js.stamp_ns, "accepted");
                 }
                 Verdict::Rejected(r) => {
-                    trace!(seq = js.seq, reason = r.name(), "rejected");
+                    trace!(seq = js.seq, reason = %r.name(), "rejected");
                     if !std::mem::replace(&mut self.warned[r as usize], true) {
                         warn!(
                             seq = js.seq,
-                            reason = r.name(),
+                            reason = %r.name(),
                             "first sample rejected for this reason (counted in the status from now on)"
                         );
                     }
@@ -240,7 +263,7 @@ impl Daemon {
         if n > 0 && self.ingest.due(self.cfg.window.hop) {
             self.publish(publisher, notifier);
         }
-        Ok(n)
+        Ok((n, backlog))
     }
 
     fn publish(

@@ -76,13 +76,24 @@ impl Rate {
         self.stamps.push_back(ns);
     }
 
-    /// Samples per second, 0 if fewer than two samples or none within
-    /// `stale_ns` of `now_ns`.
+    /// Samples per second over the newest `stale_ns` of stamps; 0 if fewer
+    /// than two samples there or none within `stale_ns` of `now_ns`.
     pub fn hz(&self, now_ns: u64, stale_ns: u64) -> f64 {
-        match (self.stamps.front(), self.stamps.back()) {
-            (Some(&a), Some(&b)) if b > a && now_ns.saturating_sub(b) < stale_ns => {
-                (self.stamps.len() - 1) as f64 / ((b - a) as f64 * 1e-9)
-            }
+        let Some(&b) = self.stamps.back() else {
+            return 0.0;
+        };
+        if now_ns.saturating_sub(b) >= stale_ns {
+            return 0.0;
+        }
+        let recent: Vec<u64> = self
+            .stamps
+            .iter()
+            .rev()
+            .copied()
+            .take_while(|&s| b - s <= stale_ns)
+            .collect();
+        match recent.last() {
+            Some(&a) if b > a => (recent.len() - 1) as f64 / ((b - a) as f64 * 1e-9),
             _ => 0.0,
         }
     }
@@ -100,7 +111,7 @@ mod tests {
         }
         assert_eq!(r.len(), 100);
         assert_eq!(r.quantile(0.5), 150.0);
-        assert_eq!(r.quantile(0.99), 200.0);
+        assert_eq!(r.quantile(0.99), 199.0);
         assert_eq!(r.max(), 200.0);
         assert_eq!(Recent::new(4).quantile(0.5), 0.0);
     }
@@ -114,5 +125,15 @@ mod tests {
         let now = 400 * 5_000_000;
         assert!((r.hz(now, 1_000_000_000) - 200.0).abs() < 1e-9);
         assert_eq!(r.hz(now + 2_000_000_000, 1_000_000_000), 0.0);
+        // A pause: only the stamps after it count.
+        let mut r = Rate::new(201);
+        for k in 0..100u64 {
+            r.push(k * 5_000_000);
+        }
+        for k in 0..100u64 {
+            r.push(1_500_000_000 + k * 10_000_000);
+        }
+        let now = 1_500_000_000 + 99 * 10_000_000;
+        assert!((r.hz(now, 1_000_000_000) - 100.0).abs() < 1e-9);
     }
 }

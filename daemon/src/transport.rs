@@ -208,7 +208,6 @@ pub fn claim_daemon(node: &Node<Svc>, cfg: &DaemonConfig) -> Result<Publisher<Sv
         .publish_subscribe::<u64>()
         .max_publishers(1)
         .max_subscribers(cfg.capacities.max_subscribers)
-        .history_size(1)
         .open_or_create()
         .ctx(|| format!("service '{s}' (pub/sub u64)"))?;
     match svc.publisher_builder().create() {
@@ -303,6 +302,11 @@ impl WatchPorts {
             subscriber,
             listener,
         })
+    }
+
+    /// Whether SIGINT or SIGTERM asked this process to stop.
+    pub fn stopped(&self) -> bool {
+        self.node.wait(Duration::ZERO).is_err()
     }
 
     /// Waits up to `timeout` for a notification, then returns every

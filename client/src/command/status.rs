@@ -71,7 +71,7 @@ pub fn status_json(s: &Status, names: &Names) -> serde_json::Value {
             "max": s.latency_max_us,
             "count": s.latency_count,
         },
-        "recognition_us": {"p50": s.hop_p50_us, "p99": s.hop_p99_us},
+        "hop_us": {"p50": s.hop_p50_us, "p99": s.hop_p99_us},
         "layout_hash": format!("{:#018x}", s.layout_hash),
         "pool_hash": format!("{:#018x}", s.pool_hash),
         "pool_matches": names.matches(s.pool_hash),
@@ -119,7 +119,7 @@ fn write_text(out: &mut impl Write, s: &Status, names: &Names) -> Result<()> {
     )?;
     writeln!(
         out,
-        "recognition  p50 {:.0} µs, p99 {:.0} µs per hypothesis",
+        "per hop      p50 {:.0} µs, p99 {:.0} µs (the hop's samples and the selection)",
         s.hop_p50_us, s.hop_p99_us
     )?;
     if !names.matches(s.pool_hash) {

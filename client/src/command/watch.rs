@@ -143,6 +143,11 @@ fn json_loop(
     let mut seen = 0u64;
     let mut warned = false;
     while count.is_none_or(|n| seen < n) {
+        // A signal first: on Ctrl-C the demo's children stop too, and that
+        // is no error.
+        if ports.stopped() {
+            return Ok(());
+        }
         if let Some(reason) = watchdog() {
             anyhow::bail!(reason);
         }
@@ -232,6 +237,11 @@ fn tui_loop(
     let frame_period = Duration::from_millis(50);
     let mut last_draw: Option<Instant> = None;
     loop {
+        // A signal first: on Ctrl-C the demo's children stop too, and that
+        // is no error.
+        if ports.stopped() {
+            return Ok(());
+        }
         if let Some(reason) = watchdog() {
             anyhow::bail!(reason);
         }
@@ -439,7 +449,7 @@ fn draw_latency(f: &mut Frame, area: Rect, v: &View, status: Option<&Status>) {
             us(s.latency_p99_us)
         )));
         lines.push(Line::from(format!(
-            " recognise  p50 {}  p99 {}",
+            " per hop    p50 {}  p99 {}",
             us(s.hop_p50_us),
             us(s.hop_p99_us)
         )));
