@@ -247,13 +247,20 @@ pub fn select(
     }
 }
 
+/// Samples used by [`residual_energy`]: at most about this many, evenly spaced.
+const PRUNE_SAMPLES: usize = 100;
+
 /// `∫‖P^S q̇‖² dt` and the mean rank of `J_S` for a subset `S` of the pool's
-/// tasks, projected in the given order (eq. 4).
+/// tasks, projected in the given order (eq. 4); the integral is estimated on
+/// at most about [`PRUNE_SAMPLES`] evenly spaced samples.
 pub fn residual_energy(p: &Problem<'_>, subset: &[usize], pinv: PinvSettings) -> (f64, f64) {
     let n = p.qdot.first().map_or(0, |v| v.len());
+    let stride = p.qdot.len().div_ceil(PRUNE_SAMPLES).max(1);
     let mut energy = 0.0;
     let mut rank = 0usize;
-    for (k, qd) in p.qdot.iter().enumerate() {
+    let mut used = 0usize;
+    for (k, qd) in p.qdot.iter().enumerate().step_by(stride) {
+        used += 1;
         let mut proj = Projector::new(n);
         for &task in subset {
             proj.add((p.jacobian)(k, task), pinv);
@@ -261,7 +268,8 @@ pub fn residual_energy(p: &Problem<'_>, subset: &[usize], pinv: PinvSettings) ->
         rank += proj.rank();
         energy += proj.project(qd).norm_squared();
     }
-    (energy * p.dt, rank as f64 / p.qdot.len().max(1) as f64)
+    let scale = p.qdot.len() as f64 / used.max(1) as f64;
+    (energy * scale * p.dt, rank as f64 / used.max(1) as f64)
 }
 
 /// The minimal explanation: drops, one at a time, the selected task whose
