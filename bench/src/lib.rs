@@ -1,8 +1,9 @@
 //! Shared pieces of the revctl benchmarks: the robots and frames measured,
 //! the pools of random configurations, and the per-configuration workloads
 //! timed both by the criterion bench (`benches/kinematics.rs`) and by
-//! `revctl-bench compare-pinocchio`. What each workload computes is
-//! described in `bench/README.md`.
+//! `revctl-bench compare-pinocchio`; the latency harness (`live`, `engine`,
+//! `stats`) and the scaling sweeps' robots, pools and motions (`pools`,
+//! `motion`). What each number measures is described in `bench/README.md`.
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -264,4 +265,10 @@ impl Workload {
     }
 }
 
+pub mod engine;
+pub mod live;
+pub mod machine;
+pub mod motion;
+pub mod pools;
 pub mod recognize_fixture;
+pub mod stats;

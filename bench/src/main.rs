@@ -1,8 +1,15 @@
 //! `revctl-bench`: benchmark harness. `cargo run --release -p revctl-bench -- --help`.
 //!
-//! Subcommands:
+//! Subcommands (what each number means: bench/README.md):
+//! - `latency`: end to end through the real revctld, the transport floor
+//!   and the daemon's stages, percentiles from hdrhistogram;
+//! - `sweep`: scaling in window length, pool size, robot size, rate, and
+//!   the highest sustained rate;
 //! - `compare-pinocchio`: revctl's per-configuration kinematics time against
-//!   Pinocchio's, both measured in the same run (see bench/README.md).
+//!   Pinocchio's, both measured in the same run;
+//! - `analyze-throughput`: samples per second of the batch recogniser.
+
+mod command;
 
 use std::path::PathBuf;
 use std::process::{Command, ExitCode};
@@ -10,6 +17,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
+use revctl_bench::machine::{command_output, cpu_model};
 use revctl_bench::{reference_python, repo_root, Workload};
 use serde_json::{json, Value};
 
@@ -23,6 +31,18 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Cmd {
+    /// Latency of live recognition at a rate: end to end through the real
+    /// target/release/revctld (controller → daemon → hypothesis
+    /// subscriber), the transport floor (the same samples echoed back
+    /// without the engine) and the daemon's stages timed in-process;
+    /// p50/p90/p99/p99.9/max and drops of each.
+    Latency(command::latency::LatencyArgs),
+    /// Scaling sweeps: window length, pool size, robot size (engine only,
+    /// in-process), rate and the highest sustained rate (live, through revctld).
+    Sweep(command::sweep::SweepArgs),
+    /// The transport floor's echo process (started by `latency`).
+    #[command(hide = true)]
+    Echo(command::EchoArgs),
     /// Time revctl's per-configuration kinematics (FK + frame placements +
     /// frame Jacobians + CoM + CoM Jacobian) on the shipped humanoid and on
     /// Talos, then Pinocchio's for the same set (scripts/pinocchio_timing.py),
@@ -95,6 +115,9 @@ fn main() -> ExitCode {
     let res = match cli.command {
         Cmd::ComparePinocchio(args) => compare_pinocchio(&args),
         Cmd::AnalyzeThroughput(args) => analyze_throughput(&args),
+        Cmd::Latency(args) => command::latency::run(&args),
+        Cmd::Sweep(args) => command::sweep::run(&args),
+        Cmd::Echo(args) => revctl_bench::live::echo::run(&args.config, &args.service),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,
@@ -194,26 +217,6 @@ fn pin(args: &CompareArgs) -> Result<Option<usize>> {
         eprintln!("note: cannot pin to CPU {id}; not pinned");
         Ok(None)
     }
-}
-
-/// Output of a command, trimmed, if it runs and succeeds.
-fn command_output(program: &str, args: &[&str]) -> Option<String> {
-    let out = Command::new(program)
-        .args(args)
-        .current_dir(repo_root())
-        .output()
-        .ok()?;
-    out.status
-        .success()
-        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_owned())
-}
-
-fn cpu_model() -> Option<String> {
-    let text = std::fs::read_to_string("/proc/cpuinfo").ok()?;
-    text.lines()
-        .find(|l| l.starts_with("model name"))
-        .and_then(|l| l.split_once(':'))
-        .map(|(_, v)| v.trim().to_owned())
 }
 
 /// Runs scripts/pinocchio_timing.py --json; its `{robot: {..._us}}` object.

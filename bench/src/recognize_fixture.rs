@@ -24,12 +24,21 @@ pub struct Fixture {
 impl Fixture {
     /// Scenario `name` of config/scenarios, with joint noise `sigma` (rad).
     pub fn new(name: &str, sigma: f64) -> Fixture {
+        Fixture::with_dt(name, sigma, None)
+    }
+
+    /// As [`Fixture::new`], simulated with control period `dt` (s) instead
+    /// of the scenario's (the same motion, sampled more or less densely).
+    pub fn with_dt(name: &str, sigma: f64, dt: Option<f64>) -> Fixture {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios");
         let robot = Robot::hrp2();
         let pool = Pool::humanoid(&robot.model).expect("shipped pool");
         let text =
             std::fs::read_to_string(dir.join(format!("{name}.toml"))).expect("scenario file");
         let mut sc = Scenario::from_toml(&text, &pool).expect("scenario");
+        if let Some(dt) = dt {
+            sc.dt = dt;
+        }
         let mut read = |p: &str| std::fs::read_to_string(dir.join(p)).map_err(|e| e.to_string());
         resolve_targets(&robot, &pool, &mut sc, &mut read).expect("targets");
         let q0 = robot.posture(&sc.posture).expect("posture").to_vec();

@@ -1,0 +1,114 @@
+//! `revctl-bench echo`: the transport floor's far end. Receives joint states
+//! as revctld does (same services, subscriber buffer, wake-up mode and
+//! loop shape) and sends each straight back on the echo service (loan +
+//! write + send, then notify, as revctld publishes a hypothesis), with no
+//! engine in between. Stops on SIGINT/SIGTERM.
+
+use std::path::Path;
+use std::time::Duration;
+
+use anyhow::Result;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use revctl::config::Wake;
+
+use super::transport::{self, Ctx, JointStatePublisher, JointStateSubscriber, Svc};
+
+/// Longest sleep of the event loop (as revctld's).
+const TICK: Duration = Duration::from_millis(10);
+
+/// Runs the echo with the daemon configuration at `config`, echoing to `service`.
+pub fn run(config: &Path, service: &str) -> Result<()> {
+    transport::init_iceoryx_log();
+    let (cfg, _) = transport::load_config(Some(config))?;
+    let mut ecfg = cfg.clone();
+    ecfg.services.joint_state = service.to_owned();
+    let (node, _) = transport::node("revctl-bench-echo")?;
+    let s = &cfg.services.joint_state;
+    let subscriber: JointStateSubscriber = transport::joint_state_service(&node, &cfg)?
+        .subscriber_builder()
+        .buffer_size(cfg.capacities.subscriber_buffer)
+        .create()
+        .ctx(|| format!("service '{s}': creating the subscriber"))?;
+    let listener = transport::event_service(&node, &cfg, s)?
+        .listener_builder()
+        .create()
+        .ctx(|| format!("service '{s}' (event): creating the listener"))?;
+    let publisher: JointStatePublisher = transport::joint_state_service(&node, &ecfg)?
+        .publisher_builder()
+        .create()
+        .ctx(|| format!("service '{service}': creating the publisher"))?;
+    let notifier = transport::event_service(&node, &ecfg, service)?
+        .notifier_builder()
+        .create()
+        .ctx(|| format!("service '{service}' (event): creating the notifier"))?;
+    let echo = || -> Result<usize> {
+        let mut n = 0;
+        while n < cfg.capacities.subscriber_buffer {
+            let Some(sample) = subscriber
+                .receive()
+                .ctx(|| format!("service '{s}': receiving"))?
+            else {
+                break;
+            };
+            let js = *sample.payload();
+            drop(sample);
+            n += 1;
+            publisher
+                .loan_uninit()
+                .ctx(|| format!("service '{service}': loaning"))?
+                .write_payload(js)
+                .send()
+                .ctx(|| format!("service '{service}': sending"))?;
+            notifier
+                .notify()
+                .ctx(|| format!("service '{service}' (event): notifying"))?;
+        }
+        Ok(n)
+    };
+    match cfg.wake {
+        Wake::Event => {
+            let waitset = WaitSetBuilder::new()
+                .create::<Svc>()
+                .ctx(|| "creating the WaitSet".into())?;
+            let guard = waitset
+                .attach_notification(&listener)
+                .ctx(|| "attaching the listener".into())?;
+            loop {
+                let r = waitset
+                    .wait_and_process_once_with_timeout(
+                        |id| {
+                            if id.has_event_from(&guard) {
+                                listener.try_wait(|_| {}).ok();
+                            }
+                            CallbackProgression::Continue
+                        },
+                        TICK,
+                    )
+                    .ctx(|| "waiting on the WaitSet".into())?;
+                if matches!(
+                    r,
+                    WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+                ) {
+                    break;
+                }
+                echo()?;
+            }
+        }
+        Wake::Spin => {
+            let mut idle = 0u32;
+            loop {
+                if echo()? == 0 {
+                    idle = idle.wrapping_add(1);
+                    std::hint::spin_loop();
+                } else {
+                    idle = 0;
+                }
+                if idle % 1024 == 1 && node.wait(Duration::ZERO).is_err() {
+                    break;
+                }
+            }
+        }
+    }
+    Ok(())
+}
