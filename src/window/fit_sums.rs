@@ -12,7 +12,7 @@ pub const GRID: usize = 28;
 /// Smallest grid rate (1/s).
 pub const RATE_MIN: f64 = 0.1;
 /// Largest grid rate (1/s).
-pub const RATE_MAX: f64 = 25.0;
+pub const RATE_MAX: f64 = 12.0;
 
 /// The grid rates.
 pub fn rates() -> [f64; GRID] {

@@ -122,6 +122,12 @@ const HYSTERESIS: f64 = 10.0;
 /// converged and there is nothing new to explain.
 const STILL: f64 = 1e-2;
 
+/// The fit sums' time origin moves to the window start once it is this far
+/// behind (s): a full recomputation of the sums, so rare; with rates up to
+/// `fit_sums::RATE_MAX` the sums then span at most e^(RATE_MAX·(window +
+/// REBASE)) and stay well conditioned.
+const REBASE: f64 = 0.5;
+
 /// A relative change of the joint velocity between two samples above this
 /// marks a task switch (an exponential decreases by λ·dt per sample, ~2 %
 /// at λ = 4/s and 200 Hz; a task added or released changes it by O(1)).
@@ -417,7 +423,7 @@ impl Stream {
         self.window.push_back(e);
         // keep the fit sums well conditioned
         if let Some(front) = self.window.front() {
-            if front.t - self.t_ref > 0.05 {
+            if front.t - self.t_ref > REBASE {
                 self.t_ref = front.t;
                 self.rebuild_fits();
             }
