@@ -90,8 +90,10 @@ pub fn pin_self_raw(cpu: usize) -> std::io::Result<()> {
     Ok(())
 }
 
-/// CPU time (clock ticks) spent by everything but idle since boot, all CPUs.
-pub fn busy_ticks() -> Option<u64> {
+/// CPU time (clock ticks) since boot, all CPUs: (busy in this machine —
+/// user, nice, system, irq, softirq —, stolen by the hypervisor for other
+/// machines).
+pub fn busy_and_steal_ticks() -> Option<(u64, u64)> {
     let text = std::fs::read_to_string("/proc/stat").ok()?;
     let line = text.lines().next()?;
     let v: Vec<u64> = line
@@ -100,7 +102,7 @@ pub fn busy_ticks() -> Option<u64> {
         .filter_map(|x| x.parse().ok())
         .collect();
     // user nice system idle iowait irq softirq steal …
-    (v.len() >= 8).then(|| v[0] + v[1] + v[2] + v[5] + v[6] + v[7])
+    (v.len() >= 8).then(|| (v[0] + v[1] + v[2] + v[5] + v[6], v[7]))
 }
 
 /// CPU time (clock ticks, user + system, every thread) of process `pid`.
@@ -123,14 +125,45 @@ pub fn ticks_per_second() -> f64 {
     }
 }
 
-/// Measures how much CPU other processes than the given ones took over a
-/// period: `(busy − ours) / wall`, in CPUs (0.05 = 5 % of one CPU).
+/// Measures, over a period, the CPU that other processes than the given
+/// ones took (`(busy − ours) / wall`) and the CPU the hypervisor stole
+/// from this machine (`steal / wall`), in CPUs (0.05 = 5 % of one CPU).
 #[derive(Debug, Clone)]
 pub struct Interference {
     pids: Vec<u32>,
-    busy: Option<u64>,
+    ticks: Option<(u64, u64)>,
     ours: Option<u64>,
     start: std::time::Instant,
+}
+
+/// What [`Interference::end`] found.
+#[derive(Debug, Clone, Copy)]
+pub struct Interfered {
+    /// CPUs other processes took.
+    pub others: f64,
+    /// CPUs stolen by the hypervisor.
+    pub steal: f64,
+}
+
+impl Interfered {
+    /// Both, as JSON fields `other_processes_cpus`, `steal_cpus`.
+    pub fn json(this: Option<Interfered>) -> (serde_json::Value, serde_json::Value) {
+        match this {
+            Some(i) => (json!(i.others), json!(i.steal)),
+            None => (Value::Null, Value::Null),
+        }
+    }
+
+    /// A warning line when either is above 5 % of a CPU.
+    pub fn warning(&self, what: &str) -> Option<String> {
+        (self.others > 0.05 || self.steal > 0.05).then(|| {
+            format!(
+                "warning: {what}: other processes took {:.0} % of a CPU and the hypervisor stole {:.0} % meanwhile: its percentiles are not the code's alone",
+                self.others * 100.0,
+                self.steal * 100.0
+            )
+        })
+    }
 }
 
 impl Interference {
@@ -140,23 +173,27 @@ impl Interference {
         pids.push(std::process::id());
         let ours = pids.iter().map(|&p| process_ticks(p)).sum::<Option<u64>>();
         Interference {
-            busy: busy_ticks(),
+            ticks: busy_and_steal_ticks(),
             ours,
             pids,
             start: std::time::Instant::now(),
         }
     }
 
-    /// CPUs taken by others since `start` (None if /proc cannot be read).
-    pub fn others(&self) -> Option<f64> {
-        let busy = busy_ticks()?.checked_sub(self.busy?)?;
+    /// What happened since `start` (None if /proc cannot be read).
+    pub fn end(&self) -> Option<Interfered> {
+        let (busy1, steal1) = busy_and_steal_ticks()?;
+        let (busy0, steal0) = self.ticks?;
         let ours = self
             .pids
             .iter()
             .map(|&p| process_ticks(p))
             .sum::<Option<u64>>()?
             .checked_sub(self.ours?)?;
-        let wall = self.start.elapsed().as_secs_f64();
-        Some((busy.saturating_sub(ours) as f64 / ticks_per_second() / wall).max(0.0))
+        let per_s = ticks_per_second() * self.start.elapsed().as_secs_f64();
+        Some(Interfered {
+            others: ((busy1.saturating_sub(busy0)).saturating_sub(ours) as f64 / per_s).max(0.0),
+            steal: steal1.saturating_sub(steal0) as f64 / per_s,
+        })
     }
 }

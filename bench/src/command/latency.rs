@@ -11,7 +11,7 @@ use revctl::task::Pool;
 use revctl::window::StreamSettings;
 use revctl_bench::engine::{measure_stages, Replay, Stages};
 use revctl_bench::live::{self, wake_name, LivePlan, StagePublisher};
-use revctl_bench::machine::{pin_current_thread, provenance};
+use revctl_bench::machine::{pin_current_thread, provenance, Interfered};
 use revctl_bench::motion::Motion;
 use revctl_bench::pools::HUMANOID_POOL;
 use revctl_bench::stats::{header, row, Summary};
@@ -96,17 +96,17 @@ impl Drop for Spinner {
     }
 }
 
-/// Warns when other processes took more than 5 % of a CPU during a
-/// measured period, or the bench did not keep the rate.
-pub fn warn_interference(what: &str, s: &Summary) {
-    if let Some(o) = s.extra.get("other_processes_cpus").and_then(Value::as_f64) {
-        if o > 0.05 {
-            eprintln!(
-                "warning: {what}: other processes took {:.0} % of a CPU during the measurement: its percentiles are not the daemon's",
-                o * 100.0
-            );
+/// Warns when other processes took, or the hypervisor stole, more than 5 %
+/// of a CPU during a measured period; returns whether it warned.
+pub fn warn_interference(what: &str, s: &Summary) -> bool {
+    let get = |k: &str| s.extra.get(k).and_then(Value::as_f64);
+    if let (Some(others), Some(steal)) = (get("other_processes_cpus"), get("steal_cpus")) {
+        if let Some(w) = (Interfered { others, steal }).warning(what) {
+            eprintln!("{w}");
+            return true;
         }
     }
+    false
 }
 
 /// The stage histograms as summaries, with what each covers.

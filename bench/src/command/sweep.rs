@@ -14,7 +14,7 @@ use revctl::task::Pool;
 use revctl::window::StreamSettings;
 use revctl_bench::engine::{time_stream, StreamTiming};
 use revctl_bench::live::{self, wake_name, LivePlan};
-use revctl_bench::machine::{pin_current_thread, provenance};
+use revctl_bench::machine::{pin_current_thread, provenance, Interfered, Interference};
 use revctl_bench::motion::Motion;
 use revctl_bench::pools::{chain_pool, chain_urdf, humanoid_pool_of_size, load_pool, talos_pool};
 use revctl_bench::stats::{header, row, Summary};
@@ -97,6 +97,19 @@ struct EngineRow {
     timing: StreamTiming,
 }
 
+/// `time_stream`, with the CPU other processes took and the hypervisor
+/// stole meanwhile (warned about above 5 % of a CPU).
+fn timed(label: &str, run: impl FnOnce() -> StreamTiming) -> (StreamTiming, Value, Value) {
+    let i = Interference::start(&[]);
+    let t = run();
+    let got = i.end();
+    if let Some(w) = got.and_then(|g| g.warning(label)) {
+        eprintln!("{w}");
+    }
+    let (others, steal) = Interfered::json(got);
+    (t, others, steal)
+}
+
 impl EngineRow {
     fn json(&self) -> Value {
         let mut m = self.fields.clone();
@@ -136,6 +149,57 @@ fn print_engine(title: &str, rows: &[EngineRow]) {
             r.timing.mean_window
         );
     }
+}
+
+/// The highest rate passing `ok`: from 1000 Hz, doubling while it passes
+/// (up to 64 kHz) or halving while it fails (down to 125 Hz), then four
+/// geometric bisection steps (rounded to 100 Hz) between the last passing
+/// and the first failing rate. Returns (highest passing, lowest failing).
+fn highest(
+    run_at: &mut impl FnMut(f64) -> Result<Summary>,
+    ok: &impl Fn(f64, &Summary) -> bool,
+) -> Result<(Option<f64>, Option<f64>)> {
+    let (mut good, mut bad) = (None, None);
+    let mut rate: f64 = 1000.0;
+    let up = ok(rate, &run_at(rate)?);
+    if up {
+        good = Some(rate);
+        while rate < 64_000.0 {
+            rate *= 2.0;
+            if ok(rate, &run_at(rate)?) {
+                good = Some(rate);
+            } else {
+                bad = Some(rate);
+                break;
+            }
+        }
+    } else {
+        bad = Some(rate);
+        while rate > 125.0 {
+            rate /= 2.0;
+            if ok(rate, &run_at(rate)?) {
+                good = Some(rate);
+                break;
+            }
+            bad = Some(rate);
+        }
+    }
+    if let (Some(mut lo), Some(mut hi)) = (good, bad) {
+        for _ in 0..4 {
+            let mid = ((lo * hi).sqrt() / 100.0).round() * 100.0;
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            if ok(mid, &run_at(mid)?) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        good = Some(lo);
+        bad = Some(hi);
+    }
+    Ok((good, bad))
 }
 
 /// Runs `sweep`.
@@ -190,19 +254,24 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 window: w,
                 ..StreamSettings::default()
             };
-            let timing = time_stream(
-                &hrp2.model,
-                pool,
-                settings,
-                &motion,
-                args.rate,
-                samples,
-                skip,
-            );
+            let label = format!("window {w} s");
+            let (timing, others, steal) = timed(&label, || {
+                time_stream(
+                    &hrp2.model,
+                    pool,
+                    settings,
+                    &motion,
+                    args.rate,
+                    samples,
+                    skip,
+                )
+            });
             let mut fields = Map::new();
+            fields.insert("other_processes_cpus".into(), others);
+            fields.insert("steal_cpus".into(), steal);
             fields.insert("window_s".into(), json!(w));
             rows.push(EngineRow {
-                label: format!("window {w} s"),
+                label,
                 fields,
                 timing,
             });
@@ -239,16 +308,20 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             let text = humanoid_pool_of_size(size, &motion.stack)?;
             let pool = load_pool(&text, &hrp2.model, &format!("{size} tasks"))?;
             let dims: usize = pool.tasks.iter().map(|t| t.dim).sum();
-            let timing = time_stream(
-                &hrp2.model,
-                pool,
-                StreamSettings::default(),
-                &motion,
-                args.rate,
-                samples,
-                skip,
-            );
+            let (timing, others, steal) = timed(&format!("{size} tasks"), || {
+                time_stream(
+                    &hrp2.model,
+                    pool,
+                    StreamSettings::default(),
+                    &motion,
+                    args.rate,
+                    samples,
+                    skip,
+                )
+            });
             let mut fields = Map::new();
+            fields.insert("other_processes_cpus".into(), others);
+            fields.insert("steal_cpus".into(), steal);
             fields.insert("tasks".into(), json!(size));
             fields.insert("task_rows".into(), json!(dims));
             rows.push(EngineRow {
@@ -332,16 +405,20 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             let dims: usize = pool.tasks.iter().map(|t| t.dim).sum();
             let n = robot.model.n_actuated();
             let tasks = pool.tasks.len();
-            let timing = time_stream(
-                &robot.model,
-                pool,
-                settings,
-                &motion,
-                args.rate,
-                samples,
-                skip,
-            );
+            let (timing, others, steal) = timed(&name, || {
+                time_stream(
+                    &robot.model,
+                    pool,
+                    settings,
+                    &motion,
+                    args.rate,
+                    samples,
+                    skip,
+                )
+            });
             let mut fields = Map::new();
+            fields.insert("other_processes_cpus".into(), others);
+            fields.insert("steal_cpus".into(), steal);
             fields.insert("robot".into(), json!(name));
             fields.insert("nq".into(), json!(robot.model.nq));
             fields.insert("actuated".into(), json!(n));
@@ -390,9 +467,25 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 window: defaults.window.seconds,
                 hop: defaults.window.hop,
             };
-            let s = live::end_to_end(&plan, &daemon, &robot.model, &pool, &motion)?.summary;
-            super::latency::warn_interference(&format!("{rate} Hz"), &s);
-            Ok(s)
+            // A trial disturbed from outside (other processes, the
+            // hypervisor, or the bench not keeping the rate) says nothing
+            // about the daemon: it is run again, three times at most.
+            let mut s = None;
+            for attempt in 1..=3 {
+                let got = live::end_to_end(&plan, &daemon, &robot.model, &pool, &motion)?.summary;
+                let disturbed = super::latency::warn_interference(&format!("{rate} Hz"), &got)
+                    || got
+                        .extra
+                        .get("achieved_rate_hz")
+                        .and_then(Value::as_f64)
+                        .is_some_and(|a| a < 0.97 * rate);
+                let got = got.with("disturbed", disturbed).with("attempt", attempt);
+                s = Some(got);
+                if !disturbed {
+                    break;
+                }
+            }
+            Ok(s.expect("at least one attempt"))
         };
         if all || args.what == Sweep::Rate {
             let width = 12;
@@ -416,61 +509,66 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             out.insert("rate".into(), Value::Array(rows));
         }
         if all || args.what == Sweep::MaxRate {
-            let mut trials = Vec::new();
-            let mut good: Option<f64> = None;
-            let mut bad: Option<f64> = None;
-            let mut rate = 1000.0;
-            let try_rate = |rate: f64, trials: &mut Vec<Value>| -> Result<bool> {
+            // Every trial run once, kept by rate; both criteria are judged on them.
+            let mut trials: Vec<(f64, Summary)> = Vec::new();
+            let mut run_at = |rate: f64| -> Result<Summary> {
+                if let Some((_, s)) = trials.iter().find(|(r, _)| *r == rate) {
+                    return Ok(s.clone());
+                }
                 eprintln!("max rate: trying {rate:.0} Hz …");
                 let s = trial(rate)?;
-                let achieved = s
-                    .extra
+                trials.push((rate, s.clone()));
+                Ok(s)
+            };
+            let kept_rate = |rate: f64, s: &Summary| {
+                s.extra
                     .get("achieved_rate_hz")
                     .and_then(Value::as_f64)
-                    .unwrap_or(0.0);
-                // Sustained: nothing dropped and the controller kept the rate.
-                let ok = s.drops == 0 && achieved >= 0.97 * rate;
-                let mut j = s.to_json();
-                j["rate_hz"] = json!(rate);
-                j["sustained"] = json!(ok);
-                trials.push(j);
-                Ok(ok)
+                    .is_some_and(|a| a >= 0.97 * rate)
             };
-            while rate <= 100_000.0 {
-                if try_rate(rate, &mut trials)? {
-                    good = Some(rate);
-                    rate *= 2.0;
-                } else {
-                    bad = Some(rate);
-                    break;
-                }
-            }
-            if let (Some(g), Some(b)) = (good, bad) {
-                let (mut lo, mut hi) = (g, b);
-                for _ in 0..4 {
-                    let mid = ((lo * hi).sqrt() / 100.0).round() * 100.0;
-                    if mid <= lo || mid >= hi {
-                        break;
-                    }
-                    if try_rate(mid, &mut trials)? {
-                        lo = mid;
-                    } else {
-                        hi = mid;
-                    }
-                }
-                good = Some(lo);
-                bad = Some(hi);
-            }
+            let count = |s: &Summary, k: &str| s.extra.get(k).and_then(Value::as_u64).unwrap_or(0);
+            // No drops: every sample answered by its own hypothesis.
+            let strict = |rate: f64, s: &Summary| s.drops == 0 && kept_rate(rate, s);
+            // No loss: the daemon may batch samples, but loses none.
+            let lossless = |rate: f64, s: &Summary| {
+                kept_rate(rate, s)
+                    && count(s, "dropped_at_daemon") == 0
+                    && count(s, "unanswered") == 0
+                    && count(s, "lost_hypotheses") == 0
+            };
+            let strict_r = highest(&mut run_at, &strict)?;
+            let lossless_r = highest(&mut run_at, &lossless)?;
+            let show = |r: (Option<f64>, Option<f64>)| {
+                format!(
+                    "{} (first failing: {})",
+                    r.0.map_or("none ≥ 100 Hz".into(), |g| format!("{g:.0} Hz")),
+                    r.1.map_or("none up to 64 kHz".into(), |b| format!("{b:.0} Hz")),
+                )
+            };
             println!(
-                "\nhighest sustained rate ({}, {} s per trial, no drops): {} (first failing: {})",
+                "\nhighest sustained rate ({}, {} s per trial): without drops {}; without loss {}",
                 wake_name(wake),
                 args.seconds,
-                good.map_or("none ≥ 1000 Hz".into(), |g| format!("{g:.0} Hz")),
-                bad.map_or("none up to 100 kHz".into(), |b| format!("{b:.0} Hz")),
+                show(strict_r),
+                show(lossless_r),
             );
+            let trials_json: Vec<Value> = trials
+                .iter()
+                .map(|(r, s)| {
+                    let mut j = s.to_json();
+                    j["rate_hz"] = json!(r);
+                    j["without_drops"] = json!(strict(*r, s));
+                    j["without_loss"] = json!(lossless(*r, s));
+                    j
+                })
+                .collect();
             out.insert(
                 "max_rate".into(),
-                json!({"sustained_hz": good, "first_failing_hz": bad, "trials": trials}),
+                json!({
+                    "without_drops": {"sustained_hz": strict_r.0, "first_failing_hz": strict_r.1},
+                    "without_loss": {"sustained_hz": lossless_r.0, "first_failing_hz": lossless_r.1},
+                    "trials": trials_json,
+                }),
             );
         }
     }

@@ -405,10 +405,11 @@ fn drive<T: Debug + ZeroCopySend + Copy + Send + 'static>(
             let cpu = plan.cpus.map(|c| c.1);
             std::thread::scope(|scope| {
                 let receiving = scope.spawn(|| -> Result<Vec<(T, u64)>> {
-                    if let Some(cpu) = cpu {
-                        crate::machine::pin_current_thread(cpu)?;
-                    }
-                    let made = make_receiver();
+                    // The barrier is passed whatever happens, so that the
+                    // sending side never waits for a thread that failed.
+                    let made = cpu
+                        .map_or(Ok(()), crate::machine::pin_current_thread)
+                        .and_then(|()| make_receiver());
                     ready.wait();
                     let receiver = made?;
                     let waitset = WaitSetBuilder::new()
@@ -465,8 +466,8 @@ struct Sent {
     span: Span,
     /// Send slots skipped (the thread was late).
     late_slots: u64,
-    /// CPUs taken by other processes during the measured period.
-    others: Option<f64>,
+    /// CPU taken by other processes and stolen during the measured period.
+    others: Option<crate::machine::Interfered>,
 }
 
 /// Sends one sample per period until the end of the measured period;
@@ -526,7 +527,7 @@ fn send_loop(
     Ok(Sent {
         span,
         late_slots,
-        others: interference.and_then(|i| i.others()),
+        others: interference.and_then(|i| i.end()),
     })
 }
 
@@ -704,7 +705,8 @@ pub fn end_to_end(
         .with("sent", sent)
         .with("achieved_rate_hz", achieved_rate)
         .with("late_slots", late_slots)
-        .with("other_processes_cpus", others);
+        .with("other_processes_cpus", crate::machine::Interfered::json(others).0)
+        .with("steal_cpus", crate::machine::Interfered::json(others).1);
     Ok(LiveResult {
         summary,
         sent,
@@ -905,7 +907,11 @@ pub fn transport_floor(
         .with("sent", sent)
         .with("achieved_rate_hz", achieved_rate)
         .with("late_slots", late_slots)
-        .with("other_processes_cpus", others);
+        .with(
+            "other_processes_cpus",
+            crate::machine::Interfered::json(others).0,
+        )
+        .with("steal_cpus", crate::machine::Interfered::json(others).1);
     Ok(LiveResult {
         summary,
         sent,
