@@ -31,6 +31,10 @@ pub const MAX_NQ: usize = 64;
 pub const MAX_ACTIVE: usize = 16;
 /// [`JointState::flags`] bit: `v` holds valid velocities.
 pub const FLAG_VELOCITIES: u32 = 1;
+/// [`Hypothesis::flags`]: the window restarted at a task switch.
+pub const HYPOTHESIS_SWITCHED: u32 = 1;
+/// [`Hypothesis::flags`]: the previous hypothesis, held.
+pub const HYPOTHESIS_HELD: u32 = 2;
 /// [`StatusRequest::kind`]: ask for the status.
 pub const REQUEST_STATUS: u32 = 0;
 
@@ -76,8 +80,10 @@ pub struct Hypothesis {
     pub pool_hash: u64,
     /// Number of valid entries in `active`, `residues`, `gains`.
     pub n_active: u32,
-    /// 1 if the window restarted at a task switch since the previous hypothesis.
-    pub switched: u32,
+    /// [`HYPOTHESIS_SWITCHED`]: the window restarted at a task switch since
+    /// the previous hypothesis; [`HYPOTHESIS_HELD`]: this repeats the
+    /// previous hypothesis (motion converged, or levels being rebuilt).
+    pub flags: u32,
     /// Active tasks, indices into the pool, in selection order.
     pub active: [u8; MAX_ACTIVE],
     /// Residue of each active task's behaviour fit (eq. 8).
@@ -238,7 +244,7 @@ impl Hypothesis {
         layout_hash: 0,
         pool_hash: 0,
         n_active: 0,
-        switched: 0,
+        flags: 0,
         active: [0; MAX_ACTIVE],
         residues: [0.0; MAX_ACTIVE],
         gains: [0.0; MAX_ACTIVE],
@@ -263,7 +269,8 @@ impl Hypothesis {
             stamp_ns,
             window_start_ns: to_ns(h.window.0),
             window_end_ns: to_ns(h.window.1),
-            switched: u32::from(h.switched),
+            flags: if h.switched { HYPOTHESIS_SWITCHED } else { 0 }
+                | if h.held { HYPOTHESIS_HELD } else { 0 },
             norm_initial: h.norm_initial,
             norm_final: h.norm_final,
             samples: h.samples.min(u32::MAX as usize) as u32,
@@ -421,6 +428,7 @@ mod tests {
             norm_final: 0.01,
             samples: 101,
             switched: false,
+            held: false,
         };
         let m = Hypothesis::encode(&h, 9, 2_000_000_000, 1_000_000_000);
         assert_eq!(m.active(), &[3, 1]);

@@ -45,7 +45,7 @@ fn layout() -> (Vec<StructSize>, Vec<FieldLayout>) {
             layout_hash,
             pool_hash,
             n_active,
-            switched,
+            flags,
             active,
             residues,
             gains,

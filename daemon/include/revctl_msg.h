@@ -28,6 +28,9 @@ extern "C" {
 #define REVCTL_MAX_ACTIVE 16
 /* JointState.flags bit 0: v holds valid velocities. */
 #define REVCTL_FLAG_VELOCITIES 1u
+/* revctl_Hypothesis.flags: window restarted at a task switch; previous hypothesis held */
+#define REVCTL_HYPOTHESIS_SWITCHED 1u
+#define REVCTL_HYPOTHESIS_HELD 2u
 /* StatusRequest.kind */
 #define REVCTL_REQUEST_STATUS 0u
 
@@ -49,7 +52,7 @@ typedef struct revctl_Hypothesis {
     uint64_t layout_hash;
     uint64_t pool_hash;
     uint32_t n_active;        /* valid entries of active, residues, gains */
-    uint32_t switched;        /* 1: window restarted at a task switch */
+    uint32_t flags;           /* REVCTL_HYPOTHESIS_SWITCHED | REVCTL_HYPOTHESIS_HELD */
     uint8_t active[REVCTL_MAX_ACTIVE]; /* pool indices, selection order */
     double residues[REVCTL_MAX_ACTIVE];
     double gains[REVCTL_MAX_ACTIVE];

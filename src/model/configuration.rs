@@ -45,7 +45,7 @@ fn velocity_name(model: &Model, index: usize) -> String {
 }
 
 /// Checks size, finiteness and unit quaternions of a configuration.
-pub(crate) fn check_configuration(model: &Model, q: &[f64]) -> Result<(), ModelError> {
+pub fn check_configuration(model: &Model, q: &[f64]) -> Result<(), ModelError> {
     if q.len() != model.nq {
         return Err(ModelError::SizeMismatch {
             what: "configuration",

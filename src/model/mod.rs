@@ -22,7 +22,9 @@ mod frame_jacobian;
 pub mod se3;
 mod urdf;
 
-pub use configuration::{difference, integrate, neutral, normalize, random_configuration};
+pub use configuration::{
+    check_configuration, difference, integrate, neutral, normalize, random_configuration,
+};
 pub use data::Data;
 pub use error::ModelError;
 pub use forward_kinematics::{forward_kinematics, Kinematics};

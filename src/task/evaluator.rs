@@ -2,12 +2,34 @@
 //! joints: forward kinematics once, the free-flyer eliminated through the
 //! first contact (`v = S q̇`, DESIGN.md), each task's feature and Jacobians
 //! reduced to `J S`. Allocation-free after [`Evaluator::new`].
+//!
+//! The reduced Jacobians are also kept stacked, row-major, in pool order
+//! ([`Evaluator::stacked_rows`]): the layout the streaming caches copy.
 
 use nalgebra::{DMatrix, Matrix6xX};
 
 use super::contact::{free_flyer_elimination, reduce_jacobian};
 use super::{Feature, Pool, TaskEval, TaskFunction};
 use crate::model::{forward_kinematics, Data, Model, ModelError};
+
+/// `J S = J_joints − J_base K` row by row into `out` (rows × n, row-major);
+/// `k_rows` is `K` row-major (6 × n).
+fn reduce_rows(j: &DMatrix<f64>, k_rows: &[f64], out: &mut [f64]) {
+    let n = k_rows.len() / 6;
+    let m = j.nrows();
+    let js = j.as_slice();
+    for (r, row) in out.chunks_exact_mut(n).enumerate() {
+        for (c, o) in row.iter_mut().enumerate() {
+            *o = js[(6 + c) * m + r];
+        }
+        for (b, kb) in k_rows.chunks_exact(n).enumerate() {
+            let coef = js[b * m + r];
+            for (o, k) in row.iter_mut().zip(kb) {
+                *o -= coef * k;
+            }
+        }
+    }
+}
 
 /// Per-configuration task quantities of a pool.
 #[derive(Debug, Clone)]
@@ -19,7 +41,12 @@ pub struct Evaluator {
     k: DMatrix<f64>,
     evals: Vec<TaskEval>,
     full: Vec<DMatrix<f64>>,
-    reduced: Vec<DMatrix<f64>>,
+    /// Every task's reduced Jacobian, stacked in pool order, row-major.
+    stacked: Vec<f64>,
+    /// First stacked row of each task, and the total (len k + 1).
+    offsets: Vec<usize>,
+    /// `K` row-major (6 × n).
+    k_rows: Vec<f64>,
     eliminate: bool,
     n: usize,
 }
@@ -42,11 +69,14 @@ impl Evaluator {
                 .iter()
                 .map(|t| DMatrix::zeros(t.dim, nv))
                 .collect(),
-            reduced: pool
-                .tasks
-                .iter()
-                .map(|t| DMatrix::zeros(t.dim, n))
+            stacked: vec![0.0; pool.tasks.iter().map(|t| t.dim).sum::<usize>() * n],
+            offsets: std::iter::once(0)
+                .chain(pool.tasks.iter().scan(0, |acc, t| {
+                    *acc += t.dim;
+                    Some(*acc)
+                }))
                 .collect(),
+            k_rows: vec![0.0; 6 * n],
             eliminate,
             n,
         }
@@ -72,6 +102,11 @@ impl Evaluator {
             c.evaluate(&kin, &mut self.scratch, &mut self.contact_eval);
             kin.frame_jacobian(c.frame, &mut self.jc);
             free_flyer_elimination(&self.jc, &mut self.k)?;
+            for b in 0..6 {
+                for c in 0..self.n {
+                    self.k_rows[b * self.n + c] = self.k[(b, c)];
+                }
+            }
         }
         for (i, task) in pool.tasks.iter().enumerate() {
             let f: &dyn TaskFunction = overrides
@@ -81,13 +116,31 @@ impl Evaluator {
                 .unwrap_or(task.function.as_ref());
             f.evaluate(&kin, &mut self.scratch, &mut self.evals[i]);
             self.evals[i].velocity_jacobian(&mut self.full[i]);
+            let n = self.n;
+            let rows = &mut self.stacked[self.offsets[i] * n..self.offsets[i + 1] * n];
             if self.eliminate {
-                reduce_jacobian(&self.full[i], &self.k, &mut self.reduced[i]);
+                reduce_rows(&self.full[i], &self.k_rows, rows);
             } else {
-                self.reduced[i].copy_from(&self.full[i]);
+                for (r, row) in rows.chunks_exact_mut(n).enumerate() {
+                    for (c, x) in row.iter_mut().enumerate() {
+                        *x = self.full[i][(r, c)];
+                    }
+                }
             }
         }
         Ok(())
+    }
+
+    /// Every task's velocity Jacobian over the actuated joints, stacked in
+    /// pool order, row-major (`Σ dim` rows of n); task `i`'s rows start at
+    /// [`Evaluator::row_offsets`]`[i]`.
+    pub fn stacked_rows(&self) -> &[f64] {
+        &self.stacked
+    }
+
+    /// First stacked row of each task, then the total number of rows.
+    pub fn row_offsets(&self) -> &[usize] {
+        &self.offsets
     }
 
     /// Task `i`'s feature and full-velocity Jacobians.
@@ -100,9 +153,11 @@ impl Evaluator {
         &self.evals[i].feature
     }
 
-    /// Task `i`'s velocity Jacobian over the actuated joints (dim × n).
-    pub fn velocity_jacobian(&self, i: usize) -> &DMatrix<f64> {
-        &self.reduced[i]
+    /// Task `i`'s velocity Jacobian over the actuated joints (dim × n), a
+    /// copy of its rows of [`Evaluator::stacked_rows`].
+    pub fn velocity_jacobian(&self, i: usize) -> DMatrix<f64> {
+        let (a, b) = (self.offsets[i], self.offsets[i + 1]);
+        DMatrix::from_row_slice(b - a, self.n, &self.stacked[a * self.n..b * self.n])
     }
 
     /// The free-flyer elimination `K` (6 × n): base velocity `= −K q̇`.

@@ -1,11 +1,23 @@
-//! Running sums for fitting the exponential behaviour over a sliding window
-//! in constant time per sample: on a fixed log-spaced grid of rates λ_g,
-//! `Σφ`, `Σφ²`, `Σφ y_d`, `Σ y_d`, `Σ y_d²` with `φ = e^(−λ_g (t − t_ref))`.
-//! The least-squares residual of `a e^(−λτ) + c` does not depend on where
-//! the time origin is (the amplitude absorbs it), so the fit of eq. (8) at
-//! every grid rate follows from the sums. `t_ref` is moved to the window
-//! start now and then (a full recomputation, amortised) so that the sums
-//! stay well conditioned.
+//! The exponential fits of eq. (8) over a sliding window in constant time
+//! per sample: on a fixed log-spaced grid of rates λ_g, the count, means
+//! and centred co-moments of `φ = e^(−λ_g (t − t₀))` and of every task
+//! coordinate `y_d`, from which the least-squares fit `a φ + c` and its
+//! residual `C_yy − C_φy² / C_φφ` follow at every grid rate.
+//!
+//! Two numerical traps, and what avoids them:
+//! - raw sums (`Σy² − a Σφy − c Σy`) lose most of their digits to
+//!   cancellation when `φ` is nearly constant (slow rates, short window):
+//!   the moments are centred, updated by Welford's formulas;
+//! - `Σφ²` is dominated by the oldest samples (φ decays), so removing them
+//!   from one running total cancels catastrophically, whatever the origin:
+//!   the window is cut into blocks of at most `block` seconds, each with its
+//!   own origin (its first sample), so a removal cancels within one block
+//!   only (at most `e^(2 λ_max block)` of amplification). The blocks are
+//!   merged (Chan's pairwise formulas, `φ` rescaled to a common origin)
+//!   when a hypothesis needs the fits: front block, the middle blocks
+//!   (merged once whenever they change), back block.
+
+use std::collections::VecDeque;
 
 /// Number of grid rates.
 pub const GRID: usize = 28;
@@ -20,77 +32,175 @@ pub fn rates() -> [f64; GRID] {
     std::array::from_fn(|g| (lo + (hi - lo) * g as f64 / (GRID - 1) as f64).exp())
 }
 
-/// Sums of one task (m dimensions).
+/// `e^(−λ_g x)`, 0 below e^(−300) (no subnormals).
+fn decay(rates: &[f64; GRID], x: f64) -> [f64; GRID] {
+    std::array::from_fn(|g| {
+        let e = rates[g] * x;
+        if e > 300.0 {
+            0.0
+        } else {
+            (-e).exp()
+        }
+    })
+}
+
+/// Count, means and centred co-moments of one task (m dimensions) over a
+/// set of samples.
 #[derive(Debug, Clone)]
 pub struct FitSums {
     m: usize,
     count: f64,
-    s1: [f64; GRID],
-    s11: [f64; GRID],
-    s1y: Vec<[f64; GRID]>,
-    sy: Vec<f64>,
-    syy: Vec<f64>,
+    /// Mean of φ, per rate.
+    mx: [f64; GRID],
+    /// `Σ (φ − mean φ)²`, per rate.
+    cxx: [f64; GRID],
+    /// `Σ (φ − mean φ)(y_d − mean y_d)`, per dimension and rate.
+    cxy: Vec<[f64; GRID]>,
+    /// Mean of y_d.
+    my: Vec<f64>,
+    /// `Σ (y_d − mean y_d)²`.
+    cyy: Vec<f64>,
 }
 
 impl FitSums {
-    /// Empty sums for an m-dimensional task.
+    /// Empty moments for an m-dimensional task.
     pub fn new(m: usize) -> Self {
         Self {
             m,
             count: 0.0,
-            s1: [0.0; GRID],
-            s11: [0.0; GRID],
-            s1y: vec![[0.0; GRID]; m],
-            sy: vec![0.0; m],
-            syy: vec![0.0; m],
+            mx: [0.0; GRID],
+            cxx: [0.0; GRID],
+            cxy: vec![[0.0; GRID]; m],
+            my: vec![0.0; m],
+            cyy: vec![0.0; m],
         }
     }
 
-    /// Clears the sums.
+    /// Clears the moments.
     pub fn clear(&mut self) {
-        *self = Self::new(self.m);
+        self.count = 0.0;
+        self.mx = [0.0; GRID];
+        self.cxx = [0.0; GRID];
+        for c in &mut self.cxy {
+            *c = [0.0; GRID];
+        }
+        self.my.fill(0.0);
+        self.cyy.fill(0.0);
+    }
+
+    /// Samples counted.
+    pub fn count(&self) -> f64 {
+        self.count
     }
 
     /// Adds (`sign = 1`) or removes (`sign = −1`) a sample `y` whose `φ`
-    /// values are `phi`.
+    /// values are `phi` (Welford).
+    #[allow(clippy::needless_range_loop)] // the formulas index φ and y alike
     pub fn update(&mut self, phi: &[f64; GRID], y: &[f64], sign: f64) {
-        self.count += sign;
-        for ((s1, s11), p) in self.s1.iter_mut().zip(self.s11.iter_mut()).zip(phi) {
-            *s1 += sign * p;
-            *s11 += sign * p * p;
+        let m = self.m.min(y.len());
+        if sign > 0.0 {
+            let n1 = self.count + 1.0;
+            // C += (x − mean_old)(y − mean_new)
+            let mut dx = [0.0; GRID];
+            for g in 0..GRID {
+                dx[g] = phi[g] - self.mx[g];
+                self.mx[g] += dx[g] / n1;
+                self.cxx[g] += dx[g] * (phi[g] - self.mx[g]);
+            }
+            for d in 0..m {
+                let dy = y[d] - self.my[d];
+                self.my[d] += dy / n1;
+                let ry = y[d] - self.my[d];
+                self.cyy[d] += dy * ry;
+                for (c, dxg) in self.cxy[d].iter_mut().zip(&dx) {
+                    *c += dxg * ry;
+                }
+            }
+            self.count = n1;
+        } else {
+            let n1 = self.count - 1.0;
+            if n1 < 1.0 {
+                self.clear();
+                return;
+            }
+            // C −= (x − mean_new)(y − mean_old)
+            let mut dx = [0.0; GRID];
+            for g in 0..GRID {
+                let old = self.mx[g];
+                self.mx[g] = old - (phi[g] - old) / n1;
+                dx[g] = phi[g] - self.mx[g];
+                self.cxx[g] = (self.cxx[g] - dx[g] * (phi[g] - old)).max(0.0);
+            }
+            for d in 0..m {
+                let old = self.my[d];
+                self.my[d] = old - (y[d] - old) / n1;
+                let ry = y[d] - old;
+                self.cyy[d] = (self.cyy[d] - (y[d] - self.my[d]) * ry).max(0.0);
+                for (c, dxg) in self.cxy[d].iter_mut().zip(&dx) {
+                    *c -= dxg * ry;
+                }
+            }
+            self.count = n1;
         }
-        for (d, &yd) in y.iter().enumerate().take(self.m) {
-            self.sy[d] += sign * yd;
-            self.syy[d] += sign * yd * yd;
-            for (acc, p) in self.s1y[d].iter_mut().zip(phi) {
-                *acc += sign * p * yd;
+    }
+
+    /// `self ∪ other`, `other`'s `φ` first scaled by `s[g]` (Chan et al.).
+    pub fn merge_scaled(&mut self, other: &FitSums, s: &[f64; GRID]) {
+        let (na, nb) = (self.count, other.count);
+        if nb == 0.0 {
+            return;
+        }
+        let n = na + nb;
+        let (wb, f) = (nb / n, na * nb / n);
+        let mut dx = [0.0; GRID];
+        for g in 0..GRID {
+            let (mb, cb) = (other.mx[g] * s[g], other.cxx[g] * s[g] * s[g]);
+            dx[g] = mb - self.mx[g];
+            self.mx[g] += dx[g] * wb;
+            self.cxx[g] += cb + dx[g] * dx[g] * f;
+        }
+        for d in 0..self.m {
+            let dy = other.my[d] - self.my[d];
+            self.my[d] += dy * wb;
+            self.cyy[d] += other.cyy[d] + dy * dy * f;
+            let fy = dy * f;
+            for ((c, cb), (dxg, sg)) in self.cxy[d]
+                .iter_mut()
+                .zip(&other.cxy[d])
+                .zip(dx.iter().zip(s))
+            {
+                *c += cb * sg + dxg * fy;
             }
         }
+        self.count = n;
+    }
+
+    /// Residual (sum of squares) of the fit at grid rate `g`.
+    pub fn residual(&self, g: usize) -> f64 {
+        let n = self.count;
+        let cxx = self.cxx[g];
+        let s11 = cxx + n * self.mx[g] * self.mx[g];
+        let fit = cxx > 1e-12 * s11;
+        (0..self.m)
+            .map(|d| {
+                let c = self.cxy[d][g];
+                let r = if fit {
+                    self.cyy[d] - c * c / cxx
+                } else {
+                    self.cyy[d]
+                };
+                r.max(0.0)
+            })
+            .sum()
     }
 
     /// Best residual over the grid (sum of squares, unweighted) with a
     /// parabolic refinement of the rate in log λ: (residual, rate).
     pub fn best(&self, rates: &[f64; GRID]) -> (f64, f64) {
-        let n = self.count;
-        if n < 3.0 {
+        if self.count < 3.0 {
             return (f64::INFINITY, 0.0);
         }
-        let mut res = [0.0; GRID];
-        for (g, slot) in res.iter_mut().enumerate() {
-            let (s11, s1) = (self.s11[g], self.s1[g]);
-            let det = s11 * n - s1 * s1;
-            let mut total = 0.0;
-            for d in 0..self.m {
-                let (s1y, sy) = (self.s1y[d][g], self.sy[d]);
-                let (a, c) = if det > 1e-12 * s11 * n {
-                    ((n * s1y - s1 * sy) / det, (s11 * sy - s1 * s1y) / det)
-                } else {
-                    (0.0, sy / n)
-                };
-                total += (self.syy[d] - a * s1y - c * sy).max(0.0);
-            }
-            *slot = total;
-        }
+        let res: [f64; GRID] = std::array::from_fn(|g| self.residual(g));
         let (g, &r) = res
             .iter()
             .enumerate()
@@ -107,5 +217,228 @@ impl FitSums {
             }
         }
         (r, rate)
+    }
+}
+
+/// One block of consecutive samples: every task's moments, `φ` from the
+/// block's first sample.
+#[derive(Debug, Clone)]
+struct Block {
+    t0: f64,
+    tasks: Vec<FitSums>,
+}
+
+/// The fits of every task of a pool over a sliding window (oldest sample
+/// removed first), in blocks.
+#[derive(Debug, Clone)]
+pub struct FitWindow {
+    rates: [f64; GRID],
+    dims: Vec<usize>,
+    block: f64,
+    blocks: VecDeque<Block>,
+    spare: Vec<Block>,
+    /// The blocks between the front and the back, merged from `middle_t0`.
+    middle: Vec<FitSums>,
+    middle_t0: f64,
+    middle_valid: bool,
+    total: Vec<FitSums>,
+}
+
+impl FitWindow {
+    /// Empty fits for tasks of the given dimensions, blocks of at most
+    /// `block` seconds.
+    pub fn new(dims: &[usize], block: f64) -> Self {
+        let sums = || dims.iter().map(|&m| FitSums::new(m)).collect::<Vec<_>>();
+        Self {
+            rates: rates(),
+            dims: dims.to_vec(),
+            block,
+            blocks: VecDeque::new(),
+            spare: Vec::new(),
+            middle: sums(),
+            middle_t0: 0.0,
+            middle_valid: false,
+            total: sums(),
+        }
+    }
+
+    /// Forgets every sample.
+    pub fn clear(&mut self) {
+        self.spare.extend(self.blocks.drain(..));
+        self.middle_valid = false;
+    }
+
+    /// Adds the newest sample: time `t`, task `i`'s coordinates
+    /// `y[offsets[i]..offsets[i + 1]]`.
+    pub fn push(&mut self, t: f64, y: &[f64], offsets: &[usize]) {
+        if self.blocks.back().is_none_or(|b| t - b.t0 >= self.block) {
+            let mut b = self.spare.pop().unwrap_or_else(|| Block {
+                t0: t,
+                tasks: self.dims.iter().map(|&m| FitSums::new(m)).collect(),
+            });
+            b.t0 = t;
+            for f in &mut b.tasks {
+                f.clear();
+            }
+            self.blocks.push_back(b);
+            self.middle_valid = false;
+        }
+        let b = self.blocks.back_mut().expect("a block");
+        let phi = decay(&self.rates, t - b.t0);
+        for (i, f) in b.tasks.iter_mut().enumerate() {
+            f.update(&phi, &y[offsets[i]..offsets[i + 1]], 1.0);
+        }
+    }
+
+    /// Removes the oldest sample (time `t`, coordinates as in [`FitWindow::push`]).
+    pub fn pop(&mut self, t: f64, y: &[f64], offsets: &[usize]) {
+        let Some(b) = self.blocks.front_mut() else {
+            return;
+        };
+        let phi = decay(&self.rates, t - b.t0);
+        for (i, f) in b.tasks.iter_mut().enumerate() {
+            f.update(&phi, &y[offsets[i]..offsets[i + 1]], -1.0);
+        }
+        if b.tasks.first().is_none_or(|f| f.count() < 1.0) {
+            let b = self.blocks.pop_front().expect("front");
+            self.spare.push(b);
+            self.middle_valid = false;
+        }
+    }
+
+    /// Every task's best fit over the window: (residual, rate).
+    pub fn best(&mut self, out: &mut Vec<(f64, f64)>) {
+        out.clear();
+        self.merged();
+        out.extend(self.total.iter().map(|f| f.best(&self.rates)));
+    }
+
+    /// Every task's moments over the whole window, `φ` from its oldest sample.
+    pub fn merged(&mut self) -> &[FitSums] {
+        let nb = self.blocks.len();
+        if nb == 0 {
+            for f in &mut self.total {
+                f.clear();
+            }
+            return &self.total;
+        }
+        if !self.middle_valid && nb > 2 {
+            self.middle_t0 = self.blocks[1].t0;
+            for f in &mut self.middle {
+                f.clear();
+            }
+            for b in self.blocks.range(1..nb - 1) {
+                // φ from middle_t0 = e^(−λ (b.t0 − middle_t0)) × φ from b.t0
+                let s = decay(&self.rates, b.t0 - self.middle_t0);
+                for (m, f) in self.middle.iter_mut().zip(&b.tasks) {
+                    m.merge_scaled(f, &s);
+                }
+            }
+            self.middle_valid = true;
+        }
+        let front = &self.blocks[0];
+        let t0 = front.t0;
+        for (i, tot) in self.total.iter_mut().enumerate() {
+            tot.clone_from(&front.tasks[i]);
+        }
+        if nb > 2 {
+            let s = decay(&self.rates, self.middle_t0 - t0);
+            for (tot, m) in self.total.iter_mut().zip(&self.middle) {
+                tot.merge_scaled(m, &s);
+            }
+        }
+        if nb > 1 {
+            let back = &self.blocks[nb - 1];
+            let s = decay(&self.rates, back.t0 - t0);
+            for (tot, f) in self.total.iter_mut().zip(&back.tasks) {
+                tot.merge_scaled(f, &s);
+            }
+        }
+        &self.total
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Least squares of `a φ + c` at each grid rate, centred (the reference).
+    fn direct(ts: &[f64], ys: &[f64], rate: f64) -> f64 {
+        let phi: Vec<f64> = ts.iter().map(|t| (-rate * (t - ts[0])).exp()).collect();
+        let n = ts.len() as f64;
+        let (mp, my) = (phi.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+        let sxx: f64 = phi.iter().map(|p| (p - mp) * (p - mp)).sum();
+        let sxy: f64 = phi.iter().zip(ys).map(|(p, y)| (p - mp) * (y - my)).sum();
+        let a = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+        phi.iter()
+            .zip(ys)
+            .map(|(p, y)| {
+                let r = y - my - a * (p - mp);
+                r * r
+            })
+            .sum()
+    }
+
+    /// The windowed fits against a direct, centred least-squares fit of
+    /// the same samples, at every grid rate, as the window fills and slides
+    /// (blocks created and retired), for several block lengths.
+    #[test]
+    #[allow(clippy::needless_range_loop)]
+    fn sliding_fits_match_direct_least_squares() {
+        let rates = rates();
+        let dt = 0.005;
+        let ts: Vec<f64> = (0..900).map(|k| k as f64 * dt).collect();
+        let ys: Vec<f64> = ts
+            .iter()
+            .map(|t| 0.3 * (-2.7 * t).exp() + 0.01 * (7.0 * t).sin() + 0.05)
+            .collect();
+        let width = 200;
+        for block in [0.05, 0.25, 10.0] {
+            let mut f = FitWindow::new(&[1], block);
+            for k in 0..ts.len() {
+                if k > width {
+                    let j = k - width - 1;
+                    f.pop(ts[j], &ys[j..j + 1], &[0, 1]);
+                }
+                f.push(ts[k], &ys[k..k + 1], &[0, 1]);
+                let lo = k.saturating_sub(width);
+                if k - lo < 10 || (block > 1.0 && k > width + 50) {
+                    continue;
+                }
+                let merged = f.merged()[0].clone();
+                for g in 0..GRID {
+                    let want = direct(&ts[lo..=k], &ys[lo..=k], rates[g]);
+                    let got = merged.residual(g);
+                    assert!(
+                        (got - want).abs() <= 1e-9 * want + 1e-15,
+                        "block {block}, sample {k}, rate {}: {got} vs {want}",
+                        rates[g]
+                    );
+                }
+            }
+        }
+    }
+
+    /// One block (no retirement) drifts once the window slides: the
+    /// reason for blocks. Kept as a check that the test above can fail.
+    #[test]
+    fn one_block_loses_digits_when_sliding() {
+        let rates = rates();
+        let dt = 0.005;
+        let ts: Vec<f64> = (0..700).map(|k| k as f64 * dt).collect();
+        let ys: Vec<f64> = ts.iter().map(|t| 0.3 * (-2.7 * t).exp() + 0.05).collect();
+        let mut f = FitWindow::new(&[1], 100.0);
+        let width = 200;
+        for k in 0..ts.len() {
+            if k > width {
+                let j = k - width - 1;
+                f.pop(ts[j], &ys[j..j + 1], &[0, 1]);
+            }
+            f.push(ts[k], &ys[k..k + 1], &[0, 1]);
+        }
+        let lo = ts.len() - 1 - width;
+        let want = direct(&ts[lo..], &ys[lo..], rates[GRID - 1]);
+        let got = f.merged()[0].residual(GRID - 1);
+        assert!((got - want).abs() > 1e-6 * want, "{got} vs {want}");
     }
 }

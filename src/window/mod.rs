@@ -6,18 +6,24 @@
 //! buffer, so that sliding the window costs only the new samples:
 //! - every pool task's velocity Jacobian `Jᵢ` and task velocity `Jᵢ q̇`;
 //! - for each prefix `A_ℓ` of the current hypothesis (its selection order),
-//!   the projector `P^{A_ℓ}` (eq. 4, as an orthonormal basis), the energies
-//!   `‖Jᵢ P^{A_ℓ} q̇‖²` that normalise every candidate's residue, and
-//!   `‖P^{A_ℓ} q̇‖²` for the stop criterion — kept as running sums;
+//!   the projector `P^{A_ℓ}` (eq. 4, as an orthonormal basis, [`basis`]),
+//!   the energies `‖Jᵢ P^{A_ℓ} q̇‖²` that normalise every candidate's
+//!   residue, and `‖P^{A_ℓ} q̇‖²` for the stop criterion — kept as running
+//!   sums;
 //! - running sums from which each candidate's exponential fit (eq. 8) over
 //!   the window follows in constant time on a grid of rates ([`fit_sums`]).
+//!
+//! A sample's buffers are flat and reused once it leaves the window, so a
+//! sample costs no allocation in the steady state.
 //!
 //! The compensation of eq. (9) uses the observed motion of the selected
 //! tasks here, so a candidate's observed trajectory is `Jᵢ q̇` and its fit
 //! does not change with the prefix (the batch recogniser, `revctl analyze`,
 //! uses the fitted models; README compares the two). When the selection
 //! order changes at level ℓ, the levels from ℓ on are recomputed over the
-//! window (stale), once.
+//! window, newest samples first, a bounded amount per sample
+//! ([`StreamSettings::rebuild_budget`]) so that no sample pays for the whole
+//! window; until they are, the previous hypothesis is held.
 //!
 //! Task switches: when the motion left unexplained by the hypothesis over
 //! the newest samples rises above the stop threshold's rate, the window is
@@ -25,18 +31,17 @@
 //!
 //! Pure: time is passed in with each sample, nothing here reads a clock.
 
+mod basis;
 mod fit_sums;
 
 use std::collections::VecDeque;
 
-use nalgebra::{DMatrix, DVector};
-
-use crate::model::{forward_kinematics, Data, Model, ModelError};
-use crate::recognize::projector::Projector;
+use crate::model::{Model, ModelError};
 use crate::recognize::velocity::savitzky_golay_weights;
 use crate::recognize::Settings;
 use crate::task::{Evaluator, Pool};
-use fit_sums::{FitSums, GRID};
+use basis::{axpy, dot};
+use fit_sums::FitWindow;
 
 /// Settings of the streaming recogniser.
 #[derive(Debug, Clone, Copy)]
@@ -55,6 +60,9 @@ pub struct StreamSettings {
     pub min_samples: usize,
     /// A time step this many times the previous one (or > 0.5 s) restarts the stream.
     pub gap_factor: f64,
+    /// Cached levels recomputed per sample after the selection order
+    /// changed (sample × level units); 0: all at once.
+    pub rebuild_budget: usize,
 }
 
 impl Default for StreamSettings {
@@ -67,6 +75,7 @@ impl Default for StreamSettings {
             smooth: 0.0,
             min_samples: 20,
             gap_factor: 20.0,
+            rebuild_budget: 24,
         }
     }
 }
@@ -111,6 +120,9 @@ pub struct Hypothesis {
     pub samples: usize,
     /// Whether the window was restarted at a task switch since the last hypothesis.
     pub switched: bool,
+    /// Whether this repeats the previous hypothesis (the motion converged,
+    /// or the cached levels are being recomputed after an order change).
+    pub held: bool,
 }
 
 /// A cached selection order is kept while its task scores within this
@@ -122,38 +134,71 @@ const HYSTERESIS: f64 = 10.0;
 /// converged and there is nothing new to explain.
 const STILL: f64 = 1e-2;
 
-/// The fit sums' time origin moves to the window start once it is this far
-/// behind (s): a full recomputation of the sums, so rare; with rates up to
-/// `fit_sums::RATE_MAX` the sums then span at most e^(RATE_MAX·(window +
-/// REBASE)) and stay well conditioned.
-const REBASE: f64 = 0.5;
-
 /// A relative change of the joint velocity between two samples above this
 /// marks a task switch (an exponential decreases by λ·dt per sample, ~2 %
 /// at λ = 4/s and 200 Hz; a task added or released changes it by O(1)).
 const JUMP: f64 = 0.15;
 
-/// One sample of the window with everything the hop needs.
-#[derive(Debug, Clone)]
+/// Longest block of the fits' running moments (s; at most a quarter of the
+/// window): removals cancel within a block only ([`fit_sums`]).
+const FIT_BLOCK: f64 = 0.25;
+
+/// One sample of the window with everything the hop needs (flat buffers).
+#[derive(Debug, Clone, Default)]
 struct Entry {
     t: f64,
-    /// Per task: `Jᵢ` (m × n).
-    jac: Vec<DMatrix<f64>>,
-    /// Per task: `Jᵢ q̇`.
-    y: Vec<Vec<f64>>,
+    /// Every task's `Jᵢ`, stacked in pool order, row-major (rows × n).
+    jac: Vec<f64>,
+    /// `J q̇`, stacked (rows).
+    y: Vec<f64>,
     /// Per task: `‖Jᵢ‖²_F / n`.
     jn2: Vec<f64>,
-    qdot: DVector<f64>,
-    /// Basis of the selected rows, appended level by level.
-    proj: Projector,
+    qdot: Vec<f64>,
+    /// Orthonormal basis of the selected rows, appended level by level
+    /// (rank × n): `P^{A_ℓ} = I − U U ᵀ` over its first `rank[ℓ]` directions.
+    basis: Vec<f64>,
     /// Rank after each level (index 0: 0).
     rank: Vec<usize>,
+    /// `P^{A_ℓ} q̇` per level (levels × n).
+    res: Vec<f64>,
     /// `‖P^{A_ℓ} q̇‖²` per level (index 0: `‖q̇‖²`).
     norm: Vec<f64>,
-    /// `‖Jᵢ P^{A_ℓ} q̇‖²` per level, per task.
-    den: Vec<Vec<f64>>,
+    /// `‖Jᵢ P^{A_ℓ} q̇‖²` per level, per task (levels × tasks).
+    den: Vec<f64>,
     /// Mean `|Δ²q|` over the joints at this sample (noise statistic).
     d2: f64,
+}
+
+impl Entry {
+    /// Keeps the levels up to `level` (0: nothing selected).
+    fn truncate(&mut self, level: usize, n: usize, k: usize) {
+        self.basis.truncate(self.rank[level] * n);
+        self.rank.truncate(level + 1);
+        self.res.truncate((level + 1) * n);
+        self.norm.truncate(level + 1);
+        self.den.truncate((level + 1) * k);
+    }
+
+    /// `‖Jᵢ r‖²` per task of the stacked Jacobian, appended to `den`.
+    fn push_den(&mut self, level: usize, n: usize, offsets: &[usize]) {
+        let r = &self.res[level * n..(level + 1) * n];
+        for w in offsets.windows(2) {
+            let e: f64 = self.jac[w[0] * n..w[1] * n]
+                .chunks_exact(n)
+                .map(|row| {
+                    let x = dot(row, r);
+                    x * x
+                })
+                .sum();
+            self.den.push(e);
+        }
+    }
+}
+
+/// Scratch buffers of [`extend`].
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    rows: Vec<f64>,
 }
 
 /// The streaming recogniser.
@@ -162,23 +207,31 @@ pub struct Stream {
     model: Model,
     pool: Pool,
     settings: StreamSettings,
-    data: Data,
     ev: Evaluator,
     n: usize,
     first: usize,
-    rates: [f64; GRID],
     /// Samples waiting for their smoothed velocity (t, q).
     raw: VecDeque<(f64, Vec<f64>)>,
+    /// Savitzky–Golay weights for the current half width.
+    sg: (usize, Vec<f64>),
     window: VecDeque<Entry>,
+    /// Entries that left the window, to be reused.
+    spare: Vec<Entry>,
+    scratch: Scratch,
+    /// Every task's best fit (residual, rate), per hop.
+    best: Vec<(f64, f64)>,
     /// The hypothesis' selection order: the cached levels.
     order: Vec<usize>,
+    /// The oldest `stale` samples lack levels of `order` (being rebuilt).
+    stale: usize,
+    /// The running sums of levels `0..complete` cover every sample.
+    complete: usize,
     sum_norm: Vec<f64>,
     sum_den: Vec<Vec<f64>>,
     sum_iso: Vec<Vec<f64>>,
     sum_rank: Vec<f64>,
     sum_d2: f64,
-    fits: Vec<FitSums>,
-    t_ref: f64,
+    fits: FitWindow,
     last_t: Option<f64>,
     last_step: Option<f64>,
     since_hop: usize,
@@ -191,31 +244,34 @@ pub struct Stream {
 impl Stream {
     /// A stream for a robot model and task pool.
     pub fn new(model: Model, pool: Pool, settings: StreamSettings) -> Self {
-        let data = Data::new(&model);
         let ev = Evaluator::new(&model, &pool);
         let n = ev.n();
         let first = if model.has_free_flyer() { 7 } else { 0 };
-        let fits = pool.tasks.iter().map(|t| FitSums::new(t.dim)).collect();
+        let dims: Vec<usize> = pool.tasks.iter().map(|t| t.dim).collect();
+        let fits = FitWindow::new(&dims, FIT_BLOCK.min(settings.window / 4.0).max(1e-3));
         let k = pool.tasks.len();
         Self {
             model,
             pool,
             settings,
-            data,
             ev,
             n,
             first,
-            rates: fit_sums::rates(),
             raw: VecDeque::new(),
+            sg: (0, Vec::new()),
             window: VecDeque::new(),
+            spare: Vec::new(),
+            scratch: Scratch::default(),
+            best: Vec::new(),
             order: Vec::new(),
+            stale: 0,
+            complete: 1,
             sum_norm: vec![0.0],
             sum_den: vec![vec![0.0; k]],
             sum_iso: vec![vec![0.0; k]],
             sum_rank: vec![0.0],
             sum_d2: 0.0,
             fits,
-            t_ref: 0.0,
             last_t: None,
             last_step: None,
             since_hop: 0,
@@ -251,8 +307,10 @@ impl Stream {
     }
 
     fn restart_window(&mut self) {
-        self.window.clear();
+        self.spare.extend(self.window.drain(..));
         self.order.clear();
+        self.stale = 0;
+        self.complete = 1;
         let k = self.pool.tasks.len();
         self.sum_norm = vec![0.0];
         self.sum_den = vec![vec![0.0; k]];
@@ -261,9 +319,7 @@ impl Stream {
         self.sum_d2 = 0.0;
         self.peak_rate = 0.0;
         self.last = None;
-        for f in &mut self.fits {
-            f.clear();
-        }
+        self.fits.clear();
     }
 
     /// Samples in the window.
@@ -289,7 +345,7 @@ impl Stream {
                 return Err(SampleError::TimeNotIncreasing { t, previous });
             }
         }
-        forward_kinematics(&self.model, &mut self.data, q)?;
+        crate::model::check_configuration(&self.model, q)?;
         Ok(())
     }
 
@@ -314,18 +370,19 @@ impl Stream {
             self.last_step = Some(t - prev);
         }
         self.last_t = Some(t);
-        let mut q = q.to_vec();
-        crate::model::normalize(&self.model, &mut q);
-        self.raw.push_back((t, q));
         let dt = self.last_step.unwrap_or(0.0);
-        if dt > 0.0 {
-            let h = self.half_width(dt);
-            while self.raw.len() > 2 * h + 1 {
-                self.raw.pop_front();
-            }
-            if self.raw.len() == 2 * h + 1 {
-                self.ingest(h)?;
-            }
+        let h = if dt > 0.0 { self.half_width(dt) } else { 0 };
+        // reuse the buffer of the sample that leaves the velocity stencil
+        let mut buf = Vec::new();
+        while self.raw.len() > 2 * h {
+            buf = self.raw.pop_front().expect("non-empty").1;
+        }
+        buf.clear();
+        buf.extend_from_slice(q);
+        crate::model::normalize(&self.model, &mut buf);
+        self.raw.push_back((t, buf));
+        if dt > 0.0 && self.raw.len() == 2 * h + 1 {
+            self.ingest(h)?;
         }
         self.since_hop += 1;
         if self.since_hop < self.settings.hop.max(1) {
@@ -337,18 +394,24 @@ impl Stream {
 
     /// The centre sample of `raw` gets its velocity and joins the window.
     fn ingest(&mut self, h: usize) -> Result<(), SampleError> {
-        let w = savitzky_golay_weights(h);
+        if self.sg.0 != h || self.sg.1.is_empty() {
+            self.sg = (h, savitzky_golay_weights(h));
+        }
         let (t0, t1) = (self.raw[0].0, self.raw[2 * h].0);
         let dt = (t1 - t0) / (2 * h) as f64;
-        let (t, qc) = (self.raw[h].0, self.raw[h].1.clone());
-        let first = self.first;
-        let mut qdot = DVector::zeros(self.n);
-        for (k, wk) in w.iter().enumerate() {
-            for (i, x) in self.raw[k].1[first..].iter().enumerate() {
-                qdot[i] += wk * x / dt;
-            }
+        let t = self.raw[h].0;
+        let (first, n) = (self.first, self.n);
+        let k = self.pool.tasks.len();
+        self.ev
+            .update(&self.model, &self.pool, &self.raw[h].1, &[])?;
+        let mut e = self.spare.pop().unwrap_or_default();
+        e.t = t;
+        e.qdot.clear();
+        e.qdot.resize(n, 0.0);
+        for (w, (_, q)) in self.sg.1.iter().zip(&self.raw) {
+            axpy(w / dt, &q[first..], &mut e.qdot);
         }
-        let d2 = {
+        e.d2 = {
             let (a, b, c) = (
                 &self.raw[h - 1].1[first..],
                 &self.raw[h].1[first..],
@@ -359,94 +422,122 @@ impl Stream {
                 .zip(c)
                 .map(|((x, y), z)| (z - 2.0 * y + x).abs())
                 .sum::<f64>()
-                / self.n.max(1) as f64
+                / n.max(1) as f64
         };
-        self.ev.update(&self.model, &self.pool, &qc, &[])?;
-        let k = self.pool.tasks.len();
-        let jac: Vec<DMatrix<f64>> = (0..k)
-            .map(|i| self.ev.velocity_jacobian(i).clone())
-            .collect();
-        let y: Vec<Vec<f64>> = jac
-            .iter()
-            .map(|j| (j * &qdot).as_slice().to_vec())
-            .collect();
-        let jn2: Vec<f64> = jac
-            .iter()
-            .map(|j| j.norm_squared() / self.n as f64)
-            .collect();
-        let mut e = Entry {
-            t,
-            jac,
-            y,
-            jn2,
-            qdot: qdot.clone(),
-            proj: Projector::new(self.n),
-            rank: vec![0],
-            norm: vec![qdot.norm_squared()],
-            den: Vec::new(),
-            d2,
-        };
-        e.den
-            .push(e.jac.iter().map(|j| (j * &qdot).norm_squared()).collect());
+        let offsets = self.ev.row_offsets();
+        e.jac.clear();
+        e.jac.extend_from_slice(self.ev.stacked_rows());
+        e.y.clear();
+        e.y.extend(e.jac.chunks_exact(n).map(|row| dot(row, &e.qdot)));
+        e.jn2.clear();
+        e.jn2.extend(
+            offsets
+                .windows(2)
+                .map(|w| e.jac[w[0] * n..w[1] * n].iter().map(|x| x * x).sum::<f64>() / n as f64),
+        );
+        e.basis.clear();
+        e.rank.clear();
+        e.rank.push(0);
+        e.res.clear();
+        e.res.extend_from_slice(&e.qdot);
+        e.norm.clear();
+        e.norm.push(dot(&e.qdot, &e.qdot));
+        e.den.clear();
+        e.den.extend(
+            offsets
+                .windows(2)
+                .map(|w| e.y[w[0]..w[1]].iter().map(|x| x * x).sum::<f64>()),
+        );
+        let threshold = self.settings.recognize.pinv.threshold;
         for &task in &self.order {
-            extend(&mut e, task, self.settings.recognize.pinv);
+            extend(&mut e, task, offsets, threshold, &mut self.scratch);
         }
         // a task onset or release makes the commanded velocity jump: restart there
+        self.rebuild(self.settings.rebuild_budget);
         if self.settings.detect_switches {
             if let Some(prev) = self.window.back() {
-                let jump = (&e.qdot - &prev.qdot).norm();
-                let scale = prev.qdot.norm().max(e.qdot.norm());
+                let jump = e
+                    .qdot
+                    .iter()
+                    .zip(&prev.qdot)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+                    .sqrt();
+                let scale = dot(&prev.qdot, &prev.qdot).max(e.norm[0]).sqrt();
                 if scale > 1e-9 && jump > JUMP * scale {
                     self.restart_window();
                     self.switched = true;
                     self.switches += 1;
-                    e.proj.truncate(0);
-                    e.rank.truncate(1);
-                    e.norm.truncate(1);
-                    e.den.truncate(1);
+                    e.truncate(0, n, k);
                 }
             }
         }
         // slide: drop samples older than the window
         while let Some(front) = self.window.front() {
             if t - front.t > self.settings.window + 1e-9 {
-                let old = self.window.pop_front().expect("front");
-                self.account(&old, -1.0);
+                self.pop_front();
             } else {
                 break;
             }
         }
-        if self.window.is_empty() {
-            self.t_ref = t;
-        }
         self.account(&e, 1.0);
         self.window.push_back(e);
-        // keep the fit sums well conditioned
-        if let Some(front) = self.window.front() {
-            if front.t - self.t_ref > REBASE {
-                self.t_ref = front.t;
-                self.rebuild_fits();
-            }
-        }
         Ok(())
     }
 
-    fn phi(&self, t: f64) -> [f64; GRID] {
-        let x = t - self.t_ref;
-        std::array::from_fn(|g| (-self.rates[g] * x).exp())
+    /// Drops the oldest sample and its contributions.
+    fn pop_front(&mut self) {
+        if let Some(old) = self.window.pop_front() {
+            self.account(&old, -1.0);
+            self.spare.push(old);
+            self.stale = self.stale.saturating_sub(1);
+        }
+    }
+
+    /// Extends stale samples to the cached order, newest first, at most
+    /// `budget` levels (0: all); the levels' sums are complete once none is left.
+    fn rebuild(&mut self, budget: usize) {
+        let threshold = self.settings.recognize.pinv.threshold;
+        let (k, depth) = (self.pool.tasks.len(), self.order.len() + 1);
+        let offsets = self.ev.row_offsets();
+        let mut spent = 0;
+        while self.stale > 0 && (budget == 0 || spent < budget) {
+            let e = &mut self.window[self.stale - 1];
+            while e.norm.len() < depth && (budget == 0 || spent < budget) {
+                let l = e.norm.len();
+                extend(e, self.order[l - 1], offsets, threshold, &mut self.scratch);
+                self.sum_norm[l] += e.norm[l];
+                self.sum_rank[l] += e.rank[l] as f64;
+                for i in 0..k {
+                    self.sum_den[l][i] += e.den[l * k + i];
+                    self.sum_iso[l][i] += e.jn2[i] * e.norm[l];
+                }
+                spent += 1;
+            }
+            if e.norm.len() < depth {
+                break;
+            }
+            self.stale -= 1;
+        }
+        if self.stale == 0 {
+            self.complete = depth;
+        }
     }
 
     /// Adds (`sign = 1`) or removes a sample's contributions to every running sum.
     fn account(&mut self, e: &Entry, sign: f64) {
-        let phi = self.phi(e.t);
-        for (i, f) in self.fits.iter_mut().enumerate() {
-            f.update(&phi, &e.y[i], sign);
+        let offsets = self.ev.row_offsets();
+        if sign > 0.0 {
+            self.fits.push(e.t, &e.y, offsets);
+        } else {
+            self.fits.pop(e.t, &e.y, offsets);
         }
+        let k = self.pool.tasks.len();
         for l in 0..e.norm.len() {
             self.sum_norm[l] += sign * e.norm[l];
             self.sum_rank[l] += sign * e.rank[l] as f64;
-            for i in 0..self.pool.tasks.len() {
-                self.sum_den[l][i] += sign * e.den[l][i];
+            for i in 0..k {
+                self.sum_den[l][i] += sign * e.den[l * k + i];
                 self.sum_iso[l][i] += sign * e.jn2[i] * e.norm[l];
             }
         }
@@ -454,47 +545,36 @@ impl Stream {
     }
 
     fn rebuild_fits(&mut self) {
-        for f in &mut self.fits {
-            f.clear();
+        self.fits.clear();
+        let offsets = self.ev.row_offsets();
+        for e in &self.window {
+            self.fits.push(e.t, &e.y, offsets);
         }
-        let window = std::mem::take(&mut self.window);
-        for e in &window {
-            let phi = self.phi(e.t);
-            for (i, f) in self.fits.iter_mut().enumerate() {
-                f.update(&phi, &e.y[i], 1.0);
-            }
-        }
-        self.window = window;
     }
 
-    /// Replaces the cached levels from `level` on by one level for `task`.
+    /// Replaces the cached levels from `level` on by one level for `task`:
+    /// every sample keeps its levels up to `level`, the new one is rebuilt
+    /// over the window by [`Stream::rebuild`].
     fn set_level(&mut self, level: usize, task: usize) {
         let k = self.pool.tasks.len();
         self.order.truncate(level);
         self.order.push(task);
-        self.sum_norm.truncate(level + 1);
-        self.sum_den.truncate(level + 1);
-        self.sum_iso.truncate(level + 1);
-        self.sum_rank.truncate(level + 1);
-        self.sum_norm.push(0.0);
-        self.sum_den.push(vec![0.0; k]);
-        self.sum_iso.push(vec![0.0; k]);
-        self.sum_rank.push(0.0);
-        let pinv = self.settings.recognize.pinv;
+        for sums in [&mut self.sum_norm, &mut self.sum_rank] {
+            sums.truncate(level + 1);
+            sums.push(0.0);
+        }
+        for sums in [&mut self.sum_den, &mut self.sum_iso] {
+            sums.truncate(level + 1);
+            sums.push(vec![0.0; k]);
+        }
+        let n = self.n;
         for e in self.window.iter_mut() {
-            let keep = e.rank[level];
-            e.proj.truncate(keep);
-            e.rank.truncate(level + 1);
-            e.norm.truncate(level + 1);
-            e.den.truncate(level + 1);
-            extend(e, task, pinv);
-            let l = level + 1;
-            self.sum_norm[l] += e.norm[l];
-            self.sum_rank[l] += e.rank[l] as f64;
-            for i in 0..k {
-                self.sum_den[l][i] += e.den[l][i];
-                self.sum_iso[l][i] += e.jn2[i] * e.norm[l];
-            }
+            e.truncate(level.min(e.norm.len() - 1), n, k);
+        }
+        self.stale = self.window.len();
+        self.complete = self.complete.min(level + 1);
+        if self.settings.rebuild_budget == 0 {
+            self.rebuild(0);
         }
     }
 
@@ -523,25 +603,33 @@ impl Stream {
         };
         let rate0 = norm0 / (t_end - t_start).max(dt);
         self.peak_rate = self.peak_rate.max(rate0);
-        if rate0 < STILL * self.peak_rate {
-            if let Some(mut last) = self.last.clone() {
-                last.stamp = self.last_t?;
-                last.window = (t_start, t_end);
-                last.norm_initial = norm0;
-                last.samples = nw;
-                last.switched = std::mem::take(&mut self.switched);
-                self.last = Some(last.clone());
-                return Some(last);
-            }
+        let hold = |this: &mut Self| -> Option<Hypothesis> {
+            let mut last = this.last.clone()?;
+            last.stamp = this.last_t?;
+            last.window = (t_start, t_end);
+            last.norm_initial = norm0;
+            last.samples = nw;
+            last.switched = std::mem::take(&mut this.switched);
+            last.held = true;
+            this.last = Some(last.clone());
+            Some(last)
+        };
+        if rate0 < STILL * self.peak_rate && self.last.is_some() {
+            return hold(self);
         }
         let k = self.pool.tasks.len();
-        let fits: Vec<(f64, f64)> = self.fits.iter().map(|f| f.best(&self.rates)).collect();
+        let mut fits = std::mem::take(&mut self.best);
+        self.fits.best(&mut fits);
         let mut chosen: Vec<usize> = Vec::new();
         let mut residues = Vec::new();
         let mut gains = Vec::new();
         let mut norms_after = Vec::new();
         let mut level = 0;
         loop {
+            if level >= self.complete {
+                // the cached levels from here on are being rebuilt
+                return hold(self);
+            }
             let rank = self.sum_rank[level] / nw as f64;
             if self.sum_norm[level] * dt < eps(rank) || chosen.len() >= k {
                 break;
@@ -614,10 +702,8 @@ impl Stream {
                 if tail > 4.0 * rate * recent as f64 * dt {
                     let keep = recent;
                     while self.window.len() > keep {
-                        let old = self.window.pop_front().expect("front");
-                        self.account(&old, -1.0);
+                        self.pop_front();
                     }
-                    self.t_ref = self.window.front().map_or(t_end, |e| e.t);
                     self.rebuild_fits();
                     self.peak_rate = 0.0;
                     self.switched = true;
@@ -651,19 +737,31 @@ impl Stream {
             norm_final,
             samples: nw,
             switched,
+            held: false,
         };
+        self.best = fits;
         self.last = Some(h.clone());
         Some(h)
     }
 }
 
-/// Adds one level (task `task`) to a sample's cached chain.
-fn extend(e: &mut Entry, task: usize, pinv: crate::sot::PinvSettings) {
-    let added = e.proj.add(&e.jac[task], pinv);
-    let rank = e.rank.last().copied().unwrap_or(0) + added.rank();
-    let r = e.proj.project(&e.qdot);
-    e.rank.push(rank);
-    e.norm.push(r.norm_squared());
-    e.den
-        .push(e.jac.iter().map(|j| (j * &r).norm_squared()).collect());
+/// Adds one level (task `task`) to a sample's cached chain: its new basis
+/// directions (eq. 4), `P^{A_ℓ+1} q̇` and the energies of every task.
+fn extend(e: &mut Entry, task: usize, offsets: &[usize], threshold: f64, scratch: &mut Scratch) {
+    let n = e.qdot.len();
+    let level = e.rank.len() - 1;
+    let before = e.rank[level];
+    let rows = &e.jac[offsets[task] * n..offsets[task + 1] * n];
+    let added = basis::add_rows(&mut e.basis, n, rows, threshold, &mut scratch.rows);
+    e.rank.push(before + added);
+    // P^{A_ℓ+1} q̇ = P^{A_ℓ} q̇ − V Vᵀ P^{A_ℓ} q̇ over the new directions V
+    e.res.extend_from_within(level * n..(level + 1) * n);
+    let r = &mut e.res[(level + 1) * n..];
+    for v in e.basis[before * n..].chunks_exact(n) {
+        let d = dot(v, r);
+        axpy(-d, v, r);
+    }
+    let norm = dot(r, r);
+    e.norm.push(norm);
+    e.push_den(level + 1, n, offsets);
 }

@@ -771,7 +771,7 @@ impl E2eAccount {
             }
         }
         self.last_seq = Some(h.seq);
-        self.switched += u64::from(h.switched != 0);
+        self.switched += u64::from(h.flags & revctl::msg::HYPOTHESIS_SWITCHED != 0);
         self.window_sum += f64::from(h.samples);
         self.counters.push((h.stamp_ns, h.dropped, h.rejected));
         let mut j = self.next;

@@ -1,0 +1,72 @@
+//! Pushes paper motion 2b (looped) through the streaming recogniser at
+//! 1 kHz, one hypothesis per sample, the configurations computed up front,
+//! and prints the mean cost per sample — a steady loop to profile:
+//! `perf record --call-graph dwarf target/release/examples/ingest_profile [SECONDS]`.
+use std::hint::black_box;
+use std::time::Instant;
+
+use revctl::robot::Robot;
+use revctl::task::Pool;
+use revctl::window::{Stream, StreamSettings};
+use revctl_bench::motion::Motion;
+
+fn main() {
+    let seconds: f64 = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10.0);
+    let rate = 1000.0;
+    let robot = Robot::hrp2();
+    let motion = Motion::paper("2b", 1.0 / rate, 1.0);
+    let samples = (seconds * rate) as usize;
+    let mut q = vec![0.0; robot.model.nq];
+    let qs: Vec<Vec<f64>> = (0..samples)
+        .map(|k| {
+            motion.sample_into(&robot.model, k as f64 / rate, &mut q);
+            q.clone()
+        })
+        .collect();
+    if std::env::var_os("EVALUATOR_ONLY").is_some() {
+        for _ in 0..20 {
+            evaluator_only(&robot, &qs);
+        }
+        return;
+    }
+    // three passes over the same samples; the fastest is the least disturbed
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let pool = Pool::humanoid(&robot.model).expect("shipped pool");
+        let mut stream = Stream::new(robot.model.clone(), pool, StreamSettings::default());
+        let start = Instant::now();
+        let mut hypotheses = 0usize;
+        for (k, q) in qs.iter().enumerate() {
+            if black_box(stream.push(k as f64 / rate, q).expect("valid sample")).is_some() {
+                hypotheses += 1;
+            }
+        }
+        let per = start.elapsed().as_secs_f64() / samples as f64;
+        best = best.min(per);
+        println!(
+            "{samples} samples, {hypotheses} hypotheses, {:.2} µs per sample, {} switches",
+            per * 1e6,
+            stream.switches()
+        );
+    }
+    println!("fastest pass: {:.2} µs per sample", best * 1e6);
+    evaluator_only(&robot, &qs);
+}
+
+#[allow(dead_code)]
+fn evaluator_only(robot: &Robot, qs: &[Vec<f64>]) {
+    let pool = Pool::humanoid(&robot.model).expect("shipped pool");
+    let mut ev = revctl::task::Evaluator::new(&robot.model, &pool);
+    let start = Instant::now();
+    for q in qs {
+        ev.update(&robot.model, &pool, q, &[]).expect("valid");
+        black_box(ev.stacked_rows());
+    }
+    println!(
+        "evaluator alone: {:.2} µs per sample",
+        start.elapsed().as_secs_f64() / qs.len() as f64 * 1e6
+    );
+}
