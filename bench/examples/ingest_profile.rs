@@ -29,6 +29,7 @@ fn main() {
     if std::env::var_os("EVALUATOR_ONLY").is_some() {
         for _ in 0..20 {
             evaluator_only(&robot, &qs);
+            fk_only(&robot, &qs);
         }
         return;
     }
@@ -54,6 +55,7 @@ fn main() {
     }
     println!("fastest pass: {:.2} µs per sample", best * 1e6);
     evaluator_only(&robot, &qs);
+    fk_only(&robot, &qs);
 }
 
 #[allow(dead_code)]
@@ -68,5 +70,31 @@ fn evaluator_only(robot: &Robot, qs: &[Vec<f64>]) {
     println!(
         "evaluator alone: {:.2} µs per sample",
         start.elapsed().as_secs_f64() / qs.len() as f64 * 1e6
+    );
+}
+
+#[allow(dead_code)]
+fn fk_only(robot: &Robot, qs: &[Vec<f64>]) {
+    let mut data = revctl::model::Data::new(&robot.model);
+    let mut jac = nalgebra::Matrix6xX::zeros(robot.model.nv);
+    let frame = robot
+        .model
+        .frame_id("r_sole")
+        .or_else(|_| robot.model.frame_id("right_sole"))
+        .ok();
+    let start = Instant::now();
+    for q in qs {
+        let kin = revctl::model::forward_kinematics(&robot.model, &mut data, q).expect("valid");
+        if let Some(f) = frame {
+            for _ in 0..10 {
+                kin.frame_jacobian(f, &mut jac);
+                black_box(&jac);
+            }
+        }
+    }
+    println!(
+        "forward kinematics + 10 frame Jacobians: {:.2} µs per sample (frame found: {})",
+        start.elapsed().as_secs_f64() / qs.len() as f64 * 1e6,
+        frame.is_some()
     );
 }

@@ -35,12 +35,15 @@ pub fn free_flyer_elimination(jc: &Matrix6xX<f64>, k: &mut DMatrix<f64>) -> Resu
     let lu = base.lu();
     let n = jc.ncols() - 6;
     let joints = jc.columns(6, n);
-    let sol = lu.solve(&joints).ok_or_else(|| ModelError::InvalidJoint {
-        joint: "root_joint".into(),
-        problem: "contact Jacobian is singular in the free-flyer".into(),
-    })?;
-    k.copy_from(&sol);
-    Ok(())
+    k.copy_from(&joints);
+    if lu.solve_mut(k) {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidJoint {
+            joint: "root_joint".into(),
+            problem: "contact Jacobian is singular in the free-flyer".into(),
+        })
+    }
 }
 
 /// Projects a task Jacobian `J` (rows × nv) onto the actuated joints:

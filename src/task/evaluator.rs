@@ -17,16 +17,38 @@ use crate::model::{forward_kinematics, Data, Model, ModelError};
 fn reduce_rows(j: &DMatrix<f64>, k_rows: &[f64], out: &mut [f64]) {
     let n = k_rows.len() / 6;
     let m = j.nrows();
-    let js = j.as_slice();
-    for (r, row) in out.chunks_exact_mut(n).enumerate() {
-        for (c, o) in row.iter_mut().enumerate() {
-            *o = js[(6 + c) * m + r];
+    let nv = n + 6;
+    // the task's rows, contiguous (the full Jacobian is column-major)
+    let mut src = [0.0; 6 * 64];
+    let mut heap = Vec::new();
+    let src: &mut [f64] = if m * nv <= src.len() {
+        &mut src[..m * nv]
+    } else {
+        heap.resize(m * nv, 0.0);
+        &mut heap
+    };
+    for (c, col) in j.as_slice().chunks_exact(m).enumerate() {
+        for (r, &x) in col.iter().enumerate() {
+            src[r * nv + c] = x;
         }
-        for (b, kb) in k_rows.chunks_exact(n).enumerate() {
-            let coef = js[b * m + r];
-            for (o, k) in row.iter_mut().zip(kb) {
-                *o -= coef * k;
-            }
+    }
+    let (k0, rest) = k_rows.split_at(n);
+    let (k1, rest) = rest.split_at(n);
+    let (k2, rest) = rest.split_at(n);
+    let (k3, rest) = rest.split_at(n);
+    let (k4, k5) = rest.split_at(n);
+    for (row, s) in out.chunks_exact_mut(n).zip(src.chunks_exact(nv)) {
+        let (b, joints) = s.split_at(6);
+        let (row, joints) = (&mut row[..n], &joints[..n]);
+        for c in 0..n {
+            // one pass, the six products in registers
+            row[c] = joints[c]
+                - (b[0] * k0[c]
+                    + b[1] * k1[c]
+                    + b[2] * k2[c]
+                    + b[3] * k3[c]
+                    + b[4] * k4[c]
+                    + b[5] * k5[c]);
         }
     }
 }

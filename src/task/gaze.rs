@@ -35,10 +35,17 @@ impl TaskFunction for Gaze {
         let proj = Matrix2x3::new(1.0 / z, 0.0, -u / z, 0.0, 1.0 / z, -v / z);
         let a = proj * (-rt);
         let b = proj * rt * skew(&d);
-        let j = a * scratch.fixed_rows::<3>(0) + b * scratch.fixed_rows::<3>(3);
+        // column by column, no temporary matrices
+        for c in 0..scratch.ncols() {
+            let col = scratch.column(c);
+            let lin = Vector3::new(col[0], col[1], col[2]);
+            let ang = Vector3::new(col[3], col[4], col[5]);
+            let j = a * lin + b * ang;
+            out.j_lin[(0, c)] = j[0];
+            out.j_lin[(1, c)] = j[1];
+        }
         out.feature.linear = Vector3::new(u, v, 0.0);
         out.feature.linear_dim = 2;
         out.feature.rotation = None;
-        out.j_lin.fixed_rows_mut::<2>(0).copy_from(&j);
     }
 }

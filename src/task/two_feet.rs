@@ -1,7 +1,7 @@
 //! `TwoFeet`: the right sole's placement relative to the left sole (6),
 //! expressed in the left sole's frame — both feet flat relative to each other.
 
-use nalgebra::Matrix6xX;
+use nalgebra::{Matrix6xX, Vector3};
 
 use super::{TaskEval, TaskFunction};
 use crate::model::se3::skew;
@@ -31,14 +31,29 @@ impl TaskFunction for TwoFeet {
         out.feature.linear = rlt * d;
         out.feature.linear_dim = 3;
         out.feature.rotation = Some(rlt * mr.rotation);
-        // right sole
+        let split = |scratch: &Matrix6xX<f64>, c: usize| {
+            let col = scratch.column(c);
+            (
+                Vector3::new(col[0], col[1], col[2]),
+                Vector3::new(col[3], col[4], col[5]),
+            )
+        };
+        // right sole (column by column, no temporary matrices)
         kin.frame_jacobian(self.right, scratch);
-        out.j_lin.copy_from(&(rlt * scratch.fixed_rows::<3>(0)));
-        out.j_ang.copy_from(&(rlt * scratch.fixed_rows::<3>(3)));
+        for c in 0..scratch.ncols() {
+            let (lin, ang) = split(scratch, c);
+            out.j_lin.set_column(c, &(rlt * lin));
+            out.j_ang.set_column(c, &(rlt * ang));
+        }
         // minus left sole
         kin.frame_jacobian(self.left, scratch);
-        let lin_l = scratch.fixed_rows::<3>(0) - skew(&d) * scratch.fixed_rows::<3>(3);
-        out.j_lin -= rlt * lin_l;
-        out.j_ang -= rlt * scratch.fixed_rows::<3>(3);
+        let dx = skew(&d);
+        for c in 0..scratch.ncols() {
+            let (lin, ang) = split(scratch, c);
+            let jl = out.j_lin.column(c) - rlt * (lin - dx * ang);
+            let ja = out.j_ang.column(c) - rlt * ang;
+            out.j_lin.set_column(c, &jl);
+            out.j_ang.set_column(c, &ja);
+        }
     }
 }

@@ -61,7 +61,8 @@ pub struct StreamSettings {
     /// A time step this many times the previous one (or > 0.5 s) restarts the stream.
     pub gap_factor: f64,
     /// Cached levels recomputed per sample after the selection order
-    /// changed (sample × level units); 0: all at once.
+    /// changed (sample × level units), while the previous hypothesis is
+    /// held; 0, or no hypothesis yet to hold: all at once.
     pub rebuild_budget: usize,
 }
 
@@ -573,7 +574,8 @@ impl Stream {
         }
         self.stale = self.window.len();
         self.complete = self.complete.min(level + 1);
-        if self.settings.rebuild_budget == 0 {
+        // nothing to hold yet (the window just started): rebuild at once
+        if self.settings.rebuild_budget == 0 || self.last.is_none() {
             self.rebuild(0);
         }
     }

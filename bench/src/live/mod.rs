@@ -667,6 +667,14 @@ pub fn end_to_end(
             }
         }
     }
+    if let Some(path) = std::env::var_os("REVCTL_BENCH_RAW") {
+        let mut text = String::from("stamp_ns,latency_ns,kind\n");
+        for a in &answers {
+            let stamp = sender.stamps[a.index];
+            text += &format!("{stamp},{},{:?}\n", a.t_recv.saturating_sub(stamp), a.kind);
+        }
+        std::fs::write(path, text)?;
+    }
     let unanswered = sender
         .stamps
         .iter()
