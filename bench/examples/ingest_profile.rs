@@ -65,7 +65,7 @@ fn evaluator_only(robot: &Robot, qs: &[Vec<f64>]) {
     let start = Instant::now();
     for q in qs {
         ev.update(&robot.model, &pool, q, &[]).expect("valid");
-        black_box(ev.stacked_rows());
+        black_box(ev.stacked());
     }
     println!(
         "evaluator alone: {:.2} µs per sample",

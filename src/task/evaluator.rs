@@ -3,55 +3,15 @@
 //! first contact (`v = S q̇`, DESIGN.md), each task's feature and Jacobians
 //! reduced to `J S`. Allocation-free after [`Evaluator::new`].
 //!
-//! The reduced Jacobians are also kept stacked, row-major, in pool order
-//! ([`Evaluator::stacked_rows`]): the layout the streaming caches copy.
+//! The Jacobians are kept stacked in pool order, column-major
+//! ([`Evaluator::stacked`]): the reduction `J S` is then one pass over
+//! contiguous columns for all tasks, and the layout the streaming caches copy.
 
 use nalgebra::{DMatrix, Matrix6xX};
 
 use super::contact::{free_flyer_elimination, reduce_jacobian};
 use super::{Feature, Pool, TaskEval, TaskFunction};
 use crate::model::{forward_kinematics, Data, Model, ModelError};
-
-/// `J S = J_joints − J_base K` row by row into `out` (rows × n, row-major);
-/// `k_rows` is `K` row-major (6 × n).
-fn reduce_rows(j: &DMatrix<f64>, k_rows: &[f64], out: &mut [f64]) {
-    let n = k_rows.len() / 6;
-    let m = j.nrows();
-    let nv = n + 6;
-    // the task's rows, contiguous (the full Jacobian is column-major)
-    let mut src = [0.0; 6 * 64];
-    let mut heap = Vec::new();
-    let src: &mut [f64] = if m * nv <= src.len() {
-        &mut src[..m * nv]
-    } else {
-        heap.resize(m * nv, 0.0);
-        &mut heap
-    };
-    for (c, col) in j.as_slice().chunks_exact(m).enumerate() {
-        for (r, &x) in col.iter().enumerate() {
-            src[r * nv + c] = x;
-        }
-    }
-    let (k0, rest) = k_rows.split_at(n);
-    let (k1, rest) = rest.split_at(n);
-    let (k2, rest) = rest.split_at(n);
-    let (k3, rest) = rest.split_at(n);
-    let (k4, k5) = rest.split_at(n);
-    for (row, s) in out.chunks_exact_mut(n).zip(src.chunks_exact(nv)) {
-        let (b, joints) = s.split_at(6);
-        let (row, joints) = (&mut row[..n], &joints[..n]);
-        for c in 0..n {
-            // one pass, the six products in registers
-            row[c] = joints[c]
-                - (b[0] * k0[c]
-                    + b[1] * k1[c]
-                    + b[2] * k2[c]
-                    + b[3] * k3[c]
-                    + b[4] * k4[c]
-                    + b[5] * k5[c]);
-        }
-    }
-}
 
 /// Per-configuration task quantities of a pool.
 #[derive(Debug, Clone)]
@@ -63,12 +23,12 @@ pub struct Evaluator {
     k: DMatrix<f64>,
     evals: Vec<TaskEval>,
     full: Vec<DMatrix<f64>>,
-    /// Every task's reduced Jacobian, stacked in pool order, row-major.
+    /// Every task's velocity Jacobian over `v`, stacked, column-major (rows × nv).
+    stacked_full: Vec<f64>,
+    /// Every task's reduced Jacobian, stacked in pool order, column-major (rows × n).
     stacked: Vec<f64>,
     /// First stacked row of each task, and the total (len k + 1).
     offsets: Vec<usize>,
-    /// `K` row-major (6 × n).
-    k_rows: Vec<f64>,
     eliminate: bool,
     n: usize,
 }
@@ -91,6 +51,7 @@ impl Evaluator {
                 .iter()
                 .map(|t| DMatrix::zeros(t.dim, nv))
                 .collect(),
+            stacked_full: vec![0.0; pool.tasks.iter().map(|t| t.dim).sum::<usize>() * nv],
             stacked: vec![0.0; pool.tasks.iter().map(|t| t.dim).sum::<usize>() * n],
             offsets: std::iter::once(0)
                 .chain(pool.tasks.iter().scan(0, |acc, t| {
@@ -98,7 +59,6 @@ impl Evaluator {
                     Some(*acc)
                 }))
                 .collect(),
-            k_rows: vec![0.0; 6 * n],
             eliminate,
             n,
         }
@@ -124,29 +84,42 @@ impl Evaluator {
             c.evaluate(&kin, &mut self.scratch, &mut self.contact_eval);
             kin.frame_jacobian(c.frame, &mut self.jc);
             free_flyer_elimination(&self.jc, &mut self.k)?;
-            for b in 0..6 {
-                for c in 0..self.n {
-                    self.k_rows[b * self.n + c] = self.k[(b, c)];
-                }
-            }
         }
+        let rows = *self.offsets.last().unwrap_or(&0);
         for (i, task) in pool.tasks.iter().enumerate() {
             let f: &dyn TaskFunction = overrides
                 .get(i)
                 .copied()
                 .flatten()
                 .unwrap_or(task.function.as_ref());
-            f.evaluate(&kin, &mut self.scratch, &mut self.evals[i]);
-            self.evals[i].velocity_jacobian(&mut self.full[i]);
-            let n = self.n;
-            let rows = &mut self.stacked[self.offsets[i] * n..self.offsets[i + 1] * n];
-            if self.eliminate {
-                reduce_rows(&self.full[i], &self.k_rows, rows);
-            } else {
-                for (r, row) in rows.chunks_exact_mut(n).enumerate() {
-                    for (c, x) in row.iter_mut().enumerate() {
-                        *x = self.full[i][(r, c)];
-                    }
+            let ev = &mut self.evals[i];
+            f.evaluate(&kin, &mut self.scratch, ev);
+            // linear rows, then angular-velocity rows, into the stack's columns
+            let (off, lin) = (self.offsets[i], ev.feature.linear_dim);
+            let rot = ev.feature.rotation.is_some();
+            for (c, col) in self.stacked_full.chunks_exact_mut(rows).enumerate() {
+                let dst = &mut col[off..];
+                dst[..lin].copy_from_slice(&ev.j_lin.column(c).as_slice()[..lin]);
+                if rot {
+                    dst[lin..lin + 3].copy_from_slice(ev.j_ang.column(c).as_slice());
+                }
+            }
+        }
+        // J S = J_joints − J_base K, all tasks at once, column by column
+        let nb = if self.eliminate { 6 } else { 0 };
+        let (base, joints) = self.stacked_full.split_at(nb * rows);
+        let ks = self.k.as_slice();
+        for (c, (out, src)) in self
+            .stacked
+            .chunks_exact_mut(rows)
+            .zip(joints.chunks_exact(rows))
+            .enumerate()
+        {
+            out.copy_from_slice(src);
+            for (b, jb) in base.chunks_exact(rows).enumerate() {
+                let kb = ks[c * 6 + b];
+                for (o, x) in out.iter_mut().zip(jb) {
+                    *o -= x * kb;
                 }
             }
         }
@@ -154,9 +127,9 @@ impl Evaluator {
     }
 
     /// Every task's velocity Jacobian over the actuated joints, stacked in
-    /// pool order, row-major (`Σ dim` rows of n); task `i`'s rows start at
-    /// [`Evaluator::row_offsets`]`[i]`.
-    pub fn stacked_rows(&self) -> &[f64] {
+    /// pool order, column-major (`Σ dim` rows, n columns); task `i`'s rows
+    /// start at [`Evaluator::row_offsets`]`[i]`.
+    pub fn stacked(&self) -> &[f64] {
         &self.stacked
     }
 
@@ -176,10 +149,11 @@ impl Evaluator {
     }
 
     /// Task `i`'s velocity Jacobian over the actuated joints (dim × n), a
-    /// copy of its rows of [`Evaluator::stacked_rows`].
+    /// copy of its rows of [`Evaluator::stacked`].
     pub fn velocity_jacobian(&self, i: usize) -> DMatrix<f64> {
         let (a, b) = (self.offsets[i], self.offsets[i + 1]);
-        DMatrix::from_row_slice(b - a, self.n, &self.stacked[a * self.n..b * self.n])
+        let rows = *self.offsets.last().unwrap_or(&0);
+        DMatrix::from_fn(b - a, self.n, |r, c| self.stacked[c * rows + a + r])
     }
 
     /// The free-flyer elimination `K` (6 × n): base velocity `= −K q̇`.

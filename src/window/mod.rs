@@ -148,7 +148,7 @@ const FIT_BLOCK: f64 = 0.25;
 #[derive(Debug, Clone, Default)]
 struct Entry {
     t: f64,
-    /// Every task's `Jᵢ`, stacked in pool order, row-major (rows × n).
+    /// Every task's `Jᵢ`, stacked in pool order, column-major (rows × n).
     jac: Vec<f64>,
     /// `J q̇`, stacked (rows).
     y: Vec<f64>,
@@ -180,26 +180,34 @@ impl Entry {
         self.den.truncate((level + 1) * k);
     }
 
-    /// `‖Jᵢ r‖²` per task of the stacked Jacobian, appended to `den`.
-    fn push_den(&mut self, level: usize, n: usize, offsets: &[usize]) {
+    /// `‖Jᵢ r‖²` per task of the stacked Jacobian, appended to `den`;
+    /// `jr` is scratch.
+    fn push_den(&mut self, level: usize, n: usize, offsets: &[usize], jr: &mut Vec<f64>) {
         let r = &self.res[level * n..(level + 1) * n];
+        stacked_mul(&self.jac, r, jr);
         for w in offsets.windows(2) {
-            let e: f64 = self.jac[w[0] * n..w[1] * n]
-                .chunks_exact(n)
-                .map(|row| {
-                    let x = dot(row, r);
-                    x * x
-                })
-                .sum();
-            self.den.push(e);
+            self.den.push(jr[w[0]..w[1]].iter().map(|x| x * x).sum());
         }
+    }
+}
+
+/// `J x` for the stacked, column-major `J` (rows × x.len()), into `out`.
+fn stacked_mul(jac: &[f64], x: &[f64], out: &mut Vec<f64>) {
+    let rows = jac.len() / x.len().max(1);
+    out.clear();
+    out.resize(rows, 0.0);
+    for (col, &xc) in jac.chunks_exact(rows.max(1)).zip(x) {
+        axpy(xc, col, out);
     }
 }
 
 /// Scratch buffers of [`extend`].
 #[derive(Debug, Clone, Default)]
 struct Scratch {
+    /// One task's rows, row-major.
+    task: Vec<f64>,
     rows: Vec<f64>,
+    jr: Vec<f64>,
 }
 
 /// The streaming recogniser.
@@ -427,14 +435,23 @@ impl Stream {
         };
         let offsets = self.ev.row_offsets();
         e.jac.clear();
-        e.jac.extend_from_slice(self.ev.stacked_rows());
-        e.y.clear();
-        e.y.extend(e.jac.chunks_exact(n).map(|row| dot(row, &e.qdot)));
+        e.jac.extend_from_slice(self.ev.stacked());
+        stacked_mul(&e.jac, &e.qdot, &mut e.y);
+        // per task ‖Jᵢ‖²_F / n, from the squared row norms
+        let rows = *offsets.last().unwrap_or(&0);
+        let sq = &mut self.scratch.jr;
+        sq.clear();
+        sq.resize(rows, 0.0);
+        for col in e.jac.chunks_exact(rows.max(1)) {
+            for (a, x) in sq.iter_mut().zip(col) {
+                *a += x * x;
+            }
+        }
         e.jn2.clear();
         e.jn2.extend(
             offsets
                 .windows(2)
-                .map(|w| e.jac[w[0] * n..w[1] * n].iter().map(|x| x * x).sum::<f64>() / n as f64),
+                .map(|w| sq[w[0]..w[1]].iter().sum::<f64>() / n as f64),
         );
         e.basis.clear();
         e.rank.clear();
@@ -753,8 +770,20 @@ fn extend(e: &mut Entry, task: usize, offsets: &[usize], threshold: f64, scratch
     let n = e.qdot.len();
     let level = e.rank.len() - 1;
     let before = e.rank[level];
-    let rows = &e.jac[offsets[task] * n..offsets[task + 1] * n];
-    let added = basis::add_rows(&mut e.basis, n, rows, threshold, &mut scratch.rows);
+    // the task's rows, row-major, from the column-major stack
+    let (a, b, total) = (
+        offsets[task],
+        offsets[task + 1],
+        *offsets.last().unwrap_or(&0),
+    );
+    scratch.task.clear();
+    scratch.task.resize((b - a) * n, 0.0);
+    for (c, col) in e.jac.chunks_exact(total.max(1)).enumerate() {
+        for (r, &x) in col[a..b].iter().enumerate() {
+            scratch.task[r * n + c] = x;
+        }
+    }
+    let added = basis::add_rows(&mut e.basis, n, &scratch.task, threshold, &mut scratch.rows);
     e.rank.push(before + added);
     // P^{A_ℓ+1} q̇ = P^{A_ℓ} q̇ − V Vᵀ P^{A_ℓ} q̇ over the new directions V
     e.res.extend_from_within(level * n..(level + 1) * n);
@@ -765,5 +794,5 @@ fn extend(e: &mut Entry, task: usize, offsets: &[usize], threshold: f64, scratch
     }
     let norm = dot(r, r);
     e.norm.push(norm);
-    e.push_den(level + 1, n, offsets);
+    e.push_den(level + 1, n, offsets, &mut scratch.jr);
 }
