@@ -176,22 +176,32 @@ impl FitSums {
     }
 
     /// Residual (sum of squares) of the fit at grid rate `g`.
+    #[cfg(test)]
     pub fn residual(&self, g: usize) -> f64 {
+        self.residuals()[g]
+    }
+
+    /// Residuals (sums of squares) of the fits at every grid rate: per
+    /// dimension `C_yy − C_φy² / C_φφ` (or `C_yy` when `φ` is constant).
+    pub fn residuals(&self) -> [f64; GRID] {
         let n = self.count;
-        let cxx = self.cxx[g];
-        let s11 = cxx + n * self.mx[g] * self.mx[g];
-        let fit = cxx > 1e-12 * s11;
-        (0..self.m)
-            .map(|d| {
-                let c = self.cxy[d][g];
-                let r = if fit {
-                    self.cyy[d] - c * c / cxx
-                } else {
-                    self.cyy[d]
-                };
-                r.max(0.0)
-            })
-            .sum()
+        // 1 / C_φφ where φ varies enough to fit, 0 otherwise
+        let inv: [f64; GRID] = std::array::from_fn(|g| {
+            let cxx = self.cxx[g];
+            let s11 = cxx + n * self.mx[g] * self.mx[g];
+            if cxx > 1e-12 * s11 {
+                1.0 / cxx
+            } else {
+                0.0
+            }
+        });
+        let mut res = [0.0; GRID];
+        for (cxy, &cyy) in self.cxy.iter().zip(&self.cyy) {
+            for ((r, c), i) in res.iter_mut().zip(cxy).zip(&inv) {
+                *r += (cyy - c * c * i).max(0.0);
+            }
+        }
+        res
     }
 
     /// Best residual over the grid (sum of squares, unweighted) with a
@@ -200,7 +210,7 @@ impl FitSums {
         if self.count < 3.0 {
             return (f64::INFINITY, 0.0);
         }
-        let res: [f64; GRID] = std::array::from_fn(|g| self.residual(g));
+        let res = self.residuals();
         let (g, &r) = res
             .iter()
             .enumerate()
