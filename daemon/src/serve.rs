@@ -27,6 +27,11 @@ const RECENT: usize = 1024;
 /// Most work per batch of samples before a hypothesis and the status
 /// requests are served (when the daemon falls behind).
 const BATCH: Duration = Duration::from_millis(20);
+/// A sample younger than this when it is taken still gets its own
+/// hypothesis (hop 1) while the daemon catches up after a stall; older
+/// ones are batched (one hypothesis at the newest), so that a daemon
+/// persistently slower than its controller sheds selections, not samples.
+const CATCH_UP_NS: u64 = 5_000_000;
 /// A summary log line this often.
 const SUMMARY: Duration = Duration::from_secs(10);
 
@@ -202,9 +207,11 @@ pub fn run(cfg: DaemonConfig, origin: &str) -> Result<()> {
 
 impl Daemon {
     /// Takes the queued samples (at most a buffer's worth, or [`BATCH`] of
-    /// work), then, if due, one hypothesis at the newest: a daemon slower
-    /// than the controller skips hypotheses, never samples, unless its
-    /// buffer overflows (the lost samples are then counted as dropped).
+    /// work), publishing a hypothesis whenever one is due for a sample
+    /// younger than [`CATCH_UP_NS`], then, if still due, one at the newest:
+    /// a daemon slower than the controller skips hypotheses, never samples,
+    /// unless its buffer overflows (the lost samples are then counted as
+    /// dropped).
     /// Returns how many samples it took, and whether it stopped with
     /// samples possibly left (the caller serves status requests, then
     /// drains again without waiting).
@@ -238,6 +245,11 @@ impl Daemon {
             match verdict {
                 Verdict::Accepted { new_session } => {
                     self.rate.push(js.stamp_ns);
+                    if self.ingest.due(self.cfg.window.hop)
+                        && transport::now_ns().saturating_sub(js.stamp_ns) < CATCH_UP_NS
+                    {
+                        self.publish(publisher, notifier);
+                    }
                     if new_session {
                         info!(
                             session = self.ingest.counters().sessions,
