@@ -252,6 +252,8 @@ pub struct FitWindow {
     middle_t0: f64,
     middle_valid: bool,
     total: Vec<FitSums>,
+    /// `e^(−λ_g Δ)` of the middle and back origins after the front's, by `Δ`.
+    scales: [(f64, [f64; GRID]); 2],
 }
 
 impl FitWindow {
@@ -269,6 +271,7 @@ impl FitWindow {
             middle_t0: 0.0,
             middle_valid: false,
             total: sums(),
+            scales: [(f64::NAN, [1.0; GRID]); 2],
         }
     }
 
@@ -279,8 +282,9 @@ impl FitWindow {
     }
 
     /// Adds the newest sample: time `t`, task `i`'s coordinates
-    /// `y[offsets[i]..offsets[i + 1]]`.
-    pub fn push(&mut self, t: f64, y: &[f64], offsets: &[usize]) {
+    /// `y[offsets[i]..offsets[i + 1]]`. Returns its `φ` (from its block's
+    /// origin), to be given back to [`FitWindow::pop`].
+    pub fn push(&mut self, t: f64, y: &[f64], offsets: &[usize]) -> [f64; GRID] {
         if self.blocks.back().is_none_or(|b| t - b.t0 >= self.block) {
             let mut b = self.spare.pop().unwrap_or_else(|| Block {
                 t0: t,
@@ -298,16 +302,18 @@ impl FitWindow {
         for (i, f) in b.tasks.iter_mut().enumerate() {
             f.update(&phi, &y[offsets[i]..offsets[i + 1]], 1.0);
         }
+        phi
     }
 
-    /// Removes the oldest sample (time `t`, coordinates as in [`FitWindow::push`]).
-    pub fn pop(&mut self, t: f64, y: &[f64], offsets: &[usize]) {
+    /// Removes the oldest sample: its `φ` as [`FitWindow::push`] returned
+    /// it (the same block: samples and blocks leave in order), coordinates
+    /// as given to `push`.
+    pub fn pop(&mut self, phi: &[f64; GRID], y: &[f64], offsets: &[usize]) {
         let Some(b) = self.blocks.front_mut() else {
             return;
         };
-        let phi = decay(&self.rates, t - b.t0);
         for (i, f) in b.tasks.iter_mut().enumerate() {
-            f.update(&phi, &y[offsets[i]..offsets[i + 1]], -1.0);
+            f.update(phi, &y[offsets[i]..offsets[i + 1]], -1.0);
         }
         if b.tasks.first().is_none_or(|f| f.count() < 1.0) {
             let b = self.blocks.pop_front().expect("front");
@@ -351,15 +357,22 @@ impl FitWindow {
         for (i, tot) in self.total.iter_mut().enumerate() {
             tot.clone_from(&front.tasks[i]);
         }
+        let rates = self.rates;
+        let scale = |slot: &mut (f64, [f64; GRID]), delta: f64| {
+            if slot.0 != delta {
+                *slot = (delta, decay(&rates, delta));
+            }
+            slot.1
+        };
         if nb > 2 {
-            let s = decay(&self.rates, self.middle_t0 - t0);
+            let s = scale(&mut self.scales[0], self.middle_t0 - t0);
             for (tot, m) in self.total.iter_mut().zip(&self.middle) {
                 tot.merge_scaled(m, &s);
             }
         }
         if nb > 1 {
             let back = &self.blocks[nb - 1];
-            let s = decay(&self.rates, back.t0 - t0);
+            let s = scale(&mut self.scales[1], back.t0 - t0);
             for (tot, f) in self.total.iter_mut().zip(&back.tasks) {
                 tot.merge_scaled(f, &s);
             }
@@ -405,12 +418,13 @@ mod tests {
         let width = 200;
         for block in [0.05, 0.25, 10.0] {
             let mut f = FitWindow::new(&[1], block);
+            let mut phis = Vec::new();
             for k in 0..ts.len() {
                 if k > width {
                     let j = k - width - 1;
-                    f.pop(ts[j], &ys[j..j + 1], &[0, 1]);
+                    f.pop(&phis[j], &ys[j..j + 1], &[0, 1]);
                 }
-                f.push(ts[k], &ys[k..k + 1], &[0, 1]);
+                phis.push(f.push(ts[k], &ys[k..k + 1], &[0, 1]));
                 let lo = k.saturating_sub(width);
                 if k - lo < 10 || (block > 1.0 && k > width + 50) {
                     continue;
@@ -439,12 +453,13 @@ mod tests {
         let ys: Vec<f64> = ts.iter().map(|t| 0.3 * (-2.7 * t).exp() + 0.05).collect();
         let mut f = FitWindow::new(&[1], 100.0);
         let width = 200;
+        let mut phis = Vec::new();
         for k in 0..ts.len() {
             if k > width {
                 let j = k - width - 1;
-                f.pop(ts[j], &ys[j..j + 1], &[0, 1]);
+                f.pop(&phis[j], &ys[j..j + 1], &[0, 1]);
             }
-            f.push(ts[k], &ys[k..k + 1], &[0, 1]);
+            phis.push(f.push(ts[k], &ys[k..k + 1], &[0, 1]));
         }
         let lo = ts.len() - 1 - width;
         let want = direct(&ts[lo..], &ys[lo..], rates[GRID - 1]);

@@ -145,7 +145,7 @@ const JUMP: f64 = 0.15;
 const FIT_BLOCK: f64 = 0.25;
 
 /// One sample of the window with everything the hop needs (flat buffers).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 struct Entry {
     t: f64,
     /// Every task's `Jᵢ`, stacked in pool order, column-major (rows × n).
@@ -168,6 +168,27 @@ struct Entry {
     den: Vec<f64>,
     /// Mean `|Δ²q|` over the joints at this sample (noise statistic).
     d2: f64,
+    /// Its `φ` in the fit moments ([`FitWindow::push`]).
+    phi: [f64; fit_sums::GRID],
+}
+
+impl Default for Entry {
+    fn default() -> Self {
+        Self {
+            t: 0.0,
+            jac: Vec::new(),
+            y: Vec::new(),
+            jn2: Vec::new(),
+            qdot: Vec::new(),
+            basis: Vec::new(),
+            rank: Vec::new(),
+            res: Vec::new(),
+            norm: Vec::new(),
+            den: Vec::new(),
+            d2: 0.0,
+            phi: [0.0; fit_sums::GRID],
+        }
+    }
 }
 
 impl Entry {
@@ -498,6 +519,7 @@ impl Stream {
                 break;
             }
         }
+        e.phi = self.fits.push(e.t, &e.y, self.ev.row_offsets());
         self.account(&e, 1.0);
         self.window.push_back(e);
         Ok(())
@@ -545,10 +567,8 @@ impl Stream {
     /// Adds (`sign = 1`) or removes a sample's contributions to every running sum.
     fn account(&mut self, e: &Entry, sign: f64) {
         let offsets = self.ev.row_offsets();
-        if sign > 0.0 {
-            self.fits.push(e.t, &e.y, offsets);
-        } else {
-            self.fits.pop(e.t, &e.y, offsets);
+        if sign < 0.0 {
+            self.fits.pop(&e.phi, &e.y, offsets);
         }
         let k = self.pool.tasks.len();
         for l in 0..e.norm.len() {
@@ -565,8 +585,8 @@ impl Stream {
     fn rebuild_fits(&mut self) {
         self.fits.clear();
         let offsets = self.ev.row_offsets();
-        for e in &self.window {
-            self.fits.push(e.t, &e.y, offsets);
+        for e in self.window.iter_mut() {
+            e.phi = self.fits.push(e.t, &e.y, offsets);
         }
     }
 
