@@ -2,6 +2,8 @@
 //! 1 kHz, one hypothesis per sample, the configurations computed up front,
 //! and prints the mean cost per sample — a steady loop to profile:
 //! `perf record --call-graph dwarf target/release/examples/ingest_profile [SECONDS]`.
+//! `INGEST_TIMES=FILE`: per-sample push times as CSV instead;
+//! `EVALUATOR_ONLY=1`: the task evaluator alone, repeatedly.
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -26,6 +28,10 @@ fn main() {
             q.clone()
         })
         .collect();
+    if let Some(path) = std::env::var_os("INGEST_TIMES") {
+        per_sample(&robot, &qs, rate, &path);
+        return;
+    }
     if std::env::var_os("EVALUATOR_ONLY").is_some() {
         for _ in 0..20 {
             evaluator_only(&robot, &qs);
@@ -97,4 +103,21 @@ fn fk_only(robot: &Robot, qs: &[Vec<f64>]) {
         start.elapsed().as_secs_f64() / qs.len() as f64 * 1e6,
         frame.is_some()
     );
+}
+
+/// Per-sample push time (one pass, back to back) written as CSV `t,ns`
+/// to the file named by `INGEST_TIMES`, for finding where the tail sits.
+#[allow(dead_code)]
+fn per_sample(robot: &Robot, qs: &[Vec<f64>], rate: f64, path: &std::ffi::OsStr) {
+    let pool = Pool::humanoid(&robot.model).expect("shipped pool");
+    let mut stream = Stream::new(robot.model.clone(), pool, StreamSettings::default());
+    let mut out = String::from("t,ns,held\n");
+    for (k, q) in qs.iter().enumerate() {
+        let t = k as f64 / rate;
+        let t0 = Instant::now();
+        let h = black_box(stream.push(t, q).expect("valid sample"));
+        let ns = t0.elapsed().as_nanos();
+        out += &format!("{t},{ns},{}\n", h.is_some_and(|h| h.held));
+    }
+    std::fs::write(path, out).expect("write");
 }

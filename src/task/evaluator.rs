@@ -133,6 +133,15 @@ impl Evaluator {
         &self.stacked
     }
 
+    /// Hands the stacked Jacobian over without copying it: swaps it with
+    /// `buf`, which the evaluator keeps (resized) as its next buffer:
+    /// until the next [`Evaluator::update`], [`Evaluator::stacked`] and
+    /// [`Evaluator::velocity_jacobian`] read whatever `buf` held.
+    pub fn take_stacked(&mut self, buf: &mut Vec<f64>) {
+        buf.resize(self.stacked.len(), 0.0);
+        std::mem::swap(&mut self.stacked, buf);
+    }
+
     /// First stacked row of each task, then the total number of rows.
     pub fn row_offsets(&self) -> &[usize] {
         &self.offsets

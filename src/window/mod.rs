@@ -454,9 +454,9 @@ impl Stream {
                 .sum::<f64>()
                 / n.max(1) as f64
         };
+        // the Jacobians move into the sample (a buffer swap, no copy)
+        self.ev.take_stacked(&mut e.jac);
         let offsets = self.ev.row_offsets();
-        e.jac.clear();
-        e.jac.extend_from_slice(self.ev.stacked());
         stacked_mul(&e.jac, &e.qdot, &mut e.y);
         // per task ‖Jᵢ‖²_F / n, from the squared row norms
         let rows = *offsets.last().unwrap_or(&0);
