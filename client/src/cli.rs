@@ -6,7 +6,7 @@ use clap::{Parser, Subcommand};
 
 /// revctl: tell, from a joint trajectory, which tasks a robot is executing.
 #[derive(Debug, Parser)]
-#[command(name = "revctl", version, about)]
+#[command(name = "revctl", version)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,

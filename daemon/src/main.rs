@@ -16,7 +16,7 @@ use revctl::config::LogLevel;
 
 /// revctld: live task recognition over iceoryx2 (stop with Ctrl-C or SIGTERM).
 #[derive(Debug, Parser)]
-#[command(name = "revctld", version, about)]
+#[command(name = "revctld", version)]
 struct Args {
     /// Configuration TOML (default: REVCTL_CONFIG, else the built-in config/daemon.toml).
     #[arg(long, value_name = "FILE")]
