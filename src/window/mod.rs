@@ -491,8 +491,9 @@ impl Stream {
         for &task in &self.order {
             extend(&mut e, task, offsets, threshold, &mut self.scratch);
         }
-        // a task onset or release makes the commanded velocity jump: restart there
+        // after an order change, part of the stale levels (bounded)
         self.rebuild(self.settings.rebuild_budget);
+        // a task onset or release makes the commanded velocity jump: restart there
         if self.settings.detect_switches {
             if let Some(prev) = self.window.back() {
                 let jump = e
