@@ -660,10 +660,11 @@ impl Stream {
         let k = self.pool.tasks.len();
         let mut fits = std::mem::take(&mut self.best);
         self.fits.best(&mut fits);
-        let mut chosen: Vec<usize> = Vec::new();
-        let mut residues = Vec::new();
-        let mut gains = Vec::new();
-        let mut norms_after = Vec::new();
+        let mut chosen: Vec<usize> = Vec::with_capacity(k);
+        let mut residues = Vec::with_capacity(k);
+        let mut gains = Vec::with_capacity(k);
+        let mut norms_after = Vec::with_capacity(k);
+        let mut scores: Vec<Option<f64>> = Vec::with_capacity(k);
         let mut level = 0;
         loop {
             if level >= self.complete {
@@ -682,9 +683,8 @@ impl Stream {
                 }
                 Some(fits[i].0 * dt / den)
             };
-            let scores: Vec<Option<f64>> = (0..k)
-                .map(|i| if chosen.contains(&i) { None } else { score(i) })
-                .collect();
+            scores.clear();
+            scores.extend((0..k).map(|i| if chosen.contains(&i) { None } else { score(i) }));
             let Some(best) = (0..k).filter(|&i| scores[i].is_some()).min_by(|&a, &b| {
                 scores[a]
                     .partial_cmp(&scores[b])
