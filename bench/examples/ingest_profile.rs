@@ -64,7 +64,6 @@ fn main() {
     fk_only(&robot, &qs);
 }
 
-#[allow(dead_code)]
 fn evaluator_only(robot: &Robot, qs: &[Vec<f64>]) {
     let pool = Pool::humanoid(&robot.model).expect("shipped pool");
     let mut ev = revctl::task::Evaluator::new(&robot.model, &pool);
@@ -79,7 +78,6 @@ fn evaluator_only(robot: &Robot, qs: &[Vec<f64>]) {
     );
 }
 
-#[allow(dead_code)]
 fn fk_only(robot: &Robot, qs: &[Vec<f64>]) {
     let mut data = revctl::model::Data::new(&robot.model);
     let mut jac = nalgebra::Matrix6xX::zeros(robot.model.nv);
@@ -107,7 +105,6 @@ fn fk_only(robot: &Robot, qs: &[Vec<f64>]) {
 
 /// Per-sample push time (one pass, back to back) written as CSV `t,ns`
 /// to the file named by `INGEST_TIMES`, for finding where the tail sits.
-#[allow(dead_code)]
 fn per_sample(robot: &Robot, qs: &[Vec<f64>], rate: f64, path: &std::ffi::OsStr) {
     let pool = Pool::humanoid(&robot.model).expect("shipped pool");
     let mut stream = Stream::new(robot.model.clone(), pool, StreamSettings::default());

@@ -185,7 +185,5 @@ impl Evaluator {
         } else {
             out.copy_from(&self.full[i]);
         }
-        // keep `full` as the velocity Jacobian for later readers
-        self.evals[i].velocity_jacobian(&mut self.full[i]);
     }
 }

@@ -402,6 +402,29 @@ mod tests {
             .sum()
     }
 
+    /// Slides a window of `width + 1` samples of one coordinate over
+    /// `(ts, ys)` in blocks of `block` s, calling `visit(k, fits)` after
+    /// sample `k` joined; returns the fits at the end.
+    fn slide(
+        ts: &[f64],
+        ys: &[f64],
+        width: usize,
+        block: f64,
+        mut visit: impl FnMut(usize, &mut FitWindow),
+    ) -> FitWindow {
+        let mut f = FitWindow::new(&[1], block);
+        let mut phis = Vec::new();
+        for k in 0..ts.len() {
+            if k > width {
+                let j = k - width - 1;
+                f.pop(&phis[j], &ys[j..j + 1], &[0, 1]);
+            }
+            phis.push(f.push(ts[k], &ys[k..k + 1], &[0, 1]));
+            visit(k, &mut f);
+        }
+        f
+    }
+
     /// The windowed fits against a direct, centred least-squares fit of
     /// the same samples, at every grid rate, as the window fills and slides
     /// (blocks created and retired), for several block lengths.
@@ -417,17 +440,10 @@ mod tests {
             .collect();
         let width = 200;
         for block in [0.05, 0.25, 10.0] {
-            let mut f = FitWindow::new(&[1], block);
-            let mut phis = Vec::new();
-            for k in 0..ts.len() {
-                if k > width {
-                    let j = k - width - 1;
-                    f.pop(&phis[j], &ys[j..j + 1], &[0, 1]);
-                }
-                phis.push(f.push(ts[k], &ys[k..k + 1], &[0, 1]));
+            slide(&ts, &ys, width, block, |k, f| {
                 let lo = k.saturating_sub(width);
                 if k - lo < 10 || (block > 1.0 && k > width + 50) {
-                    continue;
+                    return;
                 }
                 let merged = f.merged()[0].clone();
                 for g in 0..GRID {
@@ -439,7 +455,7 @@ mod tests {
                         rates[g]
                     );
                 }
-            }
+            });
         }
     }
 
@@ -451,16 +467,8 @@ mod tests {
         let dt = 0.005;
         let ts: Vec<f64> = (0..700).map(|k| k as f64 * dt).collect();
         let ys: Vec<f64> = ts.iter().map(|t| 0.3 * (-2.7 * t).exp() + 0.05).collect();
-        let mut f = FitWindow::new(&[1], 100.0);
         let width = 200;
-        let mut phis = Vec::new();
-        for k in 0..ts.len() {
-            if k > width {
-                let j = k - width - 1;
-                f.pop(&phis[j], &ys[j..j + 1], &[0, 1]);
-            }
-            phis.push(f.push(ts[k], &ys[k..k + 1], &[0, 1]));
-        }
+        let mut f = slide(&ts, &ys, width, 100.0, |_, _| {});
         let lo = ts.len() - 1 - width;
         let want = direct(&ts[lo..], &ys[lo..], rates[GRID - 1]);
         let got = f.merged()[0].residual(GRID - 1);

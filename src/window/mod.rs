@@ -145,7 +145,7 @@ const JUMP: f64 = 0.15;
 const FIT_BLOCK: f64 = 0.25;
 
 /// One sample of the window with everything the hop needs (flat buffers).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 struct Entry {
     t: f64,
     /// Every task's `Jᵢ`, stacked in pool order, column-major (rows × n).
@@ -170,25 +170,6 @@ struct Entry {
     d2: f64,
     /// Its `φ` in the fit moments ([`FitWindow::push`]).
     phi: [f64; fit_sums::GRID],
-}
-
-impl Default for Entry {
-    fn default() -> Self {
-        Self {
-            t: 0.0,
-            jac: Vec::new(),
-            y: Vec::new(),
-            jn2: Vec::new(),
-            qdot: Vec::new(),
-            basis: Vec::new(),
-            rank: Vec::new(),
-            res: Vec::new(),
-            norm: Vec::new(),
-            den: Vec::new(),
-            d2: 0.0,
-            phi: [0.0; fit_sums::GRID],
-        }
-    }
 }
 
 impl Entry {
@@ -219,6 +200,52 @@ fn stacked_mul(jac: &[f64], x: &[f64], out: &mut Vec<f64>) {
     out.resize(rows, 0.0);
     for (col, &xc) in jac.chunks_exact(rows.max(1)).zip(x) {
         axpy(xc, col, out);
+    }
+}
+
+/// Running sums over the window, per cached level `ℓ` (index 0: nothing
+/// selected): `Σ‖P^{A_ℓ} q̇‖²`, `Σ rank`, and per task `Σ‖Jᵢ P^{A_ℓ} q̇‖²`
+/// and `Σ ‖Jᵢ‖²_F/n · ‖P^{A_ℓ} q̇‖²`.
+#[derive(Debug, Clone)]
+struct LevelSums {
+    norm: Vec<f64>,
+    rank: Vec<f64>,
+    den: Vec<Vec<f64>>,
+    iso: Vec<Vec<f64>>,
+}
+
+impl LevelSums {
+    /// Level 0 only, for `k` tasks.
+    fn new(k: usize) -> Self {
+        Self {
+            norm: vec![0.0],
+            rank: vec![0.0],
+            den: vec![vec![0.0; k]],
+            iso: vec![vec![0.0; k]],
+        }
+    }
+
+    /// Adds (`sign = 1`) or removes sample `e`'s level `l`.
+    fn add(&mut self, e: &Entry, l: usize, sign: f64) {
+        let k = e.jn2.len();
+        self.norm[l] += sign * e.norm[l];
+        self.rank[l] += sign * e.rank[l] as f64;
+        for i in 0..k {
+            self.den[l][i] += sign * e.den[l * k + i];
+            self.iso[l][i] += sign * e.jn2[i] * e.norm[l];
+        }
+    }
+
+    /// Keeps the levels below `level` and starts an empty one there.
+    fn replace_from(&mut self, level: usize, k: usize) {
+        for sums in [&mut self.norm, &mut self.rank] {
+            sums.truncate(level);
+            sums.push(0.0);
+        }
+        for sums in [&mut self.den, &mut self.iso] {
+            sums.truncate(level);
+            sums.push(vec![0.0; k]);
+        }
     }
 }
 
@@ -256,10 +283,7 @@ pub struct Stream {
     stale: usize,
     /// The running sums of levels `0..complete` cover every sample.
     complete: usize,
-    sum_norm: Vec<f64>,
-    sum_den: Vec<Vec<f64>>,
-    sum_iso: Vec<Vec<f64>>,
-    sum_rank: Vec<f64>,
+    sums: LevelSums,
     sum_d2: f64,
     fits: FitWindow,
     last_t: Option<f64>,
@@ -296,10 +320,7 @@ impl Stream {
             order: Vec::new(),
             stale: 0,
             complete: 1,
-            sum_norm: vec![0.0],
-            sum_den: vec![vec![0.0; k]],
-            sum_iso: vec![vec![0.0; k]],
-            sum_rank: vec![0.0],
+            sums: LevelSums::new(k),
             sum_d2: 0.0,
             fits,
             last_t: None,
@@ -342,10 +363,7 @@ impl Stream {
         self.stale = 0;
         self.complete = 1;
         let k = self.pool.tasks.len();
-        self.sum_norm = vec![0.0];
-        self.sum_den = vec![vec![0.0; k]];
-        self.sum_iso = vec![vec![0.0; k]];
-        self.sum_rank = vec![0.0];
+        self.sums = LevelSums::new(k);
         self.sum_d2 = 0.0;
         self.peak_rate = 0.0;
         self.last = None;
@@ -539,7 +557,7 @@ impl Stream {
     /// `budget` levels (0: all); the levels' sums are complete once none is left.
     fn rebuild(&mut self, budget: usize) {
         let threshold = self.settings.recognize.pinv.threshold;
-        let (k, depth) = (self.pool.tasks.len(), self.order.len() + 1);
+        let depth = self.order.len() + 1;
         let offsets = self.ev.row_offsets();
         let mut spent = 0;
         while self.stale > 0 && (budget == 0 || spent < budget) {
@@ -547,12 +565,7 @@ impl Stream {
             while e.norm.len() < depth && (budget == 0 || spent < budget) {
                 let l = e.norm.len();
                 extend(e, self.order[l - 1], offsets, threshold, &mut self.scratch);
-                self.sum_norm[l] += e.norm[l];
-                self.sum_rank[l] += e.rank[l] as f64;
-                for i in 0..k {
-                    self.sum_den[l][i] += e.den[l * k + i];
-                    self.sum_iso[l][i] += e.jn2[i] * e.norm[l];
-                }
+                self.sums.add(e, l, 1.0);
                 spent += 1;
             }
             if e.norm.len() < depth {
@@ -571,14 +584,8 @@ impl Stream {
         if sign < 0.0 {
             self.fits.pop(&e.phi, &e.y, offsets);
         }
-        let k = self.pool.tasks.len();
         for l in 0..e.norm.len() {
-            self.sum_norm[l] += sign * e.norm[l];
-            self.sum_rank[l] += sign * e.rank[l] as f64;
-            for i in 0..k {
-                self.sum_den[l][i] += sign * e.den[l * k + i];
-                self.sum_iso[l][i] += sign * e.jn2[i] * e.norm[l];
-            }
+            self.sums.add(e, l, sign);
         }
         self.sum_d2 += sign * e.d2;
     }
@@ -598,14 +605,7 @@ impl Stream {
         let k = self.pool.tasks.len();
         self.order.truncate(level);
         self.order.push(task);
-        for sums in [&mut self.sum_norm, &mut self.sum_rank] {
-            sums.truncate(level + 1);
-            sums.push(0.0);
-        }
-        for sums in [&mut self.sum_den, &mut self.sum_iso] {
-            sums.truncate(level + 1);
-            sums.push(vec![0.0; k]);
-        }
+        self.sums.replace_from(level + 1, k);
         let n = self.n;
         for e in self.window.iter_mut() {
             e.truncate(level.min(e.norm.len() - 1), n, k);
@@ -633,7 +633,7 @@ impl Stream {
         let h = self.half_width(dt);
         let w2: f64 = savitzky_golay_weights(h).iter().map(|w| w * w).sum();
         let noise_per_dim = sigma * sigma * w2 / (dt * dt) * nw as f64 * dt;
-        let norm0 = self.sum_norm[0] * dt;
+        let norm0 = self.sums.norm[0] * dt;
         let eps = |rank: f64| match set.epsilon {
             Some(e) => e,
             None => {
@@ -671,13 +671,13 @@ impl Stream {
                 // the cached levels from here on are being rebuilt
                 return hold(self);
             }
-            let rank = self.sum_rank[level] / nw as f64;
-            if self.sum_norm[level] * dt < eps(rank) || chosen.len() >= k {
+            let rank = self.sums.rank[level] / nw as f64;
+            if self.sums.norm[level] * dt < eps(rank) || chosen.len() >= k {
                 break;
             }
             let score = |i: usize| -> Option<f64> {
-                let den = self.sum_den[level][i] * dt;
-                let iso = self.sum_iso[level][i] * dt;
+                let den = self.sums.den[level][i] * dt;
+                let iso = self.sums.iso[level][i] * dt;
                 if den <= 1e-8 * iso || den <= 0.0 {
                     return None;
                 }
@@ -723,9 +723,9 @@ impl Stream {
             residues.push(scores[pick].unwrap_or(f64::NAN));
             gains.push(fits[pick].1);
             level += 1;
-            norms_after.push(self.sum_norm[level] * dt);
+            norms_after.push(self.sums.norm[level] * dt);
         }
-        let norm_final = self.sum_norm[level] * dt;
+        let norm_final = self.sums.norm[level] * dt;
         // switch: the newest samples' unexplained motion above the threshold's rate
         if self.settings.detect_switches && level > 0 {
             let recent = (self.settings.min_samples / 2).max(3);
@@ -738,7 +738,7 @@ impl Stream {
                     .map(|e| e.norm[level])
                     .sum::<f64>()
                     * dt;
-                let rate = eps(self.sum_rank[level] / nw as f64) / (nw as f64 * dt);
+                let rate = eps(self.sums.rank[level] / nw as f64) / (nw as f64 * dt);
                 if tail > 4.0 * rate * recent as f64 * dt {
                     let keep = recent;
                     while self.window.len() > keep {

@@ -98,8 +98,9 @@ struct EngineRow {
 }
 
 /// `time_stream`, with the CPU other processes took and the hypervisor
-/// stole meanwhile (warned about above 5 % of a CPU).
-fn timed(label: &str, run: impl FnOnce() -> StreamTiming) -> (StreamTiming, Value, Value) {
+/// stole meanwhile (warned about above 5 % of a CPU), as the row's first
+/// fields `other_processes_cpus`, `steal_cpus`.
+fn timed(label: &str, run: impl FnOnce() -> StreamTiming) -> (StreamTiming, Map<String, Value>) {
     let i = Interference::start(&[]);
     let t = run();
     let got = i.end();
@@ -107,7 +108,10 @@ fn timed(label: &str, run: impl FnOnce() -> StreamTiming) -> (StreamTiming, Valu
         eprintln!("{w}");
     }
     let (others, steal) = Interfered::json(got);
-    (t, others, steal)
+    let mut fields = Map::new();
+    fields.insert("other_processes_cpus".into(), others);
+    fields.insert("steal_cpus".into(), steal);
+    (t, fields)
 }
 
 impl EngineRow {
@@ -255,7 +259,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 ..StreamSettings::default()
             };
             let label = format!("window {w} s");
-            let (timing, others, steal) = timed(&label, || {
+            let (timing, others) = timed(&label, || {
                 time_stream(
                     &hrp2.model,
                     pool,
@@ -266,9 +270,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                     skip,
                 )
             });
-            let mut fields = Map::new();
-            fields.insert("other_processes_cpus".into(), others);
-            fields.insert("steal_cpus".into(), steal);
+            let mut fields = others;
             fields.insert("window_s".into(), json!(w));
             rows.push(EngineRow {
                 label,
@@ -308,7 +310,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             let text = humanoid_pool_of_size(size, &motion.stack)?;
             let pool = load_pool(&text, &hrp2.model, &format!("{size} tasks"))?;
             let dims: usize = pool.tasks.iter().map(|t| t.dim).sum();
-            let (timing, others, steal) = timed(&format!("{size} tasks"), || {
+            let (timing, others) = timed(&format!("{size} tasks"), || {
                 time_stream(
                     &hrp2.model,
                     pool,
@@ -319,9 +321,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                     skip,
                 )
             });
-            let mut fields = Map::new();
-            fields.insert("other_processes_cpus".into(), others);
-            fields.insert("steal_cpus".into(), steal);
+            let mut fields = others;
             fields.insert("tasks".into(), json!(size));
             fields.insert("task_rows".into(), json!(dims));
             rows.push(EngineRow {
@@ -405,7 +405,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             let dims: usize = pool.tasks.iter().map(|t| t.dim).sum();
             let n = robot.model.n_actuated();
             let tasks = pool.tasks.len();
-            let (timing, others, steal) = timed(&name, || {
+            let (timing, others) = timed(&name, || {
                 time_stream(
                     &robot.model,
                     pool,
@@ -416,9 +416,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                     skip,
                 )
             });
-            let mut fields = Map::new();
-            fields.insert("other_processes_cpus".into(), others);
-            fields.insert("steal_cpus".into(), steal);
+            let mut fields = others;
             fields.insert("robot".into(), json!(name));
             fields.insert("nq".into(), json!(robot.model.nq));
             fields.insert("actuated".into(), json!(n));
