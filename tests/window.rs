@@ -140,3 +140,69 @@ fn refused_samples_leave_the_stream_working() {
     ));
     assert!(s.push(0.010, &q).is_ok());
 }
+
+/// `Stream::prepare` between samples (the daemon's idle time) does the
+/// next sample's Jacobians, projector chain, rebuild and slide ahead: the
+/// hypotheses must be the same, bit for bit, as without it — through task
+/// switches (window restarts, order changes, bounded rebuilds), refused
+/// samples between `prepare` and `push`, repeated `prepare` calls, uneven
+/// time steps, and with smoothed velocities.
+#[test]
+fn prepared_samples_give_the_same_hypotheses() {
+    let robot = Robot::hrp2();
+    let pool = Pool::humanoid(&robot.model).unwrap();
+    let text = std::fs::read_to_string(dir().join("seq_reach_release.toml")).unwrap();
+    let mut seq = Sequence::from_toml(&text, &pool).unwrap();
+    let mut read = |p: &str| std::fs::read_to_string(dir().join(p)).map_err(|e| e.to_string());
+    resolve_sequence_targets(&robot, &pool, &mut seq, &mut read).unwrap();
+    let sim = simulate_sequence(
+        &robot.model,
+        &pool,
+        &seq,
+        robot.posture(&seq.posture).unwrap(),
+        PinvSettings::default(),
+    )
+    .unwrap();
+    for smooth in [0.0, 0.02] {
+        let settings = StreamSettings {
+            smooth,
+            ..StreamSettings::default()
+        };
+        let new = || {
+            Stream::new(
+                robot.model.clone(),
+                Pool::humanoid(&robot.model).unwrap(),
+                settings,
+            )
+        };
+        let (mut plain, mut ahead) = (new(), new());
+        let (mut held, mut switched, mut hypotheses) = (0, 0, 0);
+        for (k, (t, q)) in sim.times.iter().zip(&sim.q).enumerate() {
+            // uneven steps: every 5th sample a little late
+            let t = t + if k % 5 == 0 { 1e-4 } else { 0.0 };
+            if k % 13 == 0 {
+                let mut nan = q.clone();
+                nan[10] = f64::NAN;
+                assert!(ahead.push(t, &nan).is_err());
+                ahead.prepare();
+            }
+            let a = plain.push(t, q).unwrap();
+            let b = ahead.push(t, q).unwrap();
+            assert_eq!(a, b, "smooth {smooth}: sample {k} at {t} s");
+            if let Some(h) = &a {
+                hypotheses += 1;
+                held += h.held as usize;
+                switched += h.switched as usize;
+            }
+            ahead.prepare();
+            if k % 7 == 0 {
+                ahead.prepare();
+            }
+        }
+        eprintln!(
+            "smooth {smooth}: {hypotheses} hypotheses, {held} held, {switched} after a switch"
+        );
+        assert!(hypotheses > 100 && held > 0 && switched > 0);
+        assert_eq!(plain.switches(), ahead.switches());
+    }
+}

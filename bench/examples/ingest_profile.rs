@@ -3,7 +3,9 @@
 //! and prints the mean cost per sample — a steady loop to profile:
 //! `perf record --call-graph dwarf target/release/examples/ingest_profile [SECONDS]`.
 //! `INGEST_TIMES=FILE`: per-sample push times as CSV instead;
-//! `EVALUATOR_ONLY=1`: the task evaluator alone, repeatedly.
+//! `EVALUATOR_ONLY=1`: the task evaluator alone, repeatedly;
+//! `PREPARE=1`: `Stream::prepare` after each push, as the daemon does
+//! (the mean of both, and of the push alone, printed).
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -44,14 +46,27 @@ fn main() {
     for _ in 0..3 {
         let pool = Pool::humanoid(&robot.model).expect("shipped pool");
         let mut stream = Stream::new(robot.model.clone(), pool, StreamSettings::default());
+        let prepare = std::env::var_os("PREPARE").is_some();
         let start = Instant::now();
         let mut hypotheses = 0usize;
+        let mut in_push = std::time::Duration::ZERO;
         for (k, q) in qs.iter().enumerate() {
+            let t0 = Instant::now();
             if black_box(stream.push(k as f64 / rate, q).expect("valid sample")).is_some() {
                 hypotheses += 1;
             }
+            if prepare {
+                in_push += t0.elapsed();
+                stream.prepare();
+            }
         }
         let per = start.elapsed().as_secs_f64() / samples as f64;
+        if prepare {
+            println!(
+                "push alone (prepared ahead): {:.2} µs per sample",
+                in_push.as_secs_f64() / samples as f64 * 1e6
+            );
+        }
         best = best.min(per);
         println!(
             "{samples} samples, {hypotheses} hypotheses, {:.2} µs per sample, {} switches",

@@ -207,6 +207,12 @@ impl Ingest {
         self.since_hypothesis >= hop.max(1)
     }
 
+    /// Does the next sample's work that does not need it (its Jacobians,
+    /// projector chain, window slide: `Stream::prepare`), while waiting.
+    pub fn prepare(&mut self) {
+        self.stream.prepare();
+    }
+
     /// Runs the selection over the window; the hypothesis on the wire
     /// (counters and hashes filled in), or `None` while the window is too short.
     pub fn hypothesis(&mut self, seq: u64) -> Option<msg::Hypothesis> {

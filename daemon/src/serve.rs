@@ -43,6 +43,8 @@ struct Daemon {
     active: Vec<u8>,
     latency_us: Recent,
     hop_us: Recent,
+    /// `prepare` after each drain: the next sample's work done ahead.
+    prepare_us: Recent,
     rate: Rate,
     up_since_ns: u64,
     up_since_unix_ns: u64,
@@ -116,6 +118,7 @@ pub fn run(cfg: DaemonConfig, origin: &str) -> Result<()> {
         active: Vec::new(),
         latency_us: Recent::new(RECENT),
         hop_us: Recent::new(RECENT),
+        prepare_us: Recent::new(RECENT),
         rate: Rate::new(201),
         up_since_ns: transport::now_ns(),
         up_since_unix_ns: transport::unix_now_ns(),
@@ -275,6 +278,12 @@ impl Daemon {
         if n > 0 && self.ingest.due(self.cfg.window.hop) {
             self.publish(publisher, notifier);
         }
+        if n > 0 {
+            // Idle until the next sample: do its sample-independent work now.
+            let t0 = Instant::now();
+            self.ingest.prepare();
+            self.prepare_us.push(t0.elapsed().as_secs_f64() * 1e6);
+        }
         Ok((n, backlog))
     }
 
@@ -377,6 +386,8 @@ impl Daemon {
             hypotheses = self.hypotheses,
             hop_p50_us = format_args!("{:.0}", self.hop_us.quantile(0.5)),
             hop_p99_us = format_args!("{:.0}", self.hop_us.quantile(0.99)),
+            prepare_p50_us = format_args!("{:.0}", self.prepare_us.quantile(0.5)),
+            prepare_p99_us = format_args!("{:.0}", self.prepare_us.quantile(0.99)),
             latency_p50_us = format_args!("{:.0}", self.latency_us.quantile(0.5)),
             latency_p99_us = format_args!("{:.0}", self.latency_us.quantile(0.99)),
             "summary"

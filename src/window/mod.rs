@@ -272,6 +272,11 @@ pub struct Stream {
     /// Savitzky–Golay weights for the current half width.
     sg: (usize, Vec<f64>),
     window: VecDeque<Entry>,
+    /// The next sample's entry, made ahead by [`Stream::prepare`]: its
+    /// Jacobians and the projector chain of `ready_order`.
+    ready: Option<Entry>,
+    /// The selection order `ready`'s chain was built for.
+    ready_order: Vec<usize>,
     /// Entries that left the window, to be reused.
     spare: Vec<Entry>,
     scratch: Scratch,
@@ -314,6 +319,8 @@ impl Stream {
             raw: VecDeque::new(),
             sg: (0, Vec::new()),
             window: VecDeque::new(),
+            ready: None,
+            ready_order: Vec::new(),
             spare: Vec::new(),
             scratch: Scratch::default(),
             best: Vec::new(),
@@ -351,6 +358,7 @@ impl Stream {
     /// Forgets every sample (e.g. the controller restarted).
     pub fn reset(&mut self) {
         self.raw.clear();
+        self.spare.extend(self.ready.take());
         self.restart_window();
         self.last_t = None;
         self.last_step = None;
@@ -440,42 +448,68 @@ impl Stream {
         Ok(self.hypothesis())
     }
 
-    /// The centre sample of `raw` gets its velocity and joins the window.
-    fn ingest(&mut self, h: usize) -> Result<(), SampleError> {
-        if self.sg.0 != h || self.sg.1.is_empty() {
-            self.sg = (h, savitzky_golay_weights(h));
-        }
-        let (t0, t1) = (self.raw[0].0, self.raw[2 * h].0);
-        let dt = (t1 - t0) / (2 * h) as f64;
-        let t = self.raw[h].0;
-        let (first, n) = (self.first, self.n);
-        let k = self.pool.tasks.len();
-        self.ev
-            .update(&self.model, &self.pool, &self.raw[h].1, &[])?;
-        let mut e = self.spare.pop().unwrap_or_default();
-        e.t = t;
-        e.qdot.clear();
-        e.qdot.resize(n, 0.0);
-        for (w, (_, q)) in self.sg.1.iter().zip(&self.raw) {
-            axpy(w / dt, &q[first..], &mut e.qdot);
-        }
-        e.d2 = {
-            let (a, b, c) = (
-                &self.raw[h - 1].1[first..],
-                &self.raw[h].1[first..],
-                &self.raw[h + 1].1[first..],
-            );
-            a.iter()
-                .zip(b)
-                .zip(c)
-                .map(|((x, y), z)| (z - 2.0 * y + x).abs())
-                .sum::<f64>()
-                / n.max(1) as f64
+    /// Does ahead, between samples, the part of the next sample's work that
+    /// does not need the sample itself: the next velocity stencil's centre
+    /// is already known, so its task Jacobians, `‖Jᵢ‖²_F`, the projector
+    /// chain of the cached levels (eq. 4, they depend on `q` only), the
+    /// bounded rebuild after an order change, and the slide of the window
+    /// to the centre's time. A real-time caller (the daemon) calls it after
+    /// publishing a hypothesis, while it waits for the next sample; the next
+    /// [`Stream::push`] then only adds what needs its velocity. The
+    /// hypotheses are the same with or without it, bit for bit.
+    ///
+    /// With smoothing (`smooth > 0`) the next stencil's width depends on the
+    /// next time step, so only the centre's Jacobians and chain are made
+    /// ahead (used if the guess holds).
+    pub fn prepare(&mut self) {
+        let Some(dt) = self.last_step.filter(|&dt| dt > 0.0) else {
+            return;
         };
+        let h = self.half_width(dt);
+        let len = self.raw.len();
+        if len < 2 * h {
+            return;
+        }
+        let c = len - h;
+        let t = self.raw[c].0;
+        if self.ready.as_ref().is_some_and(|e| e.t == t) {
+            return;
+        }
+        if self
+            .ev
+            .update(&self.model, &self.pool, &self.raw[c].1, &[])
+            .is_err()
+        {
+            return; // the push of this sample reports it
+        }
+        let mut e = self
+            .ready
+            .take()
+            .or_else(|| self.spare.pop())
+            .unwrap_or_default();
+        self.start_entry(&mut e, t);
+        self.ready_order.clear();
+        let threshold = self.settings.recognize.pinv.threshold;
+        for &task in &self.order {
+            let offsets = self.ev.row_offsets();
+            extend_basis(&mut e, self.n, task, offsets, threshold, &mut self.scratch);
+            self.ready_order.push(task);
+        }
+        if self.settings.smooth <= 0.0 {
+            self.rebuild(self.settings.rebuild_budget);
+            self.slide(t);
+        }
+        self.ready = Some(e);
+    }
+
+    /// A new entry for time `t` from the evaluator's current Jacobians:
+    /// the stacked Jacobians (moved in), `‖Jᵢ‖²_F / n`, and an empty chain.
+    fn start_entry(&mut self, e: &mut Entry, t: f64) {
+        let n = self.n;
+        e.t = t;
         // the Jacobians move into the sample (a buffer swap, no copy)
         self.ev.take_stacked(&mut e.jac);
         let offsets = self.ev.row_offsets();
-        stacked_mul(&e.jac, &e.qdot, &mut e.y);
         // per task ‖Jᵢ‖²_F / n, from the squared row norms
         let rows = *offsets.last().unwrap_or(&0);
         let sq = &mut self.scratch.jr;
@@ -495,6 +529,66 @@ impl Stream {
         e.basis.clear();
         e.rank.clear();
         e.rank.push(0);
+    }
+
+    /// The centre sample of `raw` gets its velocity and joins the window.
+    fn ingest(&mut self, h: usize) -> Result<(), SampleError> {
+        if self.sg.0 != h || self.sg.1.is_empty() {
+            self.sg = (h, savitzky_golay_weights(h));
+        }
+        let (t0, t1) = (self.raw[0].0, self.raw[2 * h].0);
+        let dt = (t1 - t0) / (2 * h) as f64;
+        let t = self.raw[h].0;
+        let (first, n) = (self.first, self.n);
+        let k = self.pool.tasks.len();
+        let threshold = self.settings.recognize.pinv.threshold;
+        // the entry made ahead by `prepare`, if it is this sample's
+        let (mut e, prepared) = match self.ready.take() {
+            Some(e) if e.t == t => (e, true),
+            other => {
+                self.spare.extend(other);
+                self.ev
+                    .update(&self.model, &self.pool, &self.raw[h].1, &[])?;
+                let mut e = self.spare.pop().unwrap_or_default();
+                self.start_entry(&mut e, t);
+                self.ready_order.clear();
+                (e, false)
+            }
+        };
+        // its chain, from where it agrees with the cached order
+        let keep = self
+            .ready_order
+            .iter()
+            .zip(&self.order)
+            .take_while(|(a, b)| a == b)
+            .count();
+        e.rank.truncate(keep + 1);
+        e.basis.truncate(e.rank[keep] * n);
+        for &task in &self.order[keep..] {
+            let offsets = self.ev.row_offsets();
+            extend_basis(&mut e, n, task, offsets, threshold, &mut self.scratch);
+        }
+        self.ready_order.clear();
+        e.qdot.clear();
+        e.qdot.resize(n, 0.0);
+        for (w, (_, q)) in self.sg.1.iter().zip(&self.raw) {
+            axpy(w / dt, &q[first..], &mut e.qdot);
+        }
+        e.d2 = {
+            let (a, b, c) = (
+                &self.raw[h - 1].1[first..],
+                &self.raw[h].1[first..],
+                &self.raw[h + 1].1[first..],
+            );
+            a.iter()
+                .zip(b)
+                .zip(c)
+                .map(|((x, y), z)| (z - 2.0 * y + x).abs())
+                .sum::<f64>()
+                / n.max(1) as f64
+        };
+        let offsets = self.ev.row_offsets();
+        stacked_mul(&e.jac, &e.qdot, &mut e.y);
         e.res.clear();
         e.res.extend_from_slice(&e.qdot);
         e.norm.clear();
@@ -505,12 +599,13 @@ impl Stream {
                 .windows(2)
                 .map(|w| e.y[w[0]..w[1]].iter().map(|x| x * x).sum::<f64>()),
         );
-        let threshold = self.settings.recognize.pinv.threshold;
-        for &task in &self.order {
-            extend(&mut e, task, offsets, threshold, &mut self.scratch);
+        for _ in &self.order {
+            extend_energy(&mut e, offsets, &mut self.scratch);
         }
-        // after an order change, part of the stale levels (bounded)
-        self.rebuild(self.settings.rebuild_budget);
+        if !(prepared && self.settings.smooth <= 0.0) {
+            // after an order change, part of the stale levels (bounded)
+            self.rebuild(self.settings.rebuild_budget);
+        }
         // a task onset or release makes the commanded velocity jump: restart there
         if self.settings.detect_switches {
             if let Some(prev) = self.window.back() {
@@ -530,7 +625,15 @@ impl Stream {
                 }
             }
         }
-        // slide: drop samples older than the window
+        self.slide(t);
+        e.phi = self.fits.push(e.t, &e.y, self.ev.row_offsets());
+        self.account(&e, 1.0);
+        self.window.push_back(e);
+        Ok(())
+    }
+
+    /// Drops the samples older than the window ending at `t`.
+    fn slide(&mut self, t: f64) {
         while let Some(front) = self.window.front() {
             if t - front.t > self.settings.window + 1e-9 {
                 self.pop_front();
@@ -538,10 +641,6 @@ impl Stream {
                 break;
             }
         }
-        e.phi = self.fits.push(e.t, &e.y, self.ev.row_offsets());
-        self.account(&e, 1.0);
-        self.window.push_back(e);
-        Ok(())
     }
 
     /// Drops the oldest sample and its contributions.
@@ -788,7 +887,20 @@ impl Stream {
 /// Adds one level (task `task`) to a sample's cached chain: its new basis
 /// directions (eq. 4), `P^{A_ℓ+1} q̇` and the energies of every task.
 fn extend(e: &mut Entry, task: usize, offsets: &[usize], threshold: f64, scratch: &mut Scratch) {
-    let n = e.qdot.len();
+    extend_basis(e, e.qdot.len(), task, offsets, threshold, scratch);
+    extend_energy(e, offsets, scratch);
+}
+
+/// Adds the basis directions of one level (task `task`) to a sample's
+/// chain: the rows of `Jᵢ` not yet spanned (eq. 4, `Jᵢ P^{A_ℓ}`); `n` joints.
+fn extend_basis(
+    e: &mut Entry,
+    n: usize,
+    task: usize,
+    offsets: &[usize],
+    threshold: f64,
+    scratch: &mut Scratch,
+) {
     let level = e.rank.len() - 1;
     let before = e.rank[level];
     // the task's rows, row-major, from the column-major stack
@@ -806,10 +918,18 @@ fn extend(e: &mut Entry, task: usize, offsets: &[usize], threshold: f64, scratch
     }
     let added = basis::add_rows(&mut e.basis, n, &scratch.task, threshold, &mut scratch.rows);
     e.rank.push(before + added);
-    // P^{A_ℓ+1} q̇ = P^{A_ℓ} q̇ − V Vᵀ P^{A_ℓ} q̇ over the new directions V
+}
+
+/// The energies of the next level of a sample whose basis already has it:
+/// `P^{A_ℓ+1} q̇ = P^{A_ℓ} q̇ − V Vᵀ P^{A_ℓ} q̇` over the level's new
+/// directions `V`, its squared norm, and `‖Jᵢ P^{A_ℓ+1} q̇‖²` per task.
+fn extend_energy(e: &mut Entry, offsets: &[usize], scratch: &mut Scratch) {
+    let n = e.qdot.len();
+    let level = e.norm.len() - 1;
+    let (from, to) = (e.rank[level], e.rank[level + 1]);
     e.res.extend_from_within(level * n..(level + 1) * n);
     let r = &mut e.res[(level + 1) * n..];
-    for v in e.basis[before * n..].chunks_exact(n) {
+    for v in e.basis[from * n..to * n].chunks_exact(n) {
         let d = dot(v, r);
         axpy(-d, v, r);
     }
