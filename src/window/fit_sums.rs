@@ -46,7 +46,7 @@ fn decay(rates: &[f64; GRID], x: f64) -> [f64; GRID] {
 
 /// Count, means and centred co-moments of one task (m dimensions) over a
 /// set of samples.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct FitSums {
     m: usize,
     count: f64,
@@ -60,6 +60,31 @@ pub struct FitSums {
     my: Vec<f64>,
     /// `Σ (y_d − mean y_d)²`.
     cyy: Vec<f64>,
+}
+
+impl Clone for FitSums {
+    fn clone(&self) -> Self {
+        Self {
+            m: self.m,
+            count: self.count,
+            mx: self.mx,
+            cxx: self.cxx,
+            cxy: self.cxy.clone(),
+            my: self.my.clone(),
+            cyy: self.cyy.clone(),
+        }
+    }
+
+    /// In place: no allocation when the dimensions agree.
+    fn clone_from(&mut self, source: &Self) {
+        self.m = source.m;
+        self.count = source.count;
+        self.mx = source.mx;
+        self.cxx = source.cxx;
+        self.cxy.clone_from(&source.cxy);
+        self.my.clone_from(&source.my);
+        self.cyy.clone_from(&source.cyy);
+    }
 }
 
 impl FitSums {
@@ -251,6 +276,10 @@ pub struct FitWindow {
     middle: Vec<FitSums>,
     middle_t0: f64,
     middle_valid: bool,
+    /// The front block merged with the middle, from the front's origin:
+    /// all but the back block, which the next sample changes.
+    head: Vec<FitSums>,
+    head_valid: bool,
     total: Vec<FitSums>,
     /// `e^(−λ_g Δ)` of the middle and back origins after the front's, by `Δ`.
     scales: [(f64, [f64; GRID]); 2],
@@ -270,6 +299,8 @@ impl FitWindow {
             middle: sums(),
             middle_t0: 0.0,
             middle_valid: false,
+            head: sums(),
+            head_valid: false,
             total: sums(),
             scales: [(f64::NAN, [1.0; GRID]); 2],
         }
@@ -279,6 +310,7 @@ impl FitWindow {
     pub fn clear(&mut self) {
         self.spare.extend(self.blocks.drain(..));
         self.middle_valid = false;
+        self.head_valid = false;
     }
 
     /// Adds the newest sample: time `t`, task `i`'s coordinates
@@ -296,6 +328,7 @@ impl FitWindow {
             }
             self.blocks.push_back(b);
             self.middle_valid = false;
+            self.head_valid = false;
         }
         let b = self.blocks.back_mut().expect("a block");
         let phi = decay(&self.rates, t - b.t0);
@@ -315,6 +348,7 @@ impl FitWindow {
         for (i, f) in b.tasks.iter_mut().enumerate() {
             f.update(phi, &y[offsets[i]..offsets[i + 1]], -1.0);
         }
+        self.head_valid = false;
         if b.tasks.first().is_none_or(|f| f.count() < 1.0) {
             let b = self.blocks.pop_front().expect("front");
             self.spare.push(b);
@@ -329,14 +363,19 @@ impl FitWindow {
         out.extend(self.total.iter().map(|f| f.best(&self.rates)));
     }
 
-    /// Every task's moments over the whole window, `φ` from its oldest sample.
-    pub fn merged(&mut self) -> &[FitSums] {
+    /// Merges ahead what the next [`FitWindow::push`] leaves alone (every
+    /// block but the back), so that the next [`FitWindow::best`] merges the
+    /// back block only, unless the push starts a new block.
+    pub fn prepare(&mut self) {
+        self.head();
+    }
+
+    /// Every block but the back merged, from the front's origin
+    /// (`head`, kept until a push starts a block or a pop changes the front).
+    fn head(&mut self) {
         let nb = self.blocks.len();
-        if nb == 0 {
-            for f in &mut self.total {
-                f.clear();
-            }
-            return &self.total;
+        if self.head_valid || nb < 2 {
+            return;
         }
         if !self.middle_valid && nb > 2 {
             self.middle_t0 = self.blocks[1].t0;
@@ -354,31 +393,53 @@ impl FitWindow {
         }
         let front = &self.blocks[0];
         let t0 = front.t0;
-        for (i, tot) in self.total.iter_mut().enumerate() {
-            tot.clone_from(&front.tasks[i]);
+        for (h, f) in self.head.iter_mut().zip(&front.tasks) {
+            h.clone_from(f);
         }
-        let rates = self.rates;
-        let scale = |slot: &mut (f64, [f64; GRID]), delta: f64| {
-            if slot.0 != delta {
-                *slot = (delta, decay(&rates, delta));
-            }
-            slot.1
-        };
         if nb > 2 {
-            let s = scale(&mut self.scales[0], self.middle_t0 - t0);
-            for (tot, m) in self.total.iter_mut().zip(&self.middle) {
-                tot.merge_scaled(m, &s);
+            let s = scaled(&self.rates, &mut self.scales[0], self.middle_t0 - t0);
+            for (h, m) in self.head.iter_mut().zip(&self.middle) {
+                h.merge_scaled(m, &s);
             }
         }
-        if nb > 1 {
-            let back = &self.blocks[nb - 1];
-            let s = scale(&mut self.scales[1], back.t0 - t0);
-            for (tot, f) in self.total.iter_mut().zip(&back.tasks) {
-                tot.merge_scaled(f, &s);
+        self.head_valid = true;
+    }
+
+    /// Every task's moments over the whole window, `φ` from its oldest sample.
+    pub fn merged(&mut self) -> &[FitSums] {
+        let nb = self.blocks.len();
+        if nb < 2 {
+            for (i, tot) in self.total.iter_mut().enumerate() {
+                match self.blocks.front() {
+                    Some(front) => tot.clone_from(&front.tasks[i]),
+                    None => tot.clear(),
+                }
             }
+            return &self.total;
+        }
+        self.head();
+        for (tot, h) in self.total.iter_mut().zip(&self.head) {
+            tot.clone_from(h);
+        }
+        let back = &self.blocks[nb - 1];
+        let s = scaled(
+            &self.rates,
+            &mut self.scales[1],
+            back.t0 - self.blocks[0].t0,
+        );
+        for (tot, f) in self.total.iter_mut().zip(&back.tasks) {
+            tot.merge_scaled(f, &s);
         }
         &self.total
     }
+}
+
+/// `e^(−λ_g Δ)`, cached in `slot` by `Δ`.
+fn scaled(rates: &[f64; GRID], slot: &mut (f64, [f64; GRID]), delta: f64) -> [f64; GRID] {
+    if slot.0 != delta {
+        *slot = (delta, decay(rates, delta));
+    }
+    slot.1
 }
 
 #[cfg(test)]

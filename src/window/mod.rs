@@ -277,6 +277,9 @@ pub struct Stream {
     ready: Option<Entry>,
     /// The selection order `ready`'s chain was built for.
     ready_order: Vec<usize>,
+    /// `J v` for each basis direction `v` of the entry being made
+    /// (direction-major, rows each), so that its energies need no `J r`.
+    jv: Vec<f64>,
     /// Entries that left the window, to be reused.
     spare: Vec<Entry>,
     scratch: Scratch,
@@ -321,6 +324,7 @@ impl Stream {
             window: VecDeque::new(),
             ready: None,
             ready_order: Vec::new(),
+            jv: Vec::new(),
             spare: Vec::new(),
             scratch: Scratch::default(),
             best: Vec::new(),
@@ -489,15 +493,18 @@ impl Stream {
             .unwrap_or_default();
         self.start_entry(&mut e, t);
         self.ready_order.clear();
+        self.jv.clear();
         let threshold = self.settings.recognize.pinv.threshold;
         for &task in &self.order {
             let offsets = self.ev.row_offsets();
             extend_basis(&mut e, self.n, task, offsets, threshold, &mut self.scratch);
+            jacobian_directions(&e, self.n, &mut self.jv);
             self.ready_order.push(task);
         }
         if self.settings.smooth <= 0.0 {
             self.rebuild(self.settings.rebuild_budget);
             self.slide(t);
+            self.fits.prepare();
         }
         self.ready = Some(e);
     }
@@ -552,6 +559,7 @@ impl Stream {
                 let mut e = self.spare.pop().unwrap_or_default();
                 self.start_entry(&mut e, t);
                 self.ready_order.clear();
+                self.jv.clear();
                 (e, false)
             }
         };
@@ -562,11 +570,14 @@ impl Stream {
             .zip(&self.order)
             .take_while(|(a, b)| a == b)
             .count();
+        let rows = *self.ev.row_offsets().last().unwrap_or(&0);
         e.rank.truncate(keep + 1);
         e.basis.truncate(e.rank[keep] * n);
+        self.jv.truncate(e.rank[keep] * rows);
         for &task in &self.order[keep..] {
             let offsets = self.ev.row_offsets();
             extend_basis(&mut e, n, task, offsets, threshold, &mut self.scratch);
+            jacobian_directions(&e, n, &mut self.jv);
         }
         self.ready_order.clear();
         e.qdot.clear();
@@ -599,9 +610,7 @@ impl Stream {
                 .windows(2)
                 .map(|w| e.y[w[0]..w[1]].iter().map(|x| x * x).sum::<f64>()),
         );
-        for _ in &self.order {
-            extend_energy(&mut e, offsets, &mut self.scratch);
-        }
+        chain_energies(&mut e, offsets, &self.jv, &mut self.scratch.jr);
         if !(prepared && self.settings.smooth <= 0.0) {
             // after an order change, part of the stale levels (bounded)
             self.rebuild(self.settings.rebuild_budget);
@@ -730,7 +739,10 @@ impl Stream {
         // noise: σ from the mean |Δ²q| (Gaussian: E|x| = σ_Δ √(2/π), σ_Δ² = 6σ²)
         let sigma = self.sum_d2 / nw as f64 * (std::f64::consts::PI / 2.0).sqrt() / 6f64.sqrt();
         let h = self.half_width(dt);
-        let w2: f64 = savitzky_golay_weights(h).iter().map(|w| w * w).sum();
+        if self.sg.0 != h || self.sg.1.is_empty() {
+            self.sg = (h, savitzky_golay_weights(h));
+        }
+        let w2: f64 = self.sg.1.iter().map(|w| w * w).sum();
         let noise_per_dim = sigma * sigma * w2 / (dt * dt) * nw as f64 * dt;
         let norm0 = self.sums.norm[0] * dt;
         let eps = |rank: f64| match set.epsilon {
@@ -918,6 +930,51 @@ fn extend_basis(
     }
     let added = basis::add_rows(&mut e.basis, n, &scratch.task, threshold, &mut scratch.rows);
     e.rank.push(before + added);
+}
+
+/// Appends `J v` to `jv` for the directions of `e`'s newest basis level
+/// that `jv` lacks (`J` the stacked Jacobian, `n` joints).
+fn jacobian_directions(e: &Entry, n: usize, jv: &mut Vec<f64>) {
+    let rows = e.jac.len() / n.max(1);
+    let have = jv.len() / rows.max(1);
+    let total = *e.rank.last().unwrap_or(&0);
+    jv.resize(total * rows, 0.0);
+    for (v, out) in e.basis[have * n..total * n]
+        .chunks_exact(n)
+        .zip(jv[have * rows..].chunks_exact_mut(rows.max(1)))
+    {
+        for (col, &x) in e.jac.chunks_exact(rows.max(1)).zip(v) {
+            axpy(x, col, out);
+        }
+    }
+}
+
+/// The energies of every level of a sample's chain, from level 0's
+/// (`P^{A_0} q̇ = q̇`, `J q̇` in `e.y`): each level's directions `V` take
+/// their components out of `P^{A_ℓ} q̇` and, through `jv = J V`, out of
+/// `J P^{A_ℓ} q̇`, so no level multiplies by `J` again. `jr` is scratch.
+fn chain_energies(e: &mut Entry, offsets: &[usize], jv: &[f64], jr: &mut Vec<f64>) {
+    let n = e.qdot.len();
+    let rows = e.y.len();
+    jr.clear();
+    jr.extend_from_slice(&e.y);
+    for level in 0..e.rank.len() - 1 {
+        let (from, to) = (e.rank[level], e.rank[level + 1]);
+        e.res.extend_from_within(level * n..(level + 1) * n);
+        let r = &mut e.res[(level + 1) * n..];
+        for (v, jvd) in e.basis[from * n..to * n]
+            .chunks_exact(n)
+            .zip(jv[from * rows..to * rows].chunks_exact(rows.max(1)))
+        {
+            let d = dot(v, r);
+            axpy(-d, v, r);
+            axpy(-d, jvd, jr);
+        }
+        e.norm.push(dot(r, r));
+        for w in offsets.windows(2) {
+            e.den.push(jr[w[0]..w[1]].iter().map(|x| x * x).sum());
+        }
+    }
 }
 
 /// The energies of the next level of a sample whose basis already has it:
