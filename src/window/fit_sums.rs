@@ -265,6 +265,13 @@ struct Block {
 
 /// The fits of every task of a pool over a sliding window (oldest sample
 /// removed first), in blocks.
+///
+/// The newest sample is added at once to the running total (every sample
+/// of the window, `φ` from the front block's origin), which is what the
+/// hypothesis reads, and joins its block only later ("pending"), so that a
+/// push costs one Welford update; the block update and the merge of the
+/// blocks for the next push are done by [`FitWindow::prepare`], between
+/// samples, or else by the next call that needs them.
 #[derive(Debug, Clone)]
 pub struct FitWindow {
     rates: [f64; GRID],
@@ -276,13 +283,21 @@ pub struct FitWindow {
     middle: Vec<FitSums>,
     middle_t0: f64,
     middle_valid: bool,
-    /// The front block merged with the middle, from the front's origin:
-    /// all but the back block, which the next sample changes.
+    /// The front block merged with the middle, from the front's origin.
     head: Vec<FitSums>,
     head_valid: bool,
+    /// Every sample of the window (the pending one too), from the front
+    /// block's origin, when `total_valid`.
     total: Vec<FitSums>,
-    /// `e^(−λ_g Δ)` of the middle and back origins after the front's, by `Δ`.
-    scales: [(f64, [f64; GRID]); 2],
+    total_valid: bool,
+    /// The newest sample, counted in `total`, not yet in its block: time,
+    /// coordinates, `φ` from its block's origin.
+    pending: Option<(f64, [f64; GRID])>,
+    pending_y: Vec<f64>,
+    pending_offsets: Vec<usize>,
+    /// `e^(−λ_g Δ)` by `Δ`: of the middle and back origins after the
+    /// front's, and of the newest sample's block origin after the front's.
+    scales: [(f64, [f64; GRID]); 3],
 }
 
 impl FitWindow {
@@ -302,22 +317,34 @@ impl FitWindow {
             head: sums(),
             head_valid: false,
             total: sums(),
-            scales: [(f64::NAN, [1.0; GRID]); 2],
+            total_valid: false,
+            pending: None,
+            pending_y: Vec::new(),
+            pending_offsets: Vec::new(),
+            scales: [(f64::NAN, [1.0; GRID]); 3],
         }
     }
 
     /// Forgets every sample.
     pub fn clear(&mut self) {
         self.spare.extend(self.blocks.drain(..));
+        self.pending = None;
         self.middle_valid = false;
         self.head_valid = false;
+        self.total_valid = false;
     }
 
-    /// Adds the newest sample: time `t`, task `i`'s coordinates
-    /// `y[offsets[i]..offsets[i + 1]]`. Returns its `φ` (from its block's
-    /// origin), to be given back to [`FitWindow::pop`].
-    pub fn push(&mut self, t: f64, y: &[f64], offsets: &[usize]) -> [f64; GRID] {
-        if self.blocks.back().is_none_or(|b| t - b.t0 >= self.block) {
+    /// Whether a sample at `t` starts a new block.
+    fn starts_block(&self, t: f64) -> bool {
+        self.blocks.back().is_none_or(|b| t - b.t0 >= self.block)
+    }
+
+    /// The pending sample joins its block (a new one if it starts one).
+    fn flush(&mut self) {
+        let Some((t, phi)) = self.pending.take() else {
+            return;
+        };
+        if self.starts_block(t) {
             let mut b = self.spare.pop().unwrap_or_else(|| Block {
                 t0: t,
                 tasks: self.dims.iter().map(|&m| FitSums::new(m)).collect(),
@@ -328,13 +355,38 @@ impl FitWindow {
             }
             self.blocks.push_back(b);
             self.middle_valid = false;
-            self.head_valid = false;
         }
+        self.head_valid = false;
         let b = self.blocks.back_mut().expect("a block");
-        let phi = decay(&self.rates, t - b.t0);
+        let (y, offsets) = (&self.pending_y, &self.pending_offsets);
         for (i, f) in b.tasks.iter_mut().enumerate() {
             f.update(&phi, &y[offsets[i]..offsets[i + 1]], 1.0);
         }
+    }
+
+    /// Adds the newest sample: time `t`, task `i`'s coordinates
+    /// `y[offsets[i]..offsets[i + 1]]`. Returns its `φ` (from its block's
+    /// origin), to be given back to [`FitWindow::pop`].
+    pub fn push(&mut self, t: f64, y: &[f64], offsets: &[usize]) -> [f64; GRID] {
+        self.flush();
+        self.total();
+        let t0 = if self.starts_block(t) {
+            t
+        } else {
+            self.blocks.back().expect("a block").t0
+        };
+        let front = self.blocks.front().map_or(t0, |b| b.t0);
+        let phi = decay(&self.rates, t - t0);
+        let s = scaled(&self.rates, &mut self.scales[2], t0 - front);
+        let phi_front: [f64; GRID] = std::array::from_fn(|g| phi[g] * s[g]);
+        for (i, f) in self.total.iter_mut().enumerate() {
+            f.update(&phi_front, &y[offsets[i]..offsets[i + 1]], 1.0);
+        }
+        self.pending = Some((t, phi));
+        self.pending_y.clear();
+        self.pending_y.extend_from_slice(y);
+        self.pending_offsets.clear();
+        self.pending_offsets.extend_from_slice(offsets);
         phi
     }
 
@@ -342,18 +394,20 @@ impl FitWindow {
     /// it (the same block: samples and blocks leave in order), coordinates
     /// as given to `push`.
     pub fn pop(&mut self, phi: &[f64; GRID], y: &[f64], offsets: &[usize]) {
+        self.flush();
         let Some(b) = self.blocks.front_mut() else {
             return;
         };
         for (i, f) in b.tasks.iter_mut().enumerate() {
             f.update(phi, &y[offsets[i]..offsets[i + 1]], -1.0);
         }
-        self.head_valid = false;
         if b.tasks.first().is_none_or(|f| f.count() < 1.0) {
             let b = self.blocks.pop_front().expect("front");
             self.spare.push(b);
             self.middle_valid = false;
         }
+        self.head_valid = false;
+        self.total_valid = false;
     }
 
     /// Every task's best fit over the window: (residual, rate).
@@ -363,15 +417,16 @@ impl FitWindow {
         out.extend(self.total.iter().map(|f| f.best(&self.rates)));
     }
 
-    /// Merges ahead what the next [`FitWindow::push`] leaves alone (every
-    /// block but the back), so that the next [`FitWindow::best`] merges the
-    /// back block only, unless the push starts a new block.
+    /// Does ahead what the next [`FitWindow::push`] would otherwise do
+    /// first: the pending sample joins its block, and the blocks are
+    /// merged into the total if a removal invalidated it.
     pub fn prepare(&mut self) {
-        self.head();
+        self.flush();
+        self.total();
     }
 
     /// Every block but the back merged, from the front's origin
-    /// (`head`, kept until a push starts a block or a pop changes the front).
+    /// (`head`, kept until a block or the front changes).
     fn head(&mut self) {
         let nb = self.blocks.len();
         if self.head_valid || nb < 2 {
@@ -405,8 +460,13 @@ impl FitWindow {
         self.head_valid = true;
     }
 
-    /// Every task's moments over the whole window, `φ` from its oldest sample.
-    pub fn merged(&mut self) -> &[FitSums] {
+    /// `total` from the blocks, if a removal (or a clear) invalidated it;
+    /// no sample is pending when it is invalid.
+    fn total(&mut self) {
+        if self.total_valid {
+            return;
+        }
+        self.flush();
         let nb = self.blocks.len();
         if nb < 2 {
             for (i, tot) in self.total.iter_mut().enumerate() {
@@ -415,21 +475,27 @@ impl FitWindow {
                     None => tot.clear(),
                 }
             }
-            return &self.total;
+        } else {
+            self.head();
+            for (tot, h) in self.total.iter_mut().zip(&self.head) {
+                tot.clone_from(h);
+            }
+            let back = &self.blocks[nb - 1];
+            let s = scaled(
+                &self.rates,
+                &mut self.scales[1],
+                back.t0 - self.blocks[0].t0,
+            );
+            for (tot, f) in self.total.iter_mut().zip(&back.tasks) {
+                tot.merge_scaled(f, &s);
+            }
         }
-        self.head();
-        for (tot, h) in self.total.iter_mut().zip(&self.head) {
-            tot.clone_from(h);
-        }
-        let back = &self.blocks[nb - 1];
-        let s = scaled(
-            &self.rates,
-            &mut self.scales[1],
-            back.t0 - self.blocks[0].t0,
-        );
-        for (tot, f) in self.total.iter_mut().zip(&back.tasks) {
-            tot.merge_scaled(f, &s);
-        }
+        self.total_valid = true;
+    }
+
+    /// Every task's moments over the whole window, `φ` from its oldest sample.
+    pub fn merged(&mut self) -> &[FitSums] {
+        self.total();
         &self.total
     }
 }
