@@ -2,10 +2,11 @@
 //! engine's own pieces (it has no timing hooks):
 //!
 //! - [`measure_stages`]: the daemon's per-sample work split into stages —
-//!   validation, kinematics, cache update, selection, publish — on the
-//!   samples the live run sends (what each covers: bench/README.md);
-//! - [`time_stream`]: `Stream::push` + selection per sample, for the
-//!   scaling sweeps (window length, pool size, robot size).
+//!   validation, kinematics, cache update, selection, publish, and the
+//!   next sample's work done ahead (`prepare`) — on the samples the live
+//!   run sends (what each covers: bench/README.md);
+//! - [`time_stream`]: `Stream::push` + selection (+ `prepare`) per sample,
+//!   for the scaling sweeps (window length, pool size, robot size).
 //!
 //! Every duration is measured with `Instant` (CLOCK_MONOTONIC) around the
 //! call and recorded in ns.
@@ -27,15 +28,19 @@ pub struct Stages {
     /// finite / size / unit-quaternion checks).
     pub validation: Recorder,
     /// `Evaluator::update`: forward kinematics, contact elimination and
-    /// every pool task's Jacobian reduced to the actuated joints.
+    /// every pool task's Jacobian reduced to the actuated joints (done
+    /// ahead, in `prepare`, for the next sample).
     pub kinematics: Recorder,
     /// `Stream::push` (its own hop disabled, as in the daemon) minus the
-    /// validation and kinematics of the same sample: velocity, the per-task
-    /// products, the projector chain of the cached levels, window slide and
-    /// running sums. Clamped at 0.
+    /// validation of the same sample: velocity, `J q̇`, the energies of the
+    /// cached levels, the fit moments and running sums. Clamped at 0.
     pub cache_update: Recorder,
-    /// `Stream::push` as a whole (validation + kinematics + cache update).
+    /// `Stream::push` as a whole (validation + cache update).
     pub push: Recorder,
+    /// `Stream::prepare` after publishing, off the latency path: the next
+    /// sample's kinematics, projector chain and `J V`, the bounded rebuild,
+    /// the window slide and the merge of the fit blocks.
+    pub prepare: Recorder,
     /// `Stream::hypothesis`: the selection over the window (Algorithm 1 on
     /// the running sums, switch check).
     pub selection: Recorder,
@@ -71,10 +76,11 @@ pub struct Replay<'a> {
 
 /// Runs the daemon's per-sample sequence over the replayed samples,
 /// recording all but the first `skip`: `push` (as the daemon, hop off), `hypothesis`, then
-/// `publish(h, k)` which returns its own (publish ns, notify ns); then
-/// `validate` on a second stream and `Evaluator::update` on a separate
-/// evaluator for the same `q` (so that `push` runs as it does in the daemon,
-/// first on the new sample). `cache_update = push − validation − kinematics`.
+/// `publish(h, k)` which returns its own (publish ns, notify ns), then
+/// `prepare` (as the daemon after each drain); then `validate` on a second
+/// stream and `Evaluator::update` on a separate evaluator for the same `q`
+/// (so that `push` runs as it does in the daemon, first on the new
+/// sample). `cache_update = push − validation`.
 pub fn measure_stages(
     model: &Model,
     pool_toml: &str,
@@ -123,6 +129,9 @@ pub fn measure_stages(
         let sel_ns = ns(t0);
         let published = h.as_ref().map(|h| publish(h, k));
         let t0 = Instant::now();
+        stream.prepare();
+        let prep_ns = ns(t0);
+        let t0 = Instant::now();
         let valid = shadow.validate(t, &q);
         let val_ns = ns(t0);
         black_box(&valid);
@@ -135,10 +144,10 @@ pub fn measure_stages(
             continue;
         }
         s.push.record(push_ns);
+        s.prepare.record(prep_ns);
         s.validation.record(val_ns);
         s.kinematics.record(kin_ns);
-        s.cache_update
-            .record(push_ns.saturating_sub(val_ns + kin_ns));
+        s.cache_update.record(push_ns.saturating_sub(val_ns));
         s.selection.record(sel_ns);
         match published {
             Some((p, n)) => {
@@ -155,8 +164,11 @@ pub fn measure_stages(
 /// Per-sample cost of the streaming recogniser.
 #[derive(Debug, Default)]
 pub struct StreamTiming {
-    /// `Stream::push` + `Stream::hypothesis` per sample (one hop at hop 1).
+    /// `Stream::push` + `Stream::hypothesis` + `Stream::prepare` per
+    /// sample: all the work a sample costs (one hop at hop 1).
     pub sample: Recorder,
+    /// `Stream::push` + `Stream::hypothesis`: the part on the latency path.
+    pub critical: Recorder,
     /// `Stream::hypothesis` alone.
     pub selection: Recorder,
     /// Window restarts at detected task switches.
@@ -169,7 +181,7 @@ pub struct StreamTiming {
 
 /// Pushes `samples` samples of `motion` at `rate` through a stream on
 /// `model` and `pool` and times, per sample, `push` (own hop off) followed
-/// by `hypothesis`, recording from sample `skip` on.
+/// by `hypothesis` and `prepare`, recording from sample `skip` on.
 pub fn time_stream(
     model: &Model,
     pool: Pool,
@@ -196,12 +208,15 @@ pub fn time_stream(
         let h = stream.hypothesis();
         let t2 = Instant::now();
         black_box(&h);
+        stream.prepare();
+        let t3 = Instant::now();
         if pushed.is_err() {
             out.rejected += 1;
             continue;
         }
         if k >= skip {
-            out.sample.record((t2 - t0).as_nanos() as u64);
+            out.sample.record((t3 - t0).as_nanos() as u64);
+            out.critical.record((t2 - t0).as_nanos() as u64);
             out.selection.record((t2 - t1).as_nanos() as u64);
             window_sum += stream.len() as f64;
         }

@@ -113,9 +113,10 @@ pub fn warn_interference(what: &str, s: &Summary) -> bool {
 pub fn stage_summaries(s: &Stages) -> Vec<(&'static str, Summary, &'static str)> {
     vec![
         ("validation", s.validation.summary(s.rejected), "Stream::validate: time order + forward kinematics (finite, size, unit quaternion)"),
-        ("kinematics", s.kinematics.summary(0), "Evaluator::update: forward kinematics, contact elimination, every task's Jacobian on the actuated joints"),
-        ("cache_update", s.cache_update.summary(0), "Stream::push − validation − kinematics: velocity, per-task products, projector chain of the cached levels, window slide, running sums"),
-        ("push", s.push.summary(s.rejected), "Stream::push as a whole (validation + kinematics + cache update)"),
+        ("kinematics", s.kinematics.summary(0), "Evaluator::update: forward kinematics, contact elimination, every task's Jacobian on the actuated joints (in prepare, for the next sample)"),
+        ("cache_update", s.cache_update.summary(0), "Stream::push − validation: velocity, J q̇, energies of the cached levels, fit moments, running sums"),
+        ("push", s.push.summary(s.rejected), "Stream::push as a whole (validation + cache update)"),
+        ("prepare", s.prepare.summary(0), "Stream::prepare after publishing, off the latency path: next sample's kinematics, projector chain, J V, bounded rebuild, window slide, fit-block merge"),
         ("selection", s.selection.summary(0), "Stream::hypothesis: selection over the window (Algorithm 1 on the running sums), switch check"),
         ("publish", s.publish.summary(0), "msg::Hypothesis::encode + loan_uninit + write_payload + send"),
         ("notify", s.notify.summary(0), "Notifier::notify of the hypothesis event"),

@@ -122,6 +122,10 @@ impl EngineRow {
             self.timing.sample.summary(self.timing.rejected).to_json(),
         );
         m.insert(
+            "critical".into(),
+            self.timing.critical.summary(0).to_json(),
+        );
+        m.insert(
             "selection".into(),
             self.timing.selection.summary(0).to_json(),
         );
@@ -133,10 +137,12 @@ impl EngineRow {
 
 fn print_engine(title: &str, rows: &[EngineRow]) {
     let width = 30;
-    println!("\n{title}: Stream::push + selection per sample");
+    println!("\n{title}: Stream::push + selection + prepare per sample (crit: push + selection)");
     println!(
-        "{}  {:>9} {:>9} {:>8} {:>8}",
+        "{}  {:>9} {:>9} {:>9} {:>9} {:>8} {:>8}",
         header("", width),
+        "crit p50",
+        "crit p99",
         "sel p50",
         "sel p99",
         "switches",
@@ -144,9 +150,12 @@ fn print_engine(title: &str, rows: &[EngineRow]) {
     );
     for r in rows {
         let sel = r.timing.selection.summary(0);
+        let crit = r.timing.critical.summary(0);
         println!(
-            "{}  {:>9.2} {:>9.2} {:>8} {:>8.0}",
+            "{}  {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>8.0}",
             row(&r.label, width, &r.timing.sample.summary(r.timing.rejected)),
+            crit.p50_us,
+            crit.p99_us,
             sel.p50_us,
             sel.p99_us,
             r.timing.switches,
