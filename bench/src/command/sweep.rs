@@ -121,10 +121,7 @@ impl EngineRow {
             "sample".into(),
             self.timing.sample.summary(self.timing.rejected).to_json(),
         );
-        m.insert(
-            "critical".into(),
-            self.timing.critical.summary(0).to_json(),
-        );
+        m.insert("critical".into(), self.timing.critical.summary(0).to_json());
         m.insert(
             "selection".into(),
             self.timing.selection.summary(0).to_json(),
