@@ -123,13 +123,19 @@ fn fk_only(robot: &Robot, qs: &[Vec<f64>]) {
 fn per_sample(robot: &Robot, qs: &[Vec<f64>], rate: f64, path: &std::ffi::OsStr) {
     let pool = Pool::humanoid(&robot.model).expect("shipped pool");
     let mut stream = Stream::new(robot.model.clone(), pool, StreamSettings::default());
-    let mut out = String::from("t,ns,held\n");
+    let prepare = std::env::var_os("PREPARE").is_some();
+    let mut out = String::from("t,ns,held,prepare_ns\n");
     for (k, q) in qs.iter().enumerate() {
         let t = k as f64 / rate;
         let t0 = Instant::now();
         let h = black_box(stream.push(t, q).expect("valid sample"));
         let ns = t0.elapsed().as_nanos();
-        out += &format!("{t},{ns},{}\n", h.is_some_and(|h| h.held));
+        let t1 = Instant::now();
+        if prepare {
+            stream.prepare();
+        }
+        let prep = t1.elapsed().as_nanos();
+        out += &format!("{t},{ns},{},{prep}\n", h.is_some_and(|h| h.held));
     }
     std::fs::write(path, out).expect("write");
 }

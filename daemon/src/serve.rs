@@ -28,10 +28,13 @@ const RECENT: usize = 1024;
 /// requests are served (when the daemon falls behind).
 const BATCH: Duration = Duration::from_millis(20);
 /// A sample younger than this when it is taken still gets its own
-/// hypothesis (hop 1) while the daemon catches up after a stall; older
-/// ones are batched (one hypothesis at the newest), so that a daemon
-/// persistently slower than its controller sheds selections, not samples.
-const CATCH_UP_NS: u64 = 5_000_000;
+/// hypothesis (hop 1) while the daemon catches up after a stall (this
+/// host's hypervisor stalls last up to ~7 ms; a sample costs ~2 % of a
+/// 1 kHz period, so they are caught up within a few periods); older ones
+/// are batched (one hypothesis at the newest), so that a daemon
+/// persistently slower than its controller sheds selections, not samples,
+/// and its latency stays bounded.
+const CATCH_UP_NS: u64 = 20_000_000;
 /// A summary log line this often.
 const SUMMARY: Duration = Duration::from_secs(10);
 

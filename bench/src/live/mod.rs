@@ -909,6 +909,15 @@ pub fn transport_floor(
             hist.record(t - js.stamp_ns);
         }
     }
+    if let Some(path) = std::env::var_os("REVCTL_BENCH_RAW") {
+        let mut text = String::from("stamp_ns,latency_ns\n");
+        for (js, t) in &got {
+            text += &format!("{},{}\n", js.stamp_ns, t.saturating_sub(js.stamp_ns));
+        }
+        let mut path = std::path::PathBuf::from(path);
+        path.as_mut_os_string().push(".transport");
+        std::fs::write(path, text)?;
+    }
     let drops = sent.saturating_sub(hist.len());
     let summary = hist
         .summary(drops)
