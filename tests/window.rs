@@ -6,7 +6,7 @@ use std::path::Path;
 use revctl::robot::Robot;
 use revctl::sot::{
     resolve_sequence_targets, resolve_targets, simulate, simulate_sequence, PinvSettings, Scenario,
-    Sequence,
+    Sequence, SequenceSimulation,
 };
 use revctl::task::Pool;
 use revctl::window::{SampleError, Stream, StreamSettings};
@@ -21,6 +21,23 @@ fn stream(robot: &Robot) -> Stream {
         Pool::humanoid(&robot.model).unwrap(),
         StreamSettings::default(),
     )
+}
+
+/// The shipped sequence `seq_reach_release.toml`, simulated.
+fn reach_and_release(robot: &Robot) -> SequenceSimulation {
+    let pool = Pool::humanoid(&robot.model).unwrap();
+    let text = std::fs::read_to_string(dir().join("seq_reach_release.toml")).unwrap();
+    let mut seq = Sequence::from_toml(&text, &pool).unwrap();
+    let mut read = |p: &str| std::fs::read_to_string(dir().join(p)).map_err(|e| e.to_string());
+    resolve_sequence_targets(robot, &pool, &mut seq, &mut read).unwrap();
+    simulate_sequence(
+        &robot.model,
+        &pool,
+        &seq,
+        robot.posture(&seq.posture).unwrap(),
+        PinvSettings::default(),
+    )
+    .unwrap()
 }
 
 fn names(s: &Stream, active: &[usize]) -> Vec<String> {
@@ -78,19 +95,7 @@ fn paper_motions_streamed_end_with_their_stack() {
 #[test]
 fn sequence_switches_are_followed_within_300_ms_without_flicker() {
     let robot = Robot::hrp2();
-    let pool = Pool::humanoid(&robot.model).unwrap();
-    let text = std::fs::read_to_string(dir().join("seq_reach_release.toml")).unwrap();
-    let mut seq = Sequence::from_toml(&text, &pool).unwrap();
-    let mut read = |p: &str| std::fs::read_to_string(dir().join(p)).map_err(|e| e.to_string());
-    resolve_sequence_targets(&robot, &pool, &mut seq, &mut read).unwrap();
-    let sim = simulate_sequence(
-        &robot.model,
-        &pool,
-        &seq,
-        robot.posture(&seq.posture).unwrap(),
-        PinvSettings::default(),
-    )
-    .unwrap();
+    let sim = reach_and_release(&robot);
     let mut s = stream(&robot);
     let mut hyps: Vec<(f64, Vec<String>)> = Vec::new();
     for (t, q) in sim.times.iter().zip(&sim.q) {
@@ -150,19 +155,7 @@ fn refused_samples_leave_the_stream_working() {
 #[test]
 fn prepared_samples_give_the_same_hypotheses() {
     let robot = Robot::hrp2();
-    let pool = Pool::humanoid(&robot.model).unwrap();
-    let text = std::fs::read_to_string(dir().join("seq_reach_release.toml")).unwrap();
-    let mut seq = Sequence::from_toml(&text, &pool).unwrap();
-    let mut read = |p: &str| std::fs::read_to_string(dir().join(p)).map_err(|e| e.to_string());
-    resolve_sequence_targets(&robot, &pool, &mut seq, &mut read).unwrap();
-    let sim = simulate_sequence(
-        &robot.model,
-        &pool,
-        &seq,
-        robot.posture(&seq.posture).unwrap(),
-        PinvSettings::default(),
-    )
-    .unwrap();
+    let sim = reach_and_release(&robot);
     for smooth in [0.0, 0.02] {
         let settings = StreamSettings {
             smooth,
