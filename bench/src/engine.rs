@@ -173,6 +173,9 @@ pub struct StreamTiming {
     pub selection: Recorder,
     /// Window restarts at detected task switches.
     pub switches: u64,
+    /// Recorded hypotheses that repeated the previous one (`held`: the
+    /// motion converged, or levels being rebuilt): the selection's short path.
+    pub held: u64,
     /// Mean window length over the recorded samples (samples).
     pub mean_window: f64,
     /// Samples refused.
@@ -216,6 +219,7 @@ pub fn time_stream(
         }
         if k >= skip {
             out.sample.record((t3 - t0).as_nanos() as u64);
+            out.held += h.as_ref().is_some_and(|h| h.held) as u64;
             out.critical.record((t2 - t0).as_nanos() as u64);
             out.selection.record((t2 - t1).as_nanos() as u64);
             window_sum += stream.len() as f64;

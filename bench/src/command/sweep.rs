@@ -127,6 +127,7 @@ impl EngineRow {
             self.timing.selection.summary(0).to_json(),
         );
         m.insert("switches".into(), json!(self.timing.switches));
+        m.insert("held".into(), json!(self.timing.held));
         m.insert("mean_window_samples".into(), json!(self.timing.mean_window));
         Value::Object(m)
     }
@@ -136,26 +137,28 @@ fn print_engine(title: &str, rows: &[EngineRow]) {
     let width = 30;
     println!("\n{title}: Stream::push + selection + prepare per sample (crit: push + selection)");
     println!(
-        "{}  {:>9} {:>9} {:>9} {:>9} {:>8} {:>8}",
+        "{}  {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8}",
         header("", width),
         "crit p50",
         "crit p99",
         "sel p50",
         "sel p99",
         "switches",
+        "held",
         "window"
     );
     for r in rows {
         let sel = r.timing.selection.summary(0);
         let crit = r.timing.critical.summary(0);
         println!(
-            "{}  {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>8.0}",
+            "{}  {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>8} {:>8.0}",
             row(&r.label, width, &r.timing.sample.summary(r.timing.rejected)),
             crit.p50_us,
             crit.p99_us,
             sel.p50_us,
             sel.p99_us,
             r.timing.switches,
+            r.timing.held,
             r.timing.mean_window
         );
     }
