@@ -294,7 +294,9 @@ pub struct FitWindow {
     /// coordinates, `φ` from its block's origin.
     pending: Option<(f64, [f64; GRID])>,
     pending_y: Vec<f64>,
-    pending_offsets: Vec<usize>,
+    /// Task `i`'s coordinates are `y[offsets[i]..offsets[i + 1]]` (the
+    /// dimensions summed).
+    offsets: Vec<usize>,
     /// `e^(−λ_g Δ)` by `Δ`: of the middle and back origins after the
     /// front's, and of the newest sample's block origin after the front's.
     scales: [(f64, [f64; GRID]); 3],
@@ -320,7 +322,12 @@ impl FitWindow {
             total_valid: false,
             pending: None,
             pending_y: Vec::new(),
-            pending_offsets: Vec::new(),
+            offsets: std::iter::once(0)
+                .chain(dims.iter().scan(0, |acc, &m| {
+                    *acc += m;
+                    Some(*acc)
+                }))
+                .collect(),
             scales: [(f64::NAN, [1.0; GRID]); 3],
         }
     }
@@ -358,16 +365,17 @@ impl FitWindow {
         }
         self.head_valid = false;
         let b = self.blocks.back_mut().expect("a block");
-        let (y, offsets) = (&self.pending_y, &self.pending_offsets);
+        let (y, offsets) = (&self.pending_y, &self.offsets);
         for (i, f) in b.tasks.iter_mut().enumerate() {
             f.update(&phi, &y[offsets[i]..offsets[i + 1]], 1.0);
         }
     }
 
     /// Adds the newest sample: time `t`, task `i`'s coordinates
-    /// `y[offsets[i]..offsets[i + 1]]`. Returns its `φ` (from its block's
+    /// `y[offsets[i]..offsets[i + 1]]` (offsets: the task dimensions summed,
+    /// as the evaluator stacks them). Returns its `φ` (from its block's
     /// origin), to be given back to [`FitWindow::pop`].
-    pub fn push(&mut self, t: f64, y: &[f64], offsets: &[usize]) -> [f64; GRID] {
+    pub fn push(&mut self, t: f64, y: &[f64]) -> [f64; GRID] {
         self.flush();
         self.total();
         let t0 = if self.starts_block(t) {
@@ -379,25 +387,25 @@ impl FitWindow {
         let phi = decay(&self.rates, t - t0);
         let s = scaled(&self.rates, &mut self.scales[2], t0 - front);
         let phi_front: [f64; GRID] = std::array::from_fn(|g| phi[g] * s[g]);
+        let offsets = &self.offsets;
         for (i, f) in self.total.iter_mut().enumerate() {
             f.update(&phi_front, &y[offsets[i]..offsets[i + 1]], 1.0);
         }
         self.pending = Some((t, phi));
         self.pending_y.clear();
         self.pending_y.extend_from_slice(y);
-        self.pending_offsets.clear();
-        self.pending_offsets.extend_from_slice(offsets);
         phi
     }
 
     /// Removes the oldest sample: its `φ` as [`FitWindow::push`] returned
     /// it (the same block: samples and blocks leave in order), coordinates
     /// as given to `push`.
-    pub fn pop(&mut self, phi: &[f64; GRID], y: &[f64], offsets: &[usize]) {
+    pub fn pop(&mut self, phi: &[f64; GRID], y: &[f64]) {
         self.flush();
         let Some(b) = self.blocks.front_mut() else {
             return;
         };
+        let offsets = &self.offsets;
         for (i, f) in b.tasks.iter_mut().enumerate() {
             f.update(phi, &y[offsets[i]..offsets[i + 1]], -1.0);
         }
@@ -544,9 +552,9 @@ mod tests {
         for k in 0..ts.len() {
             if k > width {
                 let j = k - width - 1;
-                f.pop(&phis[j], &ys[j..j + 1], &[0, 1]);
+                f.pop(&phis[j], &ys[j..j + 1]);
             }
-            phis.push(f.push(ts[k], &ys[k..k + 1], &[0, 1]));
+            phis.push(f.push(ts[k], &ys[k..k + 1]));
             visit(k, &mut f);
         }
         f

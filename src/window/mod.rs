@@ -635,7 +635,7 @@ impl Stream {
             }
         }
         self.slide(t);
-        e.phi = self.fits.push(e.t, &e.y, self.ev.row_offsets());
+        e.phi = self.fits.push(e.t, &e.y);
         self.account(&e, 1.0);
         self.window.push_back(e);
         Ok(())
@@ -688,9 +688,8 @@ impl Stream {
 
     /// Adds (`sign = 1`) or removes a sample's contributions to every running sum.
     fn account(&mut self, e: &Entry, sign: f64) {
-        let offsets = self.ev.row_offsets();
         if sign < 0.0 {
-            self.fits.pop(&e.phi, &e.y, offsets);
+            self.fits.pop(&e.phi, &e.y);
         }
         for l in 0..e.norm.len() {
             self.sums.add(e, l, sign);
@@ -700,9 +699,8 @@ impl Stream {
 
     fn rebuild_fits(&mut self) {
         self.fits.clear();
-        let offsets = self.ev.row_offsets();
         for e in self.window.iter_mut() {
-            e.phi = self.fits.push(e.t, &e.y, offsets);
+            e.phi = self.fits.push(e.t, &e.y);
         }
     }
 
