@@ -283,9 +283,6 @@ pub struct FitWindow {
     middle: Vec<FitSums>,
     middle_t0: f64,
     middle_valid: bool,
-    /// The front block merged with the middle, from the front's origin.
-    head: Vec<FitSums>,
-    head_valid: bool,
     /// Every sample of the window (the pending one too), from the front
     /// block's origin, when `total_valid`.
     total: Vec<FitSums>,
@@ -316,8 +313,6 @@ impl FitWindow {
             middle: sums(),
             middle_t0: 0.0,
             middle_valid: false,
-            head: sums(),
-            head_valid: false,
             total: sums(),
             total_valid: false,
             pending: None,
@@ -337,7 +332,6 @@ impl FitWindow {
         self.spare.extend(self.blocks.drain(..));
         self.pending = None;
         self.middle_valid = false;
-        self.head_valid = false;
         self.total_valid = false;
     }
 
@@ -363,7 +357,6 @@ impl FitWindow {
             self.blocks.push_back(b);
             self.middle_valid = false;
         }
-        self.head_valid = false;
         let b = self.blocks.back_mut().expect("a block");
         let (y, offsets) = (&self.pending_y, &self.offsets);
         for (i, f) in b.tasks.iter_mut().enumerate() {
@@ -414,7 +407,6 @@ impl FitWindow {
             self.spare.push(b);
             self.middle_valid = false;
         }
-        self.head_valid = false;
         self.total_valid = false;
     }
 
@@ -433,13 +425,15 @@ impl FitWindow {
         self.total();
     }
 
-    /// Every block but the back merged, from the front's origin
-    /// (`head`, kept until a block or the front changes).
-    fn head(&mut self) {
-        let nb = self.blocks.len();
-        if self.head_valid || nb < 2 {
+    /// `total` from the blocks (front, middle merged once per change of
+    /// the blocks, back), if a removal or a clear invalidated it; no sample
+    /// is pending then (a removal first moves it into its block).
+    fn total(&mut self) {
+        if self.total_valid {
             return;
         }
+        debug_assert!(self.pending.is_none(), "pending sample in an invalid total");
+        let nb = self.blocks.len();
         if !self.middle_valid && nb > 2 {
             self.middle_t0 = self.blocks[1].t0;
             for f in &mut self.middle {
@@ -454,46 +448,26 @@ impl FitWindow {
             }
             self.middle_valid = true;
         }
-        let front = &self.blocks[0];
+        let Some(front) = self.blocks.front() else {
+            for tot in &mut self.total {
+                tot.clear();
+            }
+            self.total_valid = true;
+            return;
+        };
         let t0 = front.t0;
-        for (h, f) in self.head.iter_mut().zip(&front.tasks) {
-            h.clone_from(f);
+        for (tot, f) in self.total.iter_mut().zip(&front.tasks) {
+            tot.clone_from(f);
         }
         if nb > 2 {
             let s = scaled(&self.rates, &mut self.scales[0], self.middle_t0 - t0);
-            for (h, m) in self.head.iter_mut().zip(&self.middle) {
-                h.merge_scaled(m, &s);
+            for (tot, m) in self.total.iter_mut().zip(&self.middle) {
+                tot.merge_scaled(m, &s);
             }
         }
-        self.head_valid = true;
-    }
-
-    /// `total` from the blocks, if a removal (or a clear) invalidated it;
-    /// no sample is pending when it is invalid.
-    fn total(&mut self) {
-        if self.total_valid {
-            return;
-        }
-        self.flush();
-        let nb = self.blocks.len();
-        if nb < 2 {
-            for (i, tot) in self.total.iter_mut().enumerate() {
-                match self.blocks.front() {
-                    Some(front) => tot.clone_from(&front.tasks[i]),
-                    None => tot.clear(),
-                }
-            }
-        } else {
-            self.head();
-            for (tot, h) in self.total.iter_mut().zip(&self.head) {
-                tot.clone_from(h);
-            }
+        if nb > 1 {
             let back = &self.blocks[nb - 1];
-            let s = scaled(
-                &self.rates,
-                &mut self.scales[1],
-                back.t0 - self.blocks[0].t0,
-            );
+            let s = scaled(&self.rates, &mut self.scales[1], back.t0 - t0);
             for (tot, f) in self.total.iter_mut().zip(&back.tasks) {
                 tot.merge_scaled(f, &s);
             }
