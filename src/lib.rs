@@ -5,6 +5,7 @@
 #![warn(missing_docs)]
 
 pub mod config;
+pub mod description;
 pub mod model;
 pub mod msg;
 pub mod noise;
@@ -12,5 +13,6 @@ pub mod recognize;
 pub mod recording;
 pub mod robot;
 pub mod sot;
+pub mod srdf;
 pub mod task;
 pub mod window;

@@ -1,5 +1,6 @@
 //! Robot description files: a URDF plus a TOML beside it naming the root
-//! joint and named postures (see `config/robots/hrp2.toml`).
+//! joint, named postures (its own, and those of an SRDF it names) and extra
+//! frames (see `config/robots/hrp2.toml`, `config/robots/talos.toml`).
 
 use std::collections::BTreeMap;
 
@@ -30,6 +31,20 @@ pub enum RobotError {
         /// What is wrong.
         problem: String,
     },
+    /// The SRDF is refused.
+    #[error("SRDF: {0}")]
+    Srdf(#[from] crate::srdf::SrdfError),
+    /// The TOML names an SRDF but none was handed in.
+    #[error("key 'srdf': names an SRDF, but its text was not read")]
+    SrdfMissing,
+    /// An extra frame of the TOML is unusable.
+    #[error("frame '{frame}': {problem}")]
+    Frame {
+        /// Frame name.
+        frame: String,
+        /// What is wrong.
+        problem: String,
+    },
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -46,17 +61,32 @@ struct PostureToml {
     joints: BTreeMap<String, f64>,
 }
 
+/// An operational frame added to the model: a placement in a frame of the URDF.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FrameToml {
+    parent: String,
+    #[serde(default)]
+    xyz: [f64; 3],
+    #[serde(default)]
+    rpy: [f64; 3],
+}
+
 /// The schema of a robot description TOML.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobotToml {
-    /// URDF path, relative to the TOML file.
+    /// URDF path, relative to the TOML file, or a `package://` URI.
     pub urdf: String,
+    /// SRDF path (same forms), whose `group_state`s become named postures.
+    pub srdf: Option<String>,
     /// Whether a free-flyer root joint is added.
     #[serde(default = "default_true")]
     pub free_flyer: bool,
     #[serde(default)]
     postures: BTreeMap<String, PostureToml>,
+    #[serde(default)]
+    frames: BTreeMap<String, FrameToml>,
 }
 
 fn default_true() -> bool {
@@ -91,11 +121,37 @@ impl Robot {
         toml::from_str(toml_text).map_err(|e| RobotError::Toml(one_line(&e.to_string())))
     }
 
-    /// A robot from its description TOML and the text of the URDF it names.
+    /// A robot from its description TOML and the text of the URDF it names
+    /// (a TOML naming an SRDF needs [`Robot::from_description`]).
     pub fn from_toml_and_urdf(toml_text: &str, urdf: &str) -> Result<Robot, RobotError> {
+        Self::from_description(toml_text, urdf, None)
+    }
+
+    /// A robot from its description TOML and the texts of the URDF and (if
+    /// the TOML names one) the SRDF. Postures: the SRDF's `group_state`s
+    /// first (joints the model lacks are skipped, as Pinocchio does; the
+    /// free-flyer `root_joint` takes `x y z qx qy qz qw`), then the TOML's,
+    /// which replace an SRDF posture of the same name. The TOML's
+    /// `[frames.NAME]` are added to the model as operational frames.
+    pub fn from_description(
+        toml_text: &str,
+        urdf: &str,
+        srdf: Option<&str>,
+    ) -> Result<Robot, RobotError> {
         let desc = Self::parse_toml(toml_text)?;
-        let model = Model::from_urdf_str(urdf, desc.free_flyer)?;
+        let mut model = Model::from_urdf_str(urdf, desc.free_flyer)?;
+        add_frames(&mut model, &desc.frames)?;
         let mut postures = BTreeMap::new();
+        match (&desc.srdf, srdf) {
+            (Some(_), None) => return Err(RobotError::SrdfMissing),
+            (_, Some(text)) => {
+                for state in crate::srdf::group_states(text)? {
+                    let q = srdf_posture(&model, &state)?;
+                    postures.insert(state.name.clone(), q);
+                }
+            }
+            (None, None) => {}
+        }
         for (name, p) in &desc.postures {
             let bad = |problem: String| RobotError::Posture {
                 posture: name.clone(),
@@ -141,6 +197,64 @@ impl Robot {
                 ),
             })
     }
+}
+
+/// Adds the TOML's operational frames, each on the joint of its parent frame.
+fn add_frames(model: &mut Model, frames: &BTreeMap<String, FrameToml>) -> Result<(), RobotError> {
+    for (name, f) in frames {
+        let bad = |problem: String| RobotError::Frame {
+            frame: name.clone(),
+            problem,
+        };
+        if model.frame_id(name).is_ok() {
+            return Err(bad("the URDF already has a frame of this name".into()));
+        }
+        if !f.xyz.iter().chain(&f.rpy).all(|x| x.is_finite()) {
+            return Err(bad("xyz and rpy must be finite".into()));
+        }
+        let parent = model.frame_id(&f.parent).map_err(|_| {
+            bad(format!(
+                "unknown parent frame '{}' in robot '{}'",
+                f.parent, model.name
+            ))
+        })?;
+        let parent = model.frame(parent).clone();
+        let local = crate::model::Se3::from_xyz_rpy(f.xyz, f.rpy);
+        model.frames.push(crate::model::Frame {
+            name: name.clone(),
+            joint: parent.joint,
+            placement: parent.placement.compose(&local),
+            kind: crate::model::FrameKind::Body,
+        });
+    }
+    Ok(())
+}
+
+/// The configuration of an SRDF group state: the neutral one with the
+/// state's joints set.
+fn srdf_posture(model: &Model, state: &crate::srdf::GroupState) -> Result<Vec<f64>, RobotError> {
+    let bad = |problem: String| RobotError::Posture {
+        posture: state.name.clone(),
+        problem: format!("SRDF group_state: {problem}"),
+    };
+    let mut q = crate::model::neutral(model);
+    for (joint, values) in &state.joints {
+        let Some(j) = model.joint_index(joint) else {
+            continue; // a joint of a fuller model (Pinocchio skips it too)
+        };
+        let j = &model.joints[j];
+        if values.len() != j.nq {
+            return Err(bad(format!(
+                "joint '{joint}' has {} coordinates, the value gives {}",
+                j.nq,
+                values.len()
+            )));
+        }
+        q[j.idx_q..j.idx_q + j.nq].copy_from_slice(values);
+    }
+    crate::model::forward_kinematics(model, &mut crate::model::Data::new(model), &q)
+        .map_err(|e| bad(e.to_string()))?;
+    Ok(q)
 }
 
 /// Folds a multi-line message onto one line.

@@ -30,6 +30,16 @@ pub enum PoolError {
         /// What is wrong.
         problem: String,
     },
+    /// No contact of that name.
+    #[error("no contact '{contact}' in pool '{pool}' (known: {known})")]
+    UnknownContact {
+        /// The name asked for.
+        contact: String,
+        /// Pool name.
+        pool: String,
+        /// The pool's contacts, comma-separated.
+        known: String,
+    },
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -132,6 +142,28 @@ impl Pool {
     /// The shipped humanoid pool on the given (humanoid) model.
     pub fn humanoid(model: &Model) -> Result<Pool, PoolError> {
         Pool::from_toml(HUMANOID_POOL, model)
+    }
+
+    /// Makes the contact `name` the first one, the one that resolves the
+    /// free-flyer (the others keep their order).
+    pub fn use_contact(&mut self, name: &str) -> Result<(), PoolError> {
+        let i = self
+            .contacts
+            .iter()
+            .position(|c| c.name == name)
+            .ok_or_else(|| PoolError::UnknownContact {
+                contact: name.to_owned(),
+                pool: self.name.clone(),
+                known: self
+                    .contacts
+                    .iter()
+                    .map(|c| c.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })?;
+        let c = self.contacts.remove(i);
+        self.contacts.insert(0, c);
+        Ok(())
     }
 
     /// Index of a task by name.
