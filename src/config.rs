@@ -1,5 +1,7 @@
 //! The daemon's configuration, `config/daemon.toml`: iceoryx2 service names
-//! and capacities, how the daemon waits for samples, the rolling window.
+//! and capacities, how the daemon waits for samples, the rolling window,
+//! and the robot and task pool it serves (`[robot]`; the files it names are
+//! read by the binaries, not here).
 //! Shared by `revctld` and the live client commands, which must agree on
 //! the service names.
 
@@ -69,6 +71,9 @@ pub struct Services {
     pub hypothesis: String,
     /// Request-response service of [`crate::msg::Status`].
     pub status: String,
+    /// Request-response service of [`crate::description::Description`]:
+    /// the robot's coordinate names and the pool's task names.
+    pub description: String,
     /// Held by the running daemon alone (one publisher at most).
     pub daemon: String,
 }
@@ -99,6 +104,20 @@ pub struct WindowConfig {
     pub hop: usize,
 }
 
+/// `[robot]`: the robot and task pool the daemon serves. Absent: the
+/// shipped humanoid and its pool (embedded). Paths are relative to the
+/// configuration file, or `package://PKG/...` URIs.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// A robot TOML (`*.toml`) or a URDF (a free-flyer root is added).
+    pub model: String,
+    /// The task pool TOML; default: the shipped humanoid pool.
+    pub pool: Option<String>,
+    /// The pool contact that holds the free-flyer; default: the pool's first.
+    pub contact: Option<String>,
+}
+
 /// The whole of `daemon.toml`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -113,6 +132,9 @@ pub struct DaemonConfig {
     pub capacities: Capacities,
     /// The rolling window.
     pub window: WindowConfig,
+    /// The robot and pool served; `None`: the shipped ones.
+    #[serde(default)]
+    pub robot: Option<RobotConfig>,
 }
 
 impl Default for DaemonConfig {
@@ -162,11 +184,23 @@ impl DaemonConfig {
             ("services.joint_state", &self.services.joint_state),
             ("services.hypothesis", &self.services.hypothesis),
             ("services.status", &self.services.status),
+            ("services.description", &self.services.description),
             ("services.daemon", &self.services.daemon),
         ];
         for (key, v) in names {
             if v.trim().is_empty() {
                 return bad(key, "empty service name".into());
+            }
+        }
+        if let Some(r) = &self.robot {
+            let files = [
+                ("robot.model", Some(&r.model)),
+                ("robot.pool", r.pool.as_ref()),
+            ];
+            for (key, v) in files {
+                if v.is_some_and(|v| v.trim().is_empty()) {
+                    return bad(key, "empty path".into());
+                }
             }
         }
         Ok(())
@@ -248,6 +282,25 @@ mod tests {
         let text = DEFAULT_DAEMON_TOML.replace("wake = \"event\"", "wake = \"sleep\"");
         let e = DaemonConfig::from_toml(&text).unwrap_err().to_string();
         assert!(e.contains("wake"), "{e}");
+    }
+
+    #[test]
+    fn robot_table_is_optional_and_checked() {
+        assert_eq!(DaemonConfig::default().robot, None);
+        let text = format!(
+            "{DEFAULT_DAEMON_TOML}\n[robot]\nmodel = \"robots/talos.toml\"\npool = \"pools/talos.toml\"\n"
+        );
+        let c = DaemonConfig::from_toml(&text).unwrap();
+        let r = c.robot.unwrap();
+        assert_eq!(r.model, "robots/talos.toml");
+        assert_eq!(r.pool.as_deref(), Some("pools/talos.toml"));
+        assert_eq!(r.contact, None);
+        let text = format!("{DEFAULT_DAEMON_TOML}\n[robot]\nmodel = \"x.urdf\"\nmodle = 1\n");
+        let e = DaemonConfig::from_toml(&text).unwrap_err().to_string();
+        assert!(e.contains("robot.modle"), "{e}");
+        let text = format!("{DEFAULT_DAEMON_TOML}\n[robot]\nmodel = \" \"\n");
+        let e = DaemonConfig::from_toml(&text).unwrap_err().to_string();
+        assert!(e.contains("robot.model"), "{e}");
     }
 
     #[test]

@@ -9,10 +9,12 @@
 //! Time is CLOCK_MONOTONIC nanoseconds on the wire; the engine gets seconds
 //! relative to the first sample of the controller's session.
 //!
-//! Task names do not travel: [`Hypothesis::active`] holds indices into the
-//! daemon's task pool, and a client names them from its own copy of the pool.
-//! Both must load the same pool: [`pool_hash`] in every hypothesis and in the
-//! status lets a client check it, as [`layout_hash`] checks the robot.
+//! Task names travel once, not per hypothesis: [`Hypothesis::active`] holds
+//! indices into the daemon's task pool, whose names the daemon serves in a
+//! [`crate::description::Description`] (its own file: robot name,
+//! coordinate names, task names and kinds). [`pool_hash`] in every
+//! hypothesis and in the status tells a client which description names it,
+//! as [`layout_hash`] in every joint state tells the daemon the robot.
 //!
 //! With the `ipc` feature the payloads derive iceoryx2's `ZeroCopySend`
 //! with stable type names (`revctl::JointState`, …); without it they are

@@ -224,4 +224,8 @@ pub struct ModelArgs {
     /// Print JSON (layout in README.md) instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Only the coordinate order and layout hash a controller must send
+    /// (as `revctld --print-layout`); with --json, one object.
+    #[arg(long, conflicts_with_all = ["q", "posture", "frames"])]
+    pub layout: bool,
 }

@@ -4,6 +4,8 @@
 //! configuration and logging here; the loop in `serve.rs`.
 
 mod ingest;
+#[path = "../../client/src/load.rs"]
+mod load;
 mod serve;
 mod stats;
 mod transport;
@@ -21,6 +23,10 @@ struct Args {
     /// Configuration TOML (default: REVCTL_CONFIG, else the built-in config/daemon.toml).
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
+    /// Print the coordinate order and layout hash a controller must send
+    /// (and the pool's tasks), then exit.
+    #[arg(long)]
+    print_layout: bool,
 }
 
 fn main() -> ExitCode {
@@ -30,6 +36,15 @@ fn main() -> ExitCode {
         Ok(c) => c,
         Err(e) => return fail(&e),
     };
+    let config_file = transport::config_file(args.config.as_deref());
+    let served = match load::served(&cfg, config_file.as_deref()) {
+        Ok(s) => s,
+        Err(e) => return fail(&e),
+    };
+    if args.print_layout {
+        print!("{}", served.description.layout_text());
+        return ExitCode::SUCCESS;
+    }
     let level = match cfg.log_level {
         LogLevel::Error => tracing::Level::ERROR,
         LogLevel::Warn => tracing::Level::WARN,
@@ -43,7 +58,7 @@ fn main() -> ExitCode {
         .with_target(false)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
-    match serve::run(cfg, &origin) {
+    match serve::run(cfg, &origin, served) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => fail(&e),
     }

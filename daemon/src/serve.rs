@@ -4,20 +4,22 @@
 
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use revctl::config::{DaemonConfig, Wake};
+use revctl::description::{Description, REQUEST_DESCRIPTION};
 use revctl::msg::{self, Status, MAX_ACTIVE};
-use revctl::robot::Robot;
-use revctl::task::Pool;
 use revctl::window::{Stream, StreamSettings};
 use tracing::{debug, info, trace, warn};
 
-use crate::ingest::{Ingest, Verdict};
+use crate::ingest::{Ingest, Reject, Verdict};
+use crate::load::Served;
 use crate::stats::{Rate, Recent};
-use crate::transport::{self, Ctx, HypothesisPublisher, JointStateSubscriber, StatusServer, Svc};
+use crate::transport::{
+    self, Ctx, DescriptionServer, HypothesisPublisher, JointStateSubscriber, StatusServer, Svc,
+};
 
 /// Longest sleep of the event loop: status requests and late joiners are
 /// served at least this often.
@@ -52,14 +54,22 @@ struct Daemon {
     up_since_ns: u64,
     up_since_unix_ns: u64,
     warned: [bool; 5],
+    /// The last foreign layout hash warned about (each new one is logged).
+    warned_layout: Option<u64>,
     /// Time spent pushing samples since the last hypothesis.
     work: Duration,
+    /// The robot and pool by name, for the description service.
+    description: Description,
 }
 
-/// Runs the daemon until SIGINT/SIGTERM.
-pub fn run(cfg: DaemonConfig, origin: &str) -> Result<()> {
-    let robot = Robot::hrp2();
-    let pool = Pool::humanoid(&robot.model).context("shipped pool")?;
+/// Runs the daemon on the robot and pool `served` until SIGINT/SIGTERM.
+pub fn run(cfg: DaemonConfig, origin: &str, served: Served) -> Result<()> {
+    let Served {
+        robot,
+        pool,
+        description,
+        origin: robot_origin,
+    } = served;
     // The daemon decides when to run the selection (every hop, or at the
     // newest sample when it falls behind): the stream's own hop is unused.
     let settings = StreamSettings {
@@ -67,6 +77,8 @@ pub fn run(cfg: DaemonConfig, origin: &str) -> Result<()> {
         hop: usize::MAX,
         ..StreamSettings::default()
     };
+    let robot_name = robot.model.name.clone();
+    let (nq, n_tasks) = (robot.model.nq, pool.tasks.len());
     let ingest = Ingest::new(Stream::new(robot.model, pool, settings));
 
     let (node, cleaned) = transport::node("revctld")?;
@@ -99,12 +111,21 @@ pub fn run(cfg: DaemonConfig, origin: &str) -> Result<()> {
         .server_builder()
         .create()
         .ctx(|| format!("service '{}': creating the server", s.status))?;
+    let describer: DescriptionServer = transport::description_service(&node, &cfg)?
+        .server_builder()
+        .create()
+        .ctx(|| format!("service '{}': creating the server", s.description))?;
     info!(
         pid = std::process::id(),
         config = origin,
         joint_state = %s.joint_state,
         hypothesis = %s.hypothesis,
         status = %s.status,
+        description = %s.description,
+        robot = %robot_name,
+        nq,
+        tasks = n_tasks,
+        from = %robot_origin,
         wake = ?cfg.wake,
         window_s = cfg.window.seconds,
         hop = cfg.window.hop,
@@ -126,12 +147,15 @@ pub fn run(cfg: DaemonConfig, origin: &str) -> Result<()> {
         up_since_ns: transport::now_ns(),
         up_since_unix_ns: transport::unix_now_ns(),
         warned: [false; 5],
+        warned_layout: None,
         work: Duration::ZERO,
+        description,
     };
     let mut last_summary = Instant::now();
     let mut last_refresh = Instant::now();
     let mut housekeeping = |d: &mut Daemon, server: &StatusServer| -> Result<()> {
         d.serve_status(server)?;
+        d.serve_description(&describer)?;
         if last_refresh.elapsed() >= TICK {
             // Delivers the history (the latest hypothesis) to late joiners.
             publisher.update_connections().ok();
@@ -266,6 +290,21 @@ impl Daemon {
                     }
                     trace!(seq = js.seq, stamp_ns = js.stamp_ns, "accepted");
                 }
+                Verdict::Rejected(Reject::Layout) => {
+                    trace!(seq = js.seq, reason = "layout", "rejected");
+                    self.warned[Reject::Layout as usize] = true;
+                    if self.warned_layout.replace(js.layout_hash) != Some(js.layout_hash) {
+                        warn!(
+                            seq = js.seq,
+                            reason = "layout",
+                            expected = format_args!("{:#018x}", self.ingest.layout_hash()),
+                            received = format_args!("{:#018x}", js.layout_hash),
+                            robot = %self.description.robot_name(),
+                            nq = js.nq,
+                            "sample rejected: another robot's layout (revctld --print-layout shows the expected order; counted in the status from now on)"
+                        );
+                    }
+                }
                 Verdict::Rejected(r) => {
                     trace!(seq = js.seq, reason = %r.name(), "rejected");
                     if !std::mem::replace(&mut self.warned[r as usize], true) {
@@ -371,6 +410,27 @@ impl Daemon {
             }
             if let Err(e) = request.send_copy(self.status()) {
                 warn!(error = ?e, service = %self.cfg.services.status, "cannot answer a status request");
+            }
+        }
+        Ok(())
+    }
+
+    fn serve_description(&self, server: &DescriptionServer) -> Result<()> {
+        while let Some(request) = server.receive().ctx(|| {
+            format!(
+                "service '{}': receiving a request",
+                self.cfg.services.description
+            )
+        })? {
+            if request.payload().kind != REQUEST_DESCRIPTION {
+                debug!(
+                    kind = request.payload().kind,
+                    "unknown description request kind"
+                );
+                continue;
+            }
+            if let Err(e) = request.send_copy(self.description) {
+                warn!(error = ?e, service = %self.cfg.services.description, "cannot answer a description request");
             }
         }
         Ok(())

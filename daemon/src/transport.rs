@@ -20,6 +20,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe, request_response};
 use revctl::config::DaemonConfig;
+use revctl::description::{Description, DescriptionRequest};
 use revctl::msg::{Hypothesis, JointState, Status, StatusRequest};
 
 /// The service type: inter-process, ports stay on one thread.
@@ -36,6 +37,10 @@ pub type HypothesisSubscriber = Subscriber<Svc, Hypothesis, ()>;
 pub type StatusServer = Server<Svc, StatusRequest, (), Status, ()>;
 /// A status client.
 pub type StatusClient = Client<Svc, StatusRequest, (), Status, ()>;
+/// The daemon's description server.
+pub type DescriptionServer = Server<Svc, DescriptionRequest, (), Description, ()>;
+/// A description client.
+pub type DescriptionClient = Client<Svc, DescriptionRequest, (), Description, ()>;
 
 /// Buffer of a hypothesis subscriber (`revctl watch`).
 pub const HYPOTHESIS_BUFFER: usize = 64;
@@ -63,13 +68,17 @@ fn clock(id: libc::clockid_t) -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+/// The configuration file in force: `path`, else the file named by
+/// `REVCTL_CONFIG`; `None`: the embedded one.
+pub fn config_file(path: Option<&Path>) -> Option<PathBuf> {
+    path.map(Path::to_path_buf)
+        .or_else(|| std::env::var_os(CONFIG_ENV).map(PathBuf::from))
+}
+
 /// The configuration: `path`, else the file named by `REVCTL_CONFIG`, else
 /// the embedded `config/daemon.toml`. Returns it with where it came from.
 pub fn load_config(path: Option<&Path>) -> Result<(DaemonConfig, String)> {
-    let path: Option<PathBuf> = path
-        .map(Path::to_path_buf)
-        .or_else(|| std::env::var_os(CONFIG_ENV).map(PathBuf::from));
-    match path {
+    match config_file(path) {
         None => Ok((
             DaemonConfig::default(),
             "built-in config/daemon.toml".into(),
@@ -197,6 +206,20 @@ pub fn status_service(
         .max_clients(cfg.capacities.max_clients)
         .open_or_create()
         .ctx(|| format!("service '{s}' (request-response revctl::Status)"))
+}
+
+/// The description request-response service.
+pub fn description_service(
+    node: &Node<Svc>,
+    cfg: &DaemonConfig,
+) -> Result<request_response::PortFactory<Svc, DescriptionRequest, (), Description, ()>> {
+    let s = &cfg.services.description;
+    node.service_builder(&service_name(s)?)
+        .request_response::<DescriptionRequest, Description>()
+        .max_servers(2)
+        .max_clients(cfg.capacities.max_clients)
+        .open_or_create()
+        .ctx(|| format!("service '{s}' (request-response revctl::Description)"))
 }
 
 /// The daemon's marker service: one publisher at most, held by the running
@@ -357,6 +380,43 @@ pub fn query_status(cfg: &DaemonConfig, timeout: Duration) -> Result<Option<Stat
                 .ctx(|| format!("service '{s}': receiving the status"))?
             {
                 return Ok(Some(*r.payload()));
+            }
+            if node.wait(Duration::from_millis(2)).is_err() {
+                return Ok(None);
+            }
+        }
+    }
+    Ok(None)
+}
+
+/// Asks the daemon for its description on `node`; `Ok(None)` if no daemon
+/// answers with a consistent one within `timeout`.
+pub fn query_description(
+    node: &Node<Svc>,
+    cfg: &DaemonConfig,
+    timeout: Duration,
+) -> Result<Option<Description>> {
+    let s = &cfg.services.description;
+    let client: DescriptionClient = description_service(node, cfg)?
+        .client_builder()
+        .create()
+        .ctx(|| format!("service '{s}': creating the description client"))?;
+    let start = std::time::Instant::now();
+    // As for the status: resend until an answer comes or the time is up.
+    while start.elapsed() < timeout {
+        let pending = client
+            .send_copy(DescriptionRequest::default())
+            .ctx(|| format!("service '{s}': sending the description request"))?;
+        let round = std::time::Instant::now();
+        while round.elapsed() < Duration::from_millis(200) && start.elapsed() < timeout {
+            if let Some(r) = pending
+                .receive()
+                .ctx(|| format!("service '{s}': receiving the description"))?
+            {
+                let d = *r.payload();
+                if d.is_consistent() {
+                    return Ok(Some(d));
+                }
             }
             if node.wait(Duration::from_millis(2)).is_err() {
                 return Ok(None);

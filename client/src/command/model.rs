@@ -14,6 +14,22 @@ use crate::load;
 pub fn run(args: ModelArgs) -> Result<()> {
     let robot = load::robot(args.robot.as_deref(), args.fixed_base)?;
     let model = &robot.model;
+    if args.layout {
+        let mut w = std::io::stdout().lock();
+        if args.json {
+            let out = json!({
+                "robot": model.name,
+                "nq": model.nq,
+                "layout_hash": format!("{:#018x}", revctl::msg::layout_hash(model)),
+                "coordinates": model.coordinate_names,
+            });
+            writeln!(w, "{out}")?;
+        } else {
+            let text = revctl::description::layout_text(&model.name, &model.coordinate_names);
+            w.write_all(text.as_bytes())?;
+        }
+        return Ok(());
+    }
     let q = match (&args.q, &args.posture) {
         (Some(src), _) => load::vector(src)?,
         (None, Some(p)) => robot.posture(p)?.to_vec(),
