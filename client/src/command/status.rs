@@ -17,7 +17,6 @@ const TIMEOUT: Duration = Duration::from_secs(1);
 pub fn run(args: StatusArgs) -> Result<()> {
     transport::init_iceoryx_log();
     let (cfg, _) = transport::load_config(args.config.as_deref())?;
-    let names = Names::shipped()?;
     let Some(s) = transport::query_status(&cfg, TIMEOUT)? else {
         if args.json {
             println!(
@@ -32,6 +31,9 @@ pub fn run(args: StatusArgs) -> Result<()> {
         );
         std::process::exit(1);
     };
+    let (node, _) = transport::node("revctl-status")?;
+    let mut names = Names::default();
+    names.learn(&node, &cfg, s.pool_hash)?;
     let mut out = std::io::stdout().lock();
     if args.json {
         writeln!(out, "{}", status_json(&s, &names))?;
@@ -74,13 +76,40 @@ pub fn status_json(s: &Status, names: &Names) -> serde_json::Value {
         "hop_us": {"p50": s.hop_p50_us, "p99": s.hop_p99_us},
         "layout_hash": format!("{:#018x}", s.layout_hash),
         "pool_hash": format!("{:#018x}", s.pool_hash),
-        "pool_matches": names.matches(s.pool_hash),
+        "robot": names.description().filter(|_| names.knows(s.pool_hash)).map(|d| d.robot_name()),
+        "nq": names.description().filter(|_| names.knows(s.pool_hash)).map(|d| d.nq),
+        "pool": names.description().filter(|_| names.knows(s.pool_hash)).map(|d| d.pool_name()),
+        "tasks": names.description().filter(|_| names.knows(s.pool_hash)).map(|d| d.task_names()),
     })
 }
 
 fn write_text(out: &mut impl Write, s: &Status, names: &Names) -> Result<()> {
     let uptime = s.now_ns.saturating_sub(s.up_since_ns) as f64 * 1e-9;
     writeln!(out, "revctld      up, pid {}, for {uptime:.1} s", s.pid)?;
+    match names.description().filter(|_| names.knows(s.pool_hash)) {
+        Some(d) => {
+            writeln!(
+                out,
+                "robot        {}, nq {}, layout hash {:#018x}",
+                d.robot_name(),
+                d.nq,
+                d.layout_hash
+            )?;
+            writeln!(
+                out,
+                "pool         {}, {} tasks ({}), pool hash {:#018x}",
+                d.pool_name(),
+                d.n_tasks,
+                d.task_names().join(", "),
+                d.pool_hash
+            )?;
+        }
+        None => writeln!(
+            out,
+            "robot        no description (layout hash {:#018x}, pool hash {:#018x}): tasks shown as #index",
+            s.layout_hash, s.pool_hash
+        )?,
+    }
     writeln!(
         out,
         "samples      {:.1} Hz, accepted {}, dropped {}, controller sessions {}",
@@ -122,12 +151,5 @@ fn write_text(out: &mut impl Write, s: &Status, names: &Names) -> Result<()> {
         "per hop      p50 {:.0} µs, p99 {:.0} µs (the hop's samples and the selection)",
         s.hop_p50_us, s.hop_p99_us
     )?;
-    if !names.matches(s.pool_hash) {
-        writeln!(
-            out,
-            "warning      the daemon's task pool (hash {:#018x}) is not the shipped one",
-            s.pool_hash
-        )?;
-    }
     Ok(())
 }

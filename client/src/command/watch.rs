@@ -2,15 +2,17 @@
 //! hypothesis per line; otherwise a terminal view (active tasks with
 //! residues and gains, a timeline, latency, counters; q or Ctrl-C quits).
 //!
-//! Task names come from this binary's copy of the shipped pool; the
-//! hypothesis carries the daemon's pool hash, and a mismatch is reported
-//! (names then read `#index`).
+//! Task names come from the daemon itself (its description service); a
+//! hypothesis whose pool hash has no description yet makes the client ask
+//! again, so a daemon restarted with another pool is never misnamed (until
+//! it answers, tasks read `#index`).
 
 use std::collections::VecDeque;
 use std::io::Write;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
+use iceoryx2::prelude::*;
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers};
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
@@ -18,17 +20,20 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Borders, Cell, Paragraph, Row, Sparkline, Table};
 use ratatui::Frame;
 use revctl::config::DaemonConfig;
-use revctl::msg::{pool_hash, Hypothesis, Status};
-use revctl::robot::Robot;
-use revctl::task::Pool;
+use revctl::description::Description;
+use revctl::msg::{Hypothesis, Status};
 
-use super::transport::{self, StatusPoller, WatchPorts};
+use super::transport::{self, StatusPoller, Svc, WatchPorts};
 use crate::cli::WatchArgs;
 
 /// Timeline span of the terminal view.
 const TIMELINE: Duration = Duration::from_secs(10);
 /// Status refresh of the terminal view.
 const STATUS_PERIOD: Duration = Duration::from_millis(500);
+/// How long a client waits for the daemon's description.
+const DESCRIBE_TIMEOUT: Duration = Duration::from_millis(1000);
+/// An unanswered pool hash is asked for again after this long.
+const DESCRIBE_RETRY: Duration = Duration::from_secs(1);
 
 pub fn run(args: WatchArgs) -> Result<()> {
     transport::init_iceoryx_log();
@@ -48,47 +53,64 @@ pub struct LiveOptions {
     pub count: Option<u64>,
 }
 
-/// Task names of the shipped pool, checked against the daemon's pool hash.
+/// The daemon's robot and task names, from its description service.
+#[derive(Default)]
 pub struct Names {
-    names: Vec<String>,
-    hash: u64,
+    description: Option<Description>,
+    /// The pool hash last asked for without an answer, and when.
+    asked: Option<(u64, Instant)>,
 }
 
 impl Names {
-    /// The shipped robot's pool.
-    pub fn shipped() -> Result<Names> {
-        let robot = Robot::hrp2();
-        let pool = Pool::humanoid(&robot.model).context("shipped pool")?;
-        Ok(Names {
-            names: pool.tasks.iter().map(|t| t.name.clone()).collect(),
-            hash: pool_hash(&robot.model, &pool),
-        })
+    /// Asks the daemon for its description unless the names of `pool_hash`
+    /// are known (an unanswered hash at most once per [`DESCRIBE_RETRY`]).
+    /// Returns whether they are known now.
+    pub fn learn(&mut self, node: &Node<Svc>, cfg: &DaemonConfig, pool_hash: u64) -> Result<bool> {
+        if self.knows(pool_hash) {
+            return Ok(true);
+        }
+        if self
+            .asked
+            .is_some_and(|(h, t)| h == pool_hash && t.elapsed() < DESCRIBE_RETRY)
+        {
+            return Ok(false);
+        }
+        if let Some(d) = transport::query_description(node, cfg, DESCRIBE_TIMEOUT)? {
+            self.description = Some(d);
+        }
+        let known = self.knows(pool_hash);
+        self.asked = (!known).then(|| (pool_hash, Instant::now()));
+        Ok(known)
     }
 
-    /// Whether the daemon's pool is ours.
-    pub fn matches(&self, daemon_pool_hash: u64) -> bool {
-        daemon_pool_hash == self.hash
+    /// Whether the names of pool `pool_hash` are known.
+    pub fn knows(&self, pool_hash: u64) -> bool {
+        self.description.is_some_and(|d| d.pool_hash == pool_hash)
     }
 
-    /// The name of pool index `i` (`#i` if the pools differ or it is out of range).
-    pub fn name(&self, i: u8, daemon_pool_hash: u64) -> String {
-        match self.names.get(i as usize) {
-            Some(n) if self.matches(daemon_pool_hash) => n.clone(),
+    /// The latest description received.
+    pub fn description(&self) -> Option<&Description> {
+        self.description.as_ref()
+    }
+
+    /// The name of pool index `i` of pool `pool_hash` (`#i` if unknown).
+    pub fn name(&self, i: u8, pool_hash: u64) -> String {
+        match &self.description {
+            Some(d) if d.pool_hash == pool_hash && (i as u32) < d.n_tasks => {
+                revctl::description::field_text(&d.tasks[i as usize])
+            }
             _ => format!("#{i}"),
         }
     }
 
     /// Names of a list of indices.
-    pub fn names(&self, active: &[u8], daemon_pool_hash: u64) -> Vec<String> {
-        active
-            .iter()
-            .map(|&i| self.name(i, daemon_pool_hash))
-            .collect()
+    pub fn names(&self, active: &[u8], pool_hash: u64) -> Vec<String> {
+        active.iter().map(|&i| self.name(i, pool_hash)).collect()
     }
 
-    /// Pool size.
+    /// Size of the known pool (0 before any description).
     pub fn len(&self) -> usize {
-        self.names.len()
+        self.description.map_or(0, |d| d.n_tasks as usize)
     }
 }
 
@@ -120,23 +142,24 @@ pub fn live(
     opts: &LiveOptions,
     watchdog: &mut dyn FnMut() -> Option<String>,
 ) -> Result<()> {
-    let names = Names::shipped()?;
+    let mut names = Names::default();
     let ports = WatchPorts::open(cfg, "revctl-watch")?;
     if opts.json {
-        json_loop(&ports, &names, opts.count, watchdog)
+        json_loop(&ports, &mut names, cfg, opts.count, watchdog)
     } else {
         anyhow::ensure!(
             std::io::IsTerminal::is_terminal(&std::io::stdout()),
             "stdout is not a terminal: use --json for a stream of JSON lines"
         );
         let poller = StatusPoller::new(&ports.node, cfg)?;
-        tui_loop(&ports, poller, &names, cfg, opts.count, watchdog)
+        tui_loop(&ports, poller, &mut names, cfg, opts.count, watchdog)
     }
 }
 
 fn json_loop(
     ports: &WatchPorts,
-    names: &Names,
+    names: &mut Names,
+    cfg: &DaemonConfig,
     count: Option<u64>,
     watchdog: &mut dyn FnMut() -> Option<String>,
 ) -> Result<()> {
@@ -157,11 +180,11 @@ fn json_loop(
         };
         for h in batch {
             let latency_us = transport::now_ns().saturating_sub(h.stamp_ns) as f64 * 1e-3;
-            if !warned && !names.matches(h.pool_hash) {
+            if !names.learn(&ports.node, cfg, h.pool_hash)? && !warned {
                 warned = true;
                 eprintln!(
-                    "revctl: warning: the daemon's task pool (hash {:#018x}) is not the shipped one: tasks are shown as #index",
-                    h.pool_hash
+                    "revctl: warning: no description of the daemon's task pool (hash {:#018x}) from service '{}': tasks are shown as #index",
+                    h.pool_hash, cfg.services.description
                 );
             }
             writeln!(out, "{}", hypothesis_json(&h, names, latency_us))?;
@@ -221,7 +244,7 @@ impl Drop for TerminalGuard {
 fn tui_loop(
     ports: &WatchPorts,
     mut poller: StatusPoller,
-    names: &Names,
+    names: &mut Names,
     cfg: &DaemonConfig,
     count: Option<u64>,
     watchdog: &mut dyn FnMut() -> Option<String>,
@@ -251,6 +274,7 @@ fn tui_loop(
         };
         for h in batch {
             let latency_us = transport::now_ns().saturating_sub(h.stamp_ns) as f64 * 1e-3;
+            names.learn(&ports.node, cfg, h.pool_hash)?;
             view.add(h, latency_us);
         }
         if let Some(s) = poller.poll(STATUS_PERIOD) {
@@ -272,7 +296,7 @@ fn tui_loop(
         }
         if last_draw.is_none_or(|t| t.elapsed() >= frame_period) {
             terminal
-                .draw(|f| draw(f, &view, names, cfg))
+                .draw(|f| draw(f, &view, &*names, cfg))
                 .context("drawing")?;
             last_draw = Some(Instant::now());
         }
@@ -314,9 +338,12 @@ fn draw(f: &mut Frame, v: &View, names: &Names, cfg: &DaemonConfig) {
         .as_ref()
         .filter(|(t, _)| t.elapsed() < Duration::from_secs(2))
         .map(|(_, s)| s);
+    let robot = names.description().map_or(String::new(), |d| {
+        format!(" · {} / pool {}", d.robot_name(), d.pool_name())
+    });
     let head = match status {
         Some(s) => format!(
-            " revctld pid {} · up {:.0} s · {:.0} Hz · window {} s · hop {} · {} hypotheses",
+            " revctld pid {}{robot} · up {:.0} s · {:.0} Hz · window {} s · hop {} · {} hypotheses",
             s.pid,
             s.now_ns.saturating_sub(s.up_since_ns) as f64 * 1e-9,
             s.rate_hz,
@@ -491,7 +518,11 @@ fn draw_timeline(f: &mut Frame, area: Rect, v: &View, names: &Names) {
             masks[cols - 1 - from_right] = Some(m);
         }
     }
-    let pool_hash = v.latest.map_or(names.hash, |h| h.pool_hash);
+    let pool_hash = v
+        .latest
+        .map_or(names.description().map_or(0, |d| d.pool_hash), |h| {
+            h.pool_hash
+        });
     let lines: Vec<Line> = (0..names.len())
         .map(|i| {
             let bar: String = masks
