@@ -28,6 +28,9 @@ pub enum Command {
     Watch(WatchArgs),
     /// Live: ask the daemon for its state (exit code 1 if none answers within 1 s).
     Status(StatusArgs),
+    /// Live: publish a recorded motion into the daemon at its recorded
+    /// timing, as a controller would (coordinates matched by name).
+    Replay(ReplayArgs),
     /// Live: start revctld and the example controller over the shipped
     /// scenarios (1a..5b, cycling), and show the live view.
     Demo(DemoArgs),
@@ -54,6 +57,25 @@ pub struct StatusArgs {
     /// One JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Daemon configuration (service names; default: REVCTL_CONFIG, else the built-in one).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ReplayArgs {
+    /// Recording (CSV, recording format): every coordinate of the daemon's
+    /// robot must be a column; other columns are not sent.
+    pub file: PathBuf,
+    /// Playback speed: 2 plays twice as fast (the stamps are the real send times).
+    #[arg(long, value_name = "X", default_value_t = 1.0)]
+    pub speed: f64,
+    /// Repeat forever (the sequence number continues; 0.5 s pause between runs).
+    #[arg(long = "loop")]
+    pub repeat: bool,
+    /// No summary on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
     /// Daemon configuration (service names; default: REVCTL_CONFIG, else the built-in one).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,

@@ -4,6 +4,7 @@
 mod cli;
 mod command;
 mod load;
+mod motion;
 mod plot;
 
 use std::process::ExitCode;

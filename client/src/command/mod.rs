@@ -5,6 +5,7 @@ mod demo;
 mod evaluate;
 mod model;
 mod publish;
+mod replay;
 mod simulate;
 mod status;
 #[path = "../../../daemon/src/transport.rs"]
@@ -24,6 +25,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Evaluate(args) => evaluate::run(args),
         Command::Watch(args) => watch::run(args),
         Command::Status(args) => status::run(args),
+        Command::Replay(args) => replay::run(args),
         Command::Demo(args) => demo::run(args),
         Command::Inject(args) => publish::inject(args),
     }
