@@ -7,44 +7,12 @@
 //! runs `scripts/setup-venv.sh` itself (network to PyPI on first run), so a
 //! plain `cargo test` works too.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
-use std::sync::OnceLock;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+mod venv_support;
 
-/// The reference venv's Python, set up at most once per test binary (the
-/// tests run in parallel and must not both create the venv).
-fn python() -> &'static Path {
-    static PYTHON: OnceLock<PathBuf> = OnceLock::new();
-    PYTHON.get_or_init(|| {
-        if let Some(p) = std::env::var_os("REVCTL_PYTHON").filter(|p| !p.is_empty()) {
-            return PathBuf::from(p);
-        }
-        let script = Path::new(ROOT).join("scripts/setup-venv.sh");
-        let out = Command::new("bash")
-            .arg(&script)
-            .current_dir(ROOT)
-            .output()
-            .unwrap_or_else(|e| panic!("cannot run {}: {e}", script.display()));
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            out.status.success(),
-            "{} failed ({}):\n{stderr}",
-            script.display(),
-            out.status
-        );
-        eprint!("{stderr}");
-        let stdout = String::from_utf8_lossy(&out.stdout);
-        let venv = stdout
-            .lines()
-            .last()
-            .map(str::trim)
-            .filter(|l| !l.is_empty())
-            .unwrap_or_else(|| panic!("{} printed no venv path", script.display()));
-        Path::new(venv).join("bin/python")
-    })
-}
+use venv_support::{python, ROOT};
 
 fn check(robot: &str) {
     let python = python();

@@ -291,12 +291,12 @@ impl Daemon {
                     trace!(seq = js.seq, stamp_ns = js.stamp_ns, "accepted");
                 }
                 Verdict::Rejected(Reject::Layout) => {
-                    trace!(seq = js.seq, reason = "layout", "rejected");
+                    trace!(seq = js.seq, reason = %Reject::Layout.name(), "rejected");
                     self.warned[Reject::Layout as usize] = true;
                     if self.warned_layout.replace(js.layout_hash) != Some(js.layout_hash) {
                         warn!(
                             seq = js.seq,
-                            reason = "layout",
+                            reason = %Reject::Layout.name(),
                             expected = format_args!("{:#018x}", self.ingest.layout_hash()),
                             received = format_args!("{:#018x}", js.layout_hash),
                             robot = %self.description.robot_name(),

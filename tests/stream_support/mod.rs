@@ -40,6 +40,8 @@ pub struct Env {
     pub dir: PathBuf,
     pub config: PathBuf,
     pub prefix: String,
+    /// Environment variables given to every command (`ROS_PACKAGE_PATH`).
+    pub vars: Vec<(String, PathBuf)>,
 }
 
 impl Env {
@@ -63,7 +65,21 @@ impl Env {
             dir,
             config,
             prefix,
+            vars: Vec::new(),
         }
+    }
+
+    /// Gives every command of this test the variable `key`.
+    pub fn var(mut self, key: &str, value: &Path) -> Env {
+        self.vars.push((key.to_owned(), value.to_path_buf()));
+        self
+    }
+
+    /// Appends `text` (a `[robot]` table, say) to this test's daemon.toml.
+    pub fn append_config(&self, text: &str) {
+        let mut t = std::fs::read_to_string(&self.config).unwrap();
+        t.push_str(text);
+        std::fs::write(&self.config, t).unwrap();
     }
 
     /// A command of `bin` with this test's configuration and quiet iceoryx2.
@@ -72,6 +88,9 @@ impl Env {
         c.env("IOX2_LOG_LEVEL", "Error")
             .env("REVCTL_CONFIG", &self.config)
             .stdin(Stdio::null());
+        for (k, v) in &self.vars {
+            c.env(k, v);
+        }
         c
     }
 

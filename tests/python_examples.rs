@@ -1,0 +1,120 @@
+//! The Python examples (examples/python/, iceoryx2 from PyPI in the
+//! reference venv: scripts/setup-venv.sh) against the real revctld: the
+//! controller publishes a recording (layout from the daemon's description,
+//! or from `revctld --print-layout`), the listener prints the hypotheses
+//! with the daemon's task names.
+#![cfg(feature = "cli")]
+
+mod stream_support;
+mod venv_support;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use stream_support::{serial, Env, Proc, REVCTL, REVCTLD};
+
+fn example(env: &Env, script: &str) -> Command {
+    let mut c = env.command(venv_support::python().to_str().unwrap());
+    c.arg(
+        Path::new(venv_support::ROOT)
+            .join("examples/python")
+            .join(script),
+    );
+    c
+}
+
+#[test]
+fn python_controller_feeds_revctld_and_the_listener_names_the_tasks() {
+    let _serial = serial();
+    let env = Env::new("python", |t| t);
+    let recording = env.dir.join("2b.csv");
+    let out = env
+        .command(REVCTL)
+        .args(["simulate", "-q", "--scenario"])
+        .arg(Path::new(venv_support::ROOT).join("config/scenarios/2b.toml"))
+        .arg("--out")
+        .arg(&recording)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut daemon = env.daemon_up("revctld.log");
+    let log = env.dir.join("listener.log");
+    let listener = example(&env, "listener.py")
+        .args(["--count", "20"])
+        .stdout(std::fs::File::create(&log).unwrap())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let mut listener = Proc {
+        child: listener,
+        log: Some(log),
+    };
+    std::thread::sleep(Duration::from_millis(500));
+
+    let out = example(&env, "controller.py")
+        .arg(&recording)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "controller.py: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = env.status_until(Duration::from_secs(5), "every sample accepted", |s| {
+        s["accepted"] == 601
+    });
+    assert_eq!(s["rejected"]["total"], 0, "{s}");
+    assert_eq!(s["sessions"], 1, "{s}");
+    let status = listener
+        .wait_for(Duration::from_secs(10))
+        .expect("listener.py stops after 20 hypotheses");
+    assert!(status.success(), "listener.py: {}", listener.log_text());
+    let lines = listener.log_text();
+    let pool = [
+        "com",
+        "gaze",
+        "twofeet",
+        "left_grab",
+        "right_grab",
+        "left_screw",
+        "right_screw",
+        "head",
+        "chest",
+    ];
+    assert_eq!(lines.lines().count(), 20, "{lines}");
+    for line in lines.lines() {
+        let (_, tasks) = line.split_once(": ").expect("'seq samples: tasks'");
+        assert!(
+            tasks.split(' ').all(|t| pool.contains(&t)),
+            "names from the pool: {line}"
+        );
+    }
+
+    // The layout from `revctld --print-layout` instead of the description:
+    // a second session of the same motion.
+    let layout = env.dir.join("layout.txt");
+    let out = env.command(REVCTLD).arg("--print-layout").output().unwrap();
+    std::fs::write(&layout, &out.stdout).unwrap();
+    let out = example(&env, "controller.py")
+        .arg(&recording)
+        .arg("--layout")
+        .arg(&layout)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = env.status_until(Duration::from_secs(5), "the second run", |s| {
+        s["accepted"] == 1202
+    });
+    assert_eq!(s["rejected"]["total"], 0, "{s}");
+    assert!(s["hypotheses"].as_u64() > Some(20), "{s}");
+    assert!(daemon.terminate().success(), "{}", daemon.log_text());
+}
