@@ -7,6 +7,7 @@ use std::mem::{offset_of, size_of};
 use std::path::PathBuf;
 use std::process::Command;
 
+use revctl::description::{Description, DescriptionRequest};
 use revctl::msg::{Hypothesis, JointState, Status, StatusRequest};
 
 /// `(c struct, field, rust offset, rust size)` for every field.
@@ -28,6 +29,8 @@ fn layout() -> (Vec<StructSize>, Vec<FieldLayout>) {
         ("revctl_Hypothesis", size_of::<Hypothesis>()),
         ("revctl_StatusRequest", size_of::<StatusRequest>()),
         ("revctl_Status", size_of::<Status>()),
+        ("revctl_DescriptionRequest", size_of::<DescriptionRequest>()),
+        ("revctl_Description", size_of::<Description>()),
     ];
     let mut f = fields!(
         JointState,
@@ -95,6 +98,30 @@ fn layout() -> (Vec<StructSize>, Vec<FieldLayout>) {
             latency_count,
             n_active,
             active
+        ]
+    ));
+    f.extend(fields!(
+        DescriptionRequest,
+        "revctl_DescriptionRequest",
+        [kind, reserved]
+    ));
+    f.extend(fields!(
+        Description,
+        "revctl_Description",
+        [
+            layout_hash,
+            pool_hash,
+            nq,
+            nv,
+            n_tasks,
+            flags,
+            robot,
+            pool,
+            contact,
+            coordinates,
+            tasks,
+            kinds,
+            dims
         ]
     ));
     (structs, f)

@@ -3,16 +3,18 @@
  * The same layout as src/msg.rs (#[repr(C)]); tests/stream_c_header.rs
  * compiles this header and compares every field's offset and size.
  * iceoryx2 type names: "revctl::JointState", "revctl::Hypothesis",
- * "revctl::StatusRequest", "revctl::Status"; service names in
- * config/daemon.toml (default "revctl/joint_state", "revctl/hypothesis",
- * "revctl/status"). A controller publishes a JointState per control step,
- * then notifies the event service of the same name as the pub/sub service.
+ * "revctl::StatusRequest", "revctl::Status", "revctl::DescriptionRequest",
+ * "revctl::Description"; service names in config/daemon.toml (default
+ * "revctl/joint_state", "revctl/hypothesis", "revctl/status",
+ * "revctl/description"). A controller publishes a JointState per control
+ * step, then notifies the event service of the same name as the pub/sub
+ * service.
  *
  * Times are CLOCK_MONOTONIC nanoseconds. layout_hash is FNV-1a 64 of the
  * robot's coordinate names in model order joined by '\n' (see
- * revctl_fnv1a64 below; `revctl model --json` lists the names). Task
+ * revctl_fnv1a64 below; `revctld --print-layout` lists the names). Task
  * indices in Hypothesis.active index the daemon's task pool, whose hash is
- * pool_hash: load the same pool to name them.
+ * pool_hash; the daemon's Description (request-response) names them.
  */
 #ifndef REVCTL_MSG_H
 #define REVCTL_MSG_H
@@ -33,6 +35,12 @@ extern "C" {
 #define REVCTL_HYPOTHESIS_HELD 2u
 /* StatusRequest.kind */
 #define REVCTL_REQUEST_STATUS 0u
+/* Description: name fields (NUL-padded UTF-8), task capacity, request kind, flags */
+#define REVCTL_NAME_LEN 64
+#define REVCTL_KIND_LEN 16
+#define REVCTL_MAX_TASKS 64
+#define REVCTL_REQUEST_DESCRIPTION 0u
+#define REVCTL_DESCRIPTION_FREE_FLYER 1u
 
 typedef struct revctl_JointState {
     uint64_t seq;         /* +1 per sample; going back = controller restarted */
@@ -100,6 +108,27 @@ typedef struct revctl_Status {
     uint32_t n_active;
     uint8_t active[REVCTL_MAX_ACTIVE];
 } revctl_Status;
+
+typedef struct revctl_DescriptionRequest {
+    uint32_t kind; /* REVCTL_REQUEST_DESCRIPTION */
+    uint32_t reserved;
+} revctl_DescriptionRequest;
+
+typedef struct revctl_Description {
+    uint64_t layout_hash; /* revctl_fnv1a64 of coordinates joined by '\n' */
+    uint64_t pool_hash;   /* what Hypothesis.active indexes */
+    uint32_t nq;          /* valid entries of coordinates */
+    uint32_t nv;
+    uint32_t n_tasks;     /* valid entries of tasks, kinds, dims */
+    uint32_t flags;       /* REVCTL_DESCRIPTION_FREE_FLYER */
+    char robot[REVCTL_NAME_LEN];
+    char pool[REVCTL_NAME_LEN];
+    char contact[REVCTL_NAME_LEN]; /* frame holding the free-flyer */
+    char coordinates[REVCTL_MAX_NQ][REVCTL_NAME_LEN]; /* JointState.q order */
+    char tasks[REVCTL_MAX_TASKS][REVCTL_NAME_LEN];    /* pool order */
+    char kinds[REVCTL_MAX_TASKS][REVCTL_KIND_LEN];
+    uint32_t dims[REVCTL_MAX_TASKS];
+} revctl_Description;
 
 /* FNV-1a 64 of n bytes: the layout hash is
  * revctl_fnv1a64("root.x\nroot.y\n...\nlast_joint", len). */
