@@ -301,21 +301,32 @@ fn read_named(base: &Path, rel: &str) -> std::result::Result<String, String> {
     std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))
 }
 
+/// The robot and pool that a scenario or sequence file names (its `robot`
+/// and `pool` keys, relative to it), or the shipped ones.
+fn named_robot_and_pool(
+    path: &Path,
+    robot: Option<&str>,
+    pool: Option<&str>,
+) -> Result<(Robot, Pool)> {
+    let base = path.parent().unwrap_or(Path::new("."));
+    let at = |key: &str| format!("file {}, key '{key}'", path.display());
+    let robot = robot_rel(base, robot).with_context(|| at("robot"))?;
+    let pool = match pool {
+        None => Pool::humanoid(&robot.model).context("shipped pool")?,
+        Some(p) => resolve(base, p)
+            .and_then(|p| pool_file(&p, &robot.model))
+            .with_context(|| at("pool"))?,
+    };
+    Ok((robot, pool))
+}
+
 /// Loads and resolves a scenario file.
 pub fn scenario(path: &Path) -> Result<LoadedScenario> {
     let text = read_text(path)?;
     let ctx = || format!("file {}", path.display());
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let (robot_path, pool_path) = revctl::sot::Scenario::header(&text).with_context(ctx)?;
-    let robot = robot_rel(&base, robot_path.as_deref())
-        .with_context(|| format!("{}, key 'robot'", ctx()))?;
-    let pool = match pool_path {
-        None => Pool::humanoid(&robot.model).context("shipped pool")?,
-        Some(p) => pool_file(
-            &resolve(&base, &p).with_context(|| format!("{}, key 'pool'", ctx()))?,
-            &robot.model,
-        )?,
-    };
+    let (robot, pool) = named_robot_and_pool(path, robot_path.as_deref(), pool_path.as_deref())?;
     let mut scenario = revctl::sot::Scenario::from_toml(&text, &pool).with_context(ctx)?;
     let mut read = |rel: &str| read_named(&base, rel);
     revctl::sot::resolve_targets(&robot, &pool, &mut scenario, &mut read).with_context(ctx)?;
@@ -333,15 +344,7 @@ pub fn sequence(path: &Path) -> Result<(Robot, Pool, revctl::sot::Sequence)> {
     let ctx = || format!("file {}", path.display());
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let (robot_path, pool_path) = revctl::sot::Sequence::header(&text).with_context(ctx)?;
-    let robot = robot_rel(&base, robot_path.as_deref())
-        .with_context(|| format!("{}, key 'robot'", ctx()))?;
-    let pool = match pool_path {
-        None => Pool::humanoid(&robot.model).context("shipped pool")?,
-        Some(p) => pool_file(
-            &resolve(&base, &p).with_context(|| format!("{}, key 'pool'", ctx()))?,
-            &robot.model,
-        )?,
-    };
+    let (robot, pool) = named_robot_and_pool(path, robot_path.as_deref(), pool_path.as_deref())?;
     let mut seq = revctl::sot::Sequence::from_toml(&text, &pool).with_context(ctx)?;
     let mut read = |rel: &str| read_named(&base, rel);
     revctl::sot::resolve_sequence_targets(&robot, &pool, &mut seq, &mut read).with_context(ctx)?;

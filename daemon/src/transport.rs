@@ -358,6 +358,45 @@ impl WatchPorts {
     }
 }
 
+/// Sends `request` (again every 200 ms: the daemon's server may need a
+/// moment to see a new client) until a response that `accept` takes
+/// arrives, or `timeout` is up (`Ok(None)`, also on SIGINT/SIGTERM).
+fn ask<Req, Resp>(
+    node: &Node<Svc>,
+    client: &Client<Svc, Req, (), Resp, ()>,
+    request: Req,
+    timeout: Duration,
+    service: &str,
+    accept: impl Fn(&Resp) -> bool,
+) -> Result<Option<Resp>>
+where
+    Req: Debug + Copy + ZeroCopySend,
+    Resp: Debug + Copy + ZeroCopySend,
+{
+    let start = std::time::Instant::now();
+    while start.elapsed() < timeout {
+        let pending = client
+            .send_copy(request)
+            .ctx(|| format!("service '{service}': sending a request"))?;
+        let round = std::time::Instant::now();
+        while round.elapsed() < Duration::from_millis(200) && start.elapsed() < timeout {
+            if let Some(r) = pending
+                .receive()
+                .ctx(|| format!("service '{service}': receiving the response"))?
+            {
+                let r = *r.payload();
+                if accept(&r) {
+                    return Ok(Some(r));
+                }
+            }
+            if node.wait(Duration::from_millis(2)).is_err() {
+                return Ok(None);
+            }
+        }
+    }
+    Ok(None)
+}
+
 /// Asks the daemon for its status; `Ok(None)` if no daemon answers within `timeout`.
 pub fn query_status(cfg: &DaemonConfig, timeout: Duration) -> Result<Option<Status>> {
     let (node, _) = node("revctl-status")?;
@@ -366,27 +405,9 @@ pub fn query_status(cfg: &DaemonConfig, timeout: Duration) -> Result<Option<Stat
         .client_builder()
         .create()
         .ctx(|| format!("service '{s}': creating the status client"))?;
-    let start = std::time::Instant::now();
-    // The daemon's server may need a moment to see a new client: resend
-    // until a response arrives or the time is up.
-    while start.elapsed() < timeout {
-        let pending = client
-            .send_copy(StatusRequest::default())
-            .ctx(|| format!("service '{s}': sending the status request"))?;
-        let round = std::time::Instant::now();
-        while round.elapsed() < Duration::from_millis(200) && start.elapsed() < timeout {
-            if let Some(r) = pending
-                .receive()
-                .ctx(|| format!("service '{s}': receiving the status"))?
-            {
-                return Ok(Some(*r.payload()));
-            }
-            if node.wait(Duration::from_millis(2)).is_err() {
-                return Ok(None);
-            }
-        }
-    }
-    Ok(None)
+    ask(&node, &client, StatusRequest::default(), timeout, s, |_| {
+        true
+    })
 }
 
 /// Asks the daemon for its description on `node`; `Ok(None)` if no daemon
@@ -401,29 +422,14 @@ pub fn query_description(
         .client_builder()
         .create()
         .ctx(|| format!("service '{s}': creating the description client"))?;
-    let start = std::time::Instant::now();
-    // As for the status: resend until an answer comes or the time is up.
-    while start.elapsed() < timeout {
-        let pending = client
-            .send_copy(DescriptionRequest::default())
-            .ctx(|| format!("service '{s}': sending the description request"))?;
-        let round = std::time::Instant::now();
-        while round.elapsed() < Duration::from_millis(200) && start.elapsed() < timeout {
-            if let Some(r) = pending
-                .receive()
-                .ctx(|| format!("service '{s}': receiving the description"))?
-            {
-                let d = *r.payload();
-                if d.is_consistent() {
-                    return Ok(Some(d));
-                }
-            }
-            if node.wait(Duration::from_millis(2)).is_err() {
-                return Ok(None);
-            }
-        }
-    }
-    Ok(None)
+    ask(
+        node,
+        &client,
+        DescriptionRequest::default(),
+        timeout,
+        s,
+        |d| d.is_consistent(),
+    )
 }
 
 /// A status client that polls without blocking (the live view).
