@@ -261,3 +261,62 @@ fn srdf_posture(model: &Model, state: &crate::srdf::GroupState) -> Result<Vec<f6
 pub fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SRDF: &str = r#"<robot name="hrp2">
+  <group_state name="half_sitting" group="all">
+    <joint name="root_joint" value="0 0 0.7 0 0 0 1"/>
+    <joint name="RLEG_JOINT3" value="0.5"/>
+    <joint name="NOT_IN_THIS_MODEL" value="1.0"/>
+  </group_state>
+  <group_state name="crouch" group="all"><joint name="LLEG_JOINT3" value="1.2"/></group_state>
+</robot>"#;
+
+    #[test]
+    fn srdf_postures_then_toml_postures_and_extra_frames() {
+        let toml = r#"
+urdf = "hrp2.urdf"
+srdf = "hrp2.srdf"
+[postures.crouch]
+LLEG_JOINT3 = 0.3
+[frames.tool]
+parent = "right_hand"
+xyz = [0.0, 0.0, 0.1]
+"#;
+        let r = Robot::from_description(toml, HRP2_URDF, Some(SRDF)).unwrap();
+        let m = &r.model;
+        let q = r.posture("half_sitting").unwrap();
+        assert_eq!(q[2], 0.7);
+        assert_eq!(q[m.coordinate_index("RLEG_JOINT3").unwrap()], 0.5);
+        // The TOML replaces the SRDF's posture of the same name.
+        let c = r.posture("crouch").unwrap();
+        assert_eq!(c[m.coordinate_index("LLEG_JOINT3").unwrap()], 0.3);
+        // The frame moves with its parent's joint, 0.1 m along its z.
+        let tool = m.frame(m.frame_id("tool").unwrap());
+        let hand = m.frame(m.frame_id("right_hand").unwrap());
+        assert_eq!(tool.joint, hand.joint);
+        let expected = hand.placement.act(&nalgebra::Vector3::new(0.0, 0.0, 0.1));
+        assert!((tool.placement.translation - expected).norm() < 1e-15);
+        // Named, not read: an error; a frame of an existing name: an error.
+        assert!(matches!(
+            Robot::from_description(toml, HRP2_URDF, None),
+            Err(RobotError::SrdfMissing)
+        ));
+        let dup = "urdf = \"x\"\n[frames.head]\nparent = \"chest\"\n";
+        let e = Robot::from_description(dup, HRP2_URDF, None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("frame 'head'"), "{e}");
+        let bad = SRDF.replace("value=\"0.5\"", "value=\"0.5 0.1\"");
+        let e = Robot::from_description(toml, HRP2_URDF, Some(&bad))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("posture 'half_sitting'") && e.contains("RLEG_JOINT3"),
+            "{e}"
+        );
+    }
+}

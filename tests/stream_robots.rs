@@ -281,3 +281,35 @@ fn print_layout_is_the_robots_layout() {
     assert_eq!(names(&daemon)[0], format!("# layout_hash {hash:#018x}"));
     assert!(daemon.contains("# pool 'talos'"), "{daemon}");
 }
+
+#[test]
+fn talos_half_sitting_is_read_from_its_srdf() {
+    let env = robot_env("srdf", "talos");
+    let robot = repo("config/robots/talos.toml");
+    let out = ok(
+        &env,
+        REVCTL,
+        &[
+            "model",
+            "--robot",
+            robot.to_str().unwrap(),
+            "--posture",
+            "half_sitting",
+            "--frames",
+            "left_sole_link",
+            "--json",
+        ],
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let srdf = std::fs::read_to_string(
+        venv_support::example_robot_data()
+            .join("example-robot-data/robots/talos_data/srdf/talos.srdf"),
+    )
+    .unwrap();
+    assert!(srdf.contains("<joint name=\"root_joint\" value=\"0. 0. 1.01927 0. 0. 0. 1.\" />"));
+    // The SRDF's root height puts the soles on the ground.
+    let z = v["frames"]["left_sole_link"]["translation"][2]
+        .as_f64()
+        .unwrap();
+    assert!(z.abs() < 1e-3, "left sole at z = {z}");
+}
