@@ -84,6 +84,25 @@ fn scenario_dir(arg: Option<&Path>) -> Result<PathBuf> {
     )
 }
 
+/// The scenarios must be for the daemon's robot (else every sample would be
+/// rejected): their layout against the daemon's description.
+fn check_robot(cfg: &revctl::config::DaemonConfig, scenario: &Path) -> Result<()> {
+    let (node, _) = transport::node("revctl-demo")?;
+    let Some(d) = transport::query_description(&node, cfg, Duration::from_secs(2))? else {
+        return Ok(()); // an older daemon: its rejections will show
+    };
+    let robot = crate::load::scenario(scenario)?.robot;
+    anyhow::ensure!(
+        revctl::msg::layout_hash(&robot.model) == d.layout_hash,
+        "the daemon serves robot '{}', the scenarios in {} are for robot '{}': pass --scenarios with scenarios for '{}' (e.g. config/scenarios/talos or config/scenarios/g1)",
+        d.robot_name(),
+        scenario.parent().unwrap_or(Path::new(".")).display(),
+        robot.model.name,
+        d.robot_name()
+    );
+    Ok(())
+}
+
 pub fn run(args: DemoArgs) -> Result<()> {
     transport::init_iceoryx_log();
     let (cfg, _) = transport::load_config(args.config.as_deref())?;
@@ -150,6 +169,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
     } else {
         eprintln!("revctl demo: a daemon is already running: using it");
     }
+    check_robot(&cfg, &files[0])?;
 
     let mut argv: Vec<String> = vec![
         "simulate".into(),
