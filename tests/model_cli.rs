@@ -403,11 +403,15 @@ fn nan_in_the_configuration_is_refused_naming_the_coordinate() {
     );
 }
 
+/// Mimic joints are independent joints, as in Pinocchio's default; an
+/// empty `<texture/>` (iCub) and whatever else visuals hold are skipped.
 #[test]
-fn mimic_revolute_joint_is_refused_naming_it() {
+fn mimic_joints_and_odd_visuals_load() {
     let dir = Scratch::new();
     let urdf = r#"<robot name="gripper">
-      <link name="palm"/><link name="finger_a"/><link name="finger_b"/>
+      <material name="grey"><texture/></material>
+      <link name="palm"><visual><geometry><mesh/></geometry><material name="m"><texture/></material></visual></link>
+      <link name="finger_a"/><link name="finger_b"/>
       <joint name="finger_a_joint" type="revolute">
         <parent link="palm"/><child link="finger_a"/><axis xyz="0 0 1"/>
         <limit lower="0" upper="1" effort="1" velocity="1"/>
@@ -419,11 +423,10 @@ fn mimic_revolute_joint_is_refused_naming_it() {
       </joint>
     </robot>"#;
     let path = dir.file("gripper.urdf", urdf);
-    fails(
-        &["model", "--json", "--robot", &path],
-        &[&path, "finger_b_joint", "mimic"],
-    );
-    // the same joint declared fixed (as Talos does) is accepted
+    let out = json(&["model", "--json", "--robot", &path]);
+    assert_eq!(out["nq"], 9);
+    assert_eq!(out["coordinates"][8], "finger_b_joint");
+    // the same joint declared fixed (as Talos does) is no coordinate
     let path = dir.file(
         "fixed.urdf",
         &urdf.replacen(
@@ -434,6 +437,63 @@ fn mimic_revolute_joint_is_refused_naming_it() {
     );
     let out = json(&["model", "--json", "--robot", &path]);
     assert_eq!(out["nq"], 8);
+}
+
+/// Issue 13: 20,000 and 200,000 nested elements overflowed the stack
+/// (SIGABRT) or ran past 20 s, in `model`, `analyze --robot` and a
+/// scenario's `robot =`. Now one line, exit 2, naming the limit, at once.
+#[test]
+fn deeply_nested_urdf_is_refused_naming_the_limit() {
+    let dir = Scratch::new();
+    for depth in [20_000, 200_000] {
+        let text = format!(
+            "<robot name=\"deep\"><link name=\"base\"/>{}{}</robot>",
+            "<a>".repeat(depth),
+            "</a>".repeat(depth)
+        );
+        let urdf = dir.file(&format!("deep{depth}.urdf"), &text);
+        let scenario = dir.file(
+            &format!("deep{depth}.toml"),
+            &std::fs::read_to_string(
+                Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/2a.toml"),
+            )
+            .unwrap()
+            .lines()
+            .filter(|l| !l.starts_with("robot") && !l.starts_with("pool"))
+            .fold(format!("robot = \"deep{depth}.urdf\"\n"), |s, l| {
+                s + l + "\n"
+            }),
+        );
+        let csv = dir.file("empty.csv", "t\n");
+        for args in [
+            vec!["model", "--robot", &urdf],
+            vec!["analyze", &csv, "--robot", &urdf],
+            vec!["simulate", "--scenario", &scenario, "--out", "-"],
+        ] {
+            let started = std::time::Instant::now();
+            fails(&args, &["deep", "nest deeper than the limit of 64 levels"]);
+            assert!(
+                started.elapsed().as_secs_f64() < 20.0,
+                "{args:?}: {:?}",
+                started.elapsed()
+            );
+        }
+    }
+}
+
+#[test]
+fn oversize_urdf_is_refused_without_reading_it_all() {
+    let dir = Scratch::new();
+    let path = dir.0.join("big.urdf");
+    let f = std::fs::File::create(&path).unwrap();
+    f.set_len(1 << 30).unwrap(); // 1 GiB, sparse
+    let path = path.to_str().unwrap();
+    let started = std::time::Instant::now();
+    fails(
+        &["model", "--robot", path],
+        &[path, "larger than the URDF limit of 16777216 bytes"],
+    );
+    assert!(started.elapsed().as_secs_f64() < 20.0);
 }
 
 #[test]

@@ -1,8 +1,10 @@
 //! Reading the files the commands take, with the file named in every error.
 
+use std::io::Read;
 use std::path::Path;
 
 use anyhow::{Context, Result};
+use revctl::model::MAX_URDF_BYTES;
 use revctl::robot::Robot;
 
 /// Reads a text file, naming it on failure.
@@ -10,19 +12,36 @@ pub fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).with_context(|| format!("file {}: cannot read", path.display()))
 }
 
+/// Reads a URDF file, refusing one longer than the URDF reader takes
+/// without reading more of it (a huge file, or a device that never ends).
+fn read_urdf(path: &Path) -> Result<String> {
+    let cannot = || format!("file {}: cannot read", path.display());
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_URDF_BYTES as u64 + 1).read_to_end(&mut bytes))
+        .with_context(cannot)?;
+    anyhow::ensure!(
+        bytes.len() <= MAX_URDF_BYTES,
+        "file {}: larger than the URDF limit of {MAX_URDF_BYTES} bytes",
+        path.display()
+    );
+    String::from_utf8(bytes).with_context(cannot)
+}
+
 /// The robot of `--robot` (a URDF or a robot TOML), or the shipped humanoid.
 pub fn robot(path: Option<&Path>, fixed_base: bool) -> Result<Robot> {
     let Some(path) = path else {
         return Ok(Robot::hrp2());
     };
-    let text = read_text(path)?;
     let ctx = || format!("file {}", path.display());
     if path.extension().is_some_and(|e| e == "toml") {
+        let text = read_text(path)?;
         let desc = Robot::parse_toml(&text).with_context(ctx)?;
         let urdf_path = path.parent().unwrap_or(Path::new(".")).join(&desc.urdf);
-        let urdf = read_text(&urdf_path)?;
+        let urdf = read_urdf(&urdf_path)?;
         Robot::from_toml_and_urdf(&text, &urdf).with_context(ctx)
     } else {
+        let text = read_urdf(path)?;
         Robot::from_urdf(&text, !fixed_base).with_context(ctx)
     }
 }

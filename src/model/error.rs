@@ -4,18 +4,62 @@
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ModelError {
-    /// The URDF text could not be parsed (malformed or truncated XML, bad attribute).
-    #[error("malformed URDF: {message}")]
-    Urdf {
-        /// Parser's message.
-        message: String,
+    /// The URDF text is not well-formed XML (truncated, unclosed or
+    /// mismatched tags, a bad attribute), or its root is not one `<robot>`.
+    #[error("malformed URDF at line {line}: {problem}")]
+    Xml {
+        /// Line (from 1) where the reader stopped.
+        line: usize,
+        /// What is wrong, as the XML reader says.
+        problem: String,
     },
-    /// A joint kind revolute/continuous/prismatic/fixed does not cover.
+    /// An element the model is built from lacks an attribute or a child
+    /// element, or holds a value that is not a number or not a joint type.
+    #[error("URDF line {line}: {element}: {problem}")]
+    Element {
+        /// Line (from 1) of the element's opening tag.
+        line: usize,
+        /// The element, named by its link or joint (`joint 'knee', <limit>`).
+        element: String,
+        /// What is wrong (`lower="x" is not a number`).
+        problem: String,
+    },
+    /// The URDF text is longer than the reader takes
+    /// ([`MAX_URDF_BYTES`](crate::model::MAX_URDF_BYTES)).
+    #[error("URDF of {bytes} bytes is larger than the limit of {limit} bytes")]
+    TooLarge {
+        /// Length of the text.
+        bytes: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// Elements nest deeper than the reader follows
+    /// ([`MAX_URDF_DEPTH`](crate::model::MAX_URDF_DEPTH)).
+    #[error("URDF line {line}: elements nest deeper than the limit of {limit} levels")]
+    TooDeep {
+        /// Line of the first element past the limit.
+        line: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// More links or joints than the reader takes
+    /// ([`MAX_URDF_LINKS`](crate::model::MAX_URDF_LINKS)).
+    #[error("URDF line {line}: more than the limit of {limit} {what}s")]
+    TooMany {
+        /// "link" or "joint".
+        what: &'static str,
+        /// Line of the first one past the limit.
+        line: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// A joint type other than revolute, continuous, prismatic or fixed
+    /// below the root.
     #[error("joint '{joint}': unsupported {what}")]
     UnsupportedJoint {
         /// Joint name.
         joint: String,
-        /// What is unsupported (e.g. "joint type planar", "mimic joint").
+        /// What is unsupported (e.g. "joint type planar inside the tree").
         what: String,
     },
     /// A joint refers to a link that does not exist.

@@ -29,6 +29,7 @@ pub use data::Data;
 pub use error::ModelError;
 pub use forward_kinematics::{forward_kinematics, Kinematics};
 pub use se3::Se3;
+pub use urdf::{MAX_URDF_BYTES, MAX_URDF_DEPTH, MAX_URDF_LINKS};
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -268,18 +269,17 @@ impl Model {
         }
     }
 
-    /// Builds a model from a parsed URDF; see [`Model::from_urdf_str`].
-    pub fn from_urdf(robot: &urdf_rs::Robot, free_flyer: bool) -> Result<Model, ModelError> {
-        urdf::build(robot, free_flyer)
-    }
-
-    /// Parses a URDF document and builds its model, optionally with a
+    /// Reads a URDF document and builds its model, optionally with a
     /// free-flyer root joint.
+    ///
+    /// Only what kinematics and inertia depend on is read (links and their
+    /// `<inertial>`, joints with their origin, axis, limits); every other
+    /// element is skipped whatever it holds. Mimic joints are independent
+    /// joints (Pinocchio's default). The text is at most [`MAX_URDF_BYTES`]
+    /// long, nests elements at most [`MAX_URDF_DEPTH`] deep and has at most
+    /// [`MAX_URDF_LINKS`] links and as many joints.
     pub fn from_urdf_str(text: &str, free_flyer: bool) -> Result<Model, ModelError> {
-        let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Urdf {
-            message: e.to_string(),
-        })?;
-        urdf::build(&robot, free_flyer)
+        urdf::build_str(text, free_flyer)
     }
 
     /// Completes the derived tables from joints, bodies and frames.

@@ -1,29 +1,39 @@
 //! URDF → [`Model`], the one conversion at the edge (as Pinocchio's URDF parser).
 //!
+//! [`read`] takes from the text what kinematics and inertia depend on
+//! (tolerantly: visuals, collisions, materials and the rest are skipped
+//! whatever they hold; mimic joints are independent joints, as in
+//! Pinocchio's default), then the tree is built here.
+//!
 //! The tree is visited depth first from the root link, the child joints of a
 //! link in order of joint name (urdfdom keeps joints in a name-sorted map, so
-//! this is the order Pinocchio builds). Fixed joints are merged: the child
-//! link's inertia is added to the body of the moving joint it hangs from, and
-//! the fixed joint and child link stay as frames.
+//! this is the order Pinocchio builds), with an explicit stack: a tree as
+//! deep as it has links needs no deeper call stack. Fixed joints are merged:
+//! the child link's inertia is added to the body of the moving joint it
+//! hangs from, and the fixed joint and child link stay as frames.
 
-use std::collections::HashMap;
+mod read;
+
+use std::collections::{HashMap, HashSet};
 
 use nalgebra::{Matrix3, Vector3};
-use urdf_rs::JointType;
 
-use super::{Body, Frame, FrameKind, Joint, JointKind, Model, ModelError, Se3};
+use read::{Description, JointType, Pose};
+pub use read::{MAX_URDF_BYTES, MAX_URDF_DEPTH, MAX_URDF_LINKS};
 
-fn pose(p: &urdf_rs::Pose) -> Se3 {
-    Se3::from_xyz_rpy(p.xyz.0, p.rpy.0)
+use super::{Body, Frame, FrameKind, Joint, JointIndex, JointKind, Model, ModelError, Se3};
+
+fn pose(p: &Pose) -> Se3 {
+    Se3::from_xyz_rpy(p.xyz, p.rpy)
 }
 
-fn finite_pose(p: &urdf_rs::Pose) -> bool {
-    p.xyz.0.iter().chain(p.rpy.0.iter()).all(|x| x.is_finite())
+fn finite_pose(p: &Pose) -> bool {
+    p.xyz.iter().chain(p.rpy.iter()).all(|x| x.is_finite())
 }
 
-fn link_body(link: &urdf_rs::Link) -> Result<Body, ModelError> {
+fn link_body(link: &read::Link) -> Result<Body, ModelError> {
     let inertial = &link.inertial;
-    let m = inertial.mass.value;
+    let m = inertial.mass;
     let bad = |problem: String| ModelError::InvalidInertial {
         link: link.name.clone(),
         problem,
@@ -31,14 +41,11 @@ fn link_body(link: &urdf_rs::Link) -> Result<Body, ModelError> {
     if !m.is_finite() || m < 0.0 {
         return Err(bad(format!("mass {m} is not a finite non-negative number")));
     }
-    let i = &inertial.inertia;
-    let inertia = Matrix3::new(
-        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
-    );
+    let [ixx, ixy, ixz, iyy, iyz, izz] = inertial.inertia;
+    let inertia = Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz);
     if inertia.iter().any(|x| !x.is_finite()) {
         return Err(bad("inertia has a non-finite entry".into()));
     }
-    let origin = pose(&inertial.origin);
     if !finite_pose(&inertial.origin) {
         return Err(bad("inertial origin is not finite".into()));
     }
@@ -47,11 +54,11 @@ fn link_body(link: &urdf_rs::Link) -> Result<Body, ModelError> {
         com: Vector3::zeros(),
         inertia,
     }
-    .transformed(&origin))
+    .transformed(&pose(&inertial.origin)))
 }
 
 struct Builder<'a> {
-    robot: &'a urdf_rs::Robot,
+    robot: &'a Description,
     children: HashMap<&'a str, Vec<usize>>,
     links: HashMap<&'a str, usize>,
     joints: Vec<Joint>,
@@ -61,6 +68,10 @@ struct Builder<'a> {
     nq: usize,
     nv: usize,
 }
+
+/// A URDF joint still to be added: its index, the model joint its parent
+/// link moves with and the parent link's placement in that joint's frame.
+type Pending = (usize, JointIndex, Se3);
 
 impl<'a> Builder<'a> {
     fn push_joint(
@@ -93,8 +104,16 @@ impl<'a> Builder<'a> {
         self.joints.len() - 1
     }
 
-    /// Adds `link` (placed at `placement` in the frame of `joint`) and its subtree.
-    fn visit(&mut self, link: &'a str, joint: usize, placement: Se3) -> Result<(), ModelError> {
+    /// Adds `link` (placed at `placement` in the frame of `joint`): its
+    /// body and frame; its child joints go on `stack`, the first to be
+    /// added on top.
+    fn add_link(
+        &mut self,
+        link: &'a str,
+        joint: JointIndex,
+        placement: Se3,
+        stack: &mut Vec<Pending>,
+    ) -> Result<(), ModelError> {
         let l = &self.robot.links[self.links[link]];
         let body = link_body(l)?.transformed(&placement);
         self.bodies[joint] = self.bodies[joint].merged(&body);
@@ -104,97 +123,100 @@ impl<'a> Builder<'a> {
             placement,
             kind: FrameKind::Body,
         });
-        let children = self.children.get(link).cloned().unwrap_or_default();
-        for ji in children {
-            let uj = &self.robot.joints[ji];
-            if !finite_pose(&uj.origin) {
-                return Err(ModelError::InvalidJoint {
-                    joint: uj.name.clone(),
-                    problem: format!(
-                        "origin xyz {:?} rpy {:?} is not finite",
-                        uj.origin.xyz.0, uj.origin.rpy.0
-                    ),
-                });
-            }
-            let at = placement.compose(&pose(&uj.origin));
-            let axis = || -> Result<Vector3<f64>, ModelError> {
-                let a = Vector3::from(uj.axis.xyz.0);
-                let n = a.norm();
-                if !n.is_finite() || n < 1e-12 {
-                    return Err(ModelError::InvalidJoint {
-                        joint: uj.name.clone(),
-                        problem: format!("axis {:?} has no direction", uj.axis.xyz.0),
-                    });
-                }
-                Ok(a / n)
-            };
-            let kind = match uj.joint_type {
-                JointType::Fixed => None,
-                JointType::Revolute | JointType::Continuous => {
-                    Some(JointKind::Revolute { axis: axis()? })
-                }
-                JointType::Prismatic => Some(JointKind::Prismatic { axis: axis()? }),
-                ref other => {
-                    return Err(ModelError::UnsupportedJoint {
-                        joint: uj.name.clone(),
-                        what: format!("joint type {other:?} inside the tree").to_lowercase(),
-                    })
-                }
-            };
-            match kind {
-                None => {
-                    self.frames.push(Frame {
-                        name: uj.name.clone(),
-                        joint,
-                        placement: at,
-                        kind: FrameKind::FixedJoint,
-                    });
-                    self.visit(&uj.child.link, joint, at)?;
-                }
-                Some(kind) => {
-                    if uj.mimic.is_some() {
-                        return Err(ModelError::UnsupportedJoint {
-                            joint: uj.name.clone(),
-                            what: "mimic joint".into(),
-                        });
-                    }
-                    let limits = if uj.joint_type == JointType::Continuous {
-                        (f64::NEG_INFINITY, f64::INFINITY, uj.limit.velocity)
-                    } else {
-                        (uj.limit.lower, uj.limit.upper, uj.limit.velocity)
-                    };
-                    if limits.0.is_nan() || limits.1.is_nan() || limits.0 > limits.1 {
-                        return Err(ModelError::InvalidJoint {
-                            joint: uj.name.clone(),
-                            problem: format!(
-                                "limits lower {} upper {} are not an interval",
-                                limits.0, limits.1
-                            ),
-                        });
-                    }
-                    let vel = if limits.2 > 0.0 {
-                        limits.2
-                    } else {
-                        f64::INFINITY
-                    };
-                    let new = self.push_joint(uj.name.clone(), kind, joint, at);
-                    self.limits[new] = (limits.0, limits.1, vel);
-                    self.frames.push(Frame {
-                        name: uj.name.clone(),
-                        joint: new,
-                        placement: Se3::identity(),
-                        kind: FrameKind::Joint,
-                    });
-                    self.visit(&uj.child.link, new, Se3::identity())?;
-                }
-            }
+        if let Some(children) = self.children.get(link) {
+            stack.extend(children.iter().rev().map(|&ji| (ji, joint, placement)));
         }
         Ok(())
     }
+
+    /// Adds URDF joint `ji`, whose parent link is at `placement` in the
+    /// frame of model joint `joint`; returns its child link, the model joint
+    /// that link moves with and its placement there.
+    fn add_joint(
+        &mut self,
+        ji: usize,
+        joint: JointIndex,
+        placement: Se3,
+    ) -> Result<(&'a str, JointIndex, Se3), ModelError> {
+        let uj = &self.robot.joints[ji];
+        if !finite_pose(&uj.origin) {
+            return Err(ModelError::InvalidJoint {
+                joint: uj.name.clone(),
+                problem: format!(
+                    "origin xyz {:?} rpy {:?} is not finite",
+                    uj.origin.xyz, uj.origin.rpy
+                ),
+            });
+        }
+        let at = placement.compose(&pose(&uj.origin));
+        let axis = || -> Result<Vector3<f64>, ModelError> {
+            let a = Vector3::from(uj.axis);
+            let n = a.norm();
+            if !n.is_finite() || n < 1e-12 {
+                return Err(ModelError::InvalidJoint {
+                    joint: uj.name.clone(),
+                    problem: format!("axis {:?} has no direction", uj.axis),
+                });
+            }
+            Ok(a / n)
+        };
+        let kind = match uj.joint_type {
+            JointType::Fixed => {
+                self.frames.push(Frame {
+                    name: uj.name.clone(),
+                    joint,
+                    placement: at,
+                    kind: FrameKind::FixedJoint,
+                });
+                return Ok((&uj.child, joint, at));
+            }
+            JointType::Revolute | JointType::Continuous => JointKind::Revolute { axis: axis()? },
+            JointType::Prismatic => JointKind::Prismatic { axis: axis()? },
+            other => {
+                return Err(ModelError::UnsupportedJoint {
+                    joint: uj.name.clone(),
+                    what: format!("joint type {} inside the tree", other.name()),
+                })
+            }
+        };
+        let limits = if uj.joint_type == JointType::Continuous {
+            (f64::NEG_INFINITY, f64::INFINITY, uj.limit.velocity)
+        } else {
+            (uj.limit.lower, uj.limit.upper, uj.limit.velocity)
+        };
+        if limits.0.is_nan() || limits.1.is_nan() || limits.0 > limits.1 {
+            return Err(ModelError::InvalidJoint {
+                joint: uj.name.clone(),
+                problem: format!(
+                    "limits lower {} upper {} are not an interval",
+                    limits.0, limits.1
+                ),
+            });
+        }
+        let vel = if limits.2 > 0.0 {
+            limits.2
+        } else {
+            f64::INFINITY
+        };
+        let new = self.push_joint(uj.name.clone(), kind, joint, at);
+        self.limits[new] = (limits.0, limits.1, vel);
+        self.frames.push(Frame {
+            name: uj.name.clone(),
+            joint: new,
+            placement: Se3::identity(),
+            kind: FrameKind::Joint,
+        });
+        Ok((&uj.child, new, Se3::identity()))
+    }
 }
 
-/// Builds the model of a parsed URDF.
-pub(super) fn build(robot: &urdf_rs::Robot, free_flyer: bool) -> Result<Model, ModelError> {
+/// Reads a URDF document and builds its model.
+pub(super) fn build_str(text: &str, free_flyer: bool) -> Result<Model, ModelError> {
+    build(&read::read(text)?, free_flyer)
+}
+
+/// Builds the model of a read URDF.
+fn build(robot: &Description, free_flyer: bool) -> Result<Model, ModelError> {
     let mut links = HashMap::new();
     for (i, l) in robot.links.iter().enumerate() {
         if links.insert(l.name.as_str(), i).is_some() {
@@ -214,7 +236,7 @@ pub(super) fn build(robot: &urdf_rs::Robot, free_flyer: bool) -> Result<Model, M
                 name: j.name.clone(),
             });
         }
-        for link in [&j.parent.link, &j.child.link] {
+        for link in [&j.parent, &j.child] {
             if !links.contains_key(link.as_str()) {
                 return Err(ModelError::UnknownLink {
                     joint: j.name.clone(),
@@ -222,14 +244,14 @@ pub(super) fn build(robot: &urdf_rs::Robot, free_flyer: bool) -> Result<Model, M
                 });
             }
         }
-        if j.parent.link == j.child.link || parent_of.contains_key(j.child.link.as_str()) {
+        if j.parent == j.child || parent_of.contains_key(j.child.as_str()) {
             return Err(ModelError::ClosedLoop {
                 joint: j.name.clone(),
-                link: j.child.link.clone(),
+                link: j.child.clone(),
             });
         }
-        parent_of.insert(j.child.link.as_str(), j.name.as_str());
-        children.entry(j.parent.link.as_str()).or_default().push(i);
+        parent_of.insert(j.child.as_str(), j.name.as_str());
+        children.entry(j.parent.as_str()).or_default().push(i);
     }
     for list in children.values_mut() {
         list.sort_by(|a, b| robot.joints[*a].name.cmp(&robot.joints[*b].name));
@@ -246,7 +268,7 @@ pub(super) fn build(robot: &urdf_rs::Robot, free_flyer: bool) -> Result<Model, M
             if let Some(j) = robot.joints.last() {
                 return Err(ModelError::ClosedLoop {
                     joint: j.name.clone(),
-                    link: j.child.link.clone(),
+                    link: j.child.clone(),
                 });
             }
         }
@@ -287,13 +309,16 @@ pub(super) fn build(robot: &urdf_rs::Robot, free_flyer: bool) -> Result<Model, M
     } else {
         0
     };
-    b.visit(
-        &robot.links[b.links[roots[0].as_str()]].name,
-        root_joint,
-        Se3::identity(),
-    )?;
+    // Depth first, without recursion: the joints still to add, next on top.
+    let mut stack: Vec<Pending> = Vec::new();
+    let root = robot.links[b.links[roots[0].as_str()]].name.as_str();
+    b.add_link(root, root_joint, Se3::identity(), &mut stack)?;
+    while let Some((ji, joint, placement)) = stack.pop() {
+        let (link, joint, placement) = b.add_joint(ji, joint, placement)?;
+        b.add_link(link, joint, placement, &mut stack)?;
+    }
     // Links unreachable from the root hang on a loop of joints.
-    let visited: std::collections::HashSet<&str> = b
+    let visited: HashSet<&str> = b
         .frames
         .iter()
         .filter(|f| f.kind == FrameKind::Body)

@@ -270,8 +270,12 @@ fn fixed_joint_frames_are_kept_with_their_placement() {
 
 #[test]
 fn shipped_robot_mass_is_the_sum_of_its_links() {
-    let parsed = urdf_rs::read_from_string(crate::robot::HRP2_URDF).unwrap();
-    let sum: f64 = parsed.links.iter().map(|l| l.inertial.mass.value).sum();
+    // the masses as written in the file, read without the URDF reader
+    let sum: f64 = crate::robot::HRP2_URDF
+        .split("<mass value=\"")
+        .skip(1)
+        .map(|rest| rest[..rest.find('"').unwrap()].parse::<f64>().unwrap())
+        .sum();
     let model = hrp2();
     assert!((model.total_mass - sum).abs() < 1e-9);
     assert!((model.total_mass - 58.1).abs() < 1e-9);
@@ -382,7 +386,7 @@ fn shipped_robot_coordinates_are_in_pinocchio_order() {
 // ---- bad input ----
 
 #[test]
-fn malformed_and_truncated_xml_is_a_urdf_error() {
+fn malformed_and_truncated_xml_is_an_xml_error() {
     for text in [
         "",
         "not xml at all",
@@ -392,12 +396,12 @@ fn malformed_and_truncated_xml_is_a_urdf_error() {
         &TEST_URDF[..TEST_URDF.len() - 10],
     ] {
         assert!(
-            matches!(build(text), Err(ModelError::Urdf { .. })),
+            matches!(build(text), Err(ModelError::Xml { .. })),
             "{text:?}: {:?}",
             build(text).map(|m| m.name)
         );
     }
-    // a bad number is a parse error too
+    // a bad number is an element error naming the joint and the attribute
     let bad = robot(&[
         link("a"),
         link("b"),
@@ -409,7 +413,19 @@ fn malformed_and_truncated_xml_is_a_urdf_error() {
             r#"<limit lower="x" upper="1" effort="1" velocity="1"/>"#,
         ),
     ]);
-    assert!(matches!(err(&bad), ModelError::Urdf { .. }));
+    let e = err(&bad);
+    assert_eq!(
+        e,
+        ModelError::Element {
+            line: 1,
+            element: "joint 'j', <limit>".into(),
+            problem: "lower=\"x\" is not a number".into()
+        }
+    );
+    assert_eq!(
+        e.to_string(),
+        "URDF line 1: joint 'j', <limit>: lower=\"x\" is not a number"
+    );
 }
 
 #[test]
@@ -517,29 +533,42 @@ fn closed_loops_are_refused() {
     );
 }
 
+/// Mimic joints are independent joints, as in Pinocchio's default
+/// (`buildModelFromUrdf(..., mimic=False)`): a coordinate each, their own
+/// limits, and the `<mimic>` element ignored.
 #[test]
-fn mimic_on_a_moving_joint_is_refused_naming_it() {
+fn mimic_joints_are_independent_joints() {
     for kind in ["revolute", "continuous", "prismatic"] {
         let urdf = robot(&[
-            link("a"),
-            link("b"),
-            link("c"),
+            massive_link("a", 1.0),
+            massive_link("b", 1.0),
+            massive_link("c", 0.5),
             rev("driver", "a", "b"),
             joint(
                 "follower",
                 kind,
                 "b",
                 "c",
-                &format!(r#"{LIMIT}<mimic joint="driver" multiplier="2" offset="0.1"/>"#),
+                &format!(
+                    r#"<limit lower="-0.5" upper="0.25" effort="1" velocity="2"/><mimic joint="driver" multiplier="2" offset="0.1"/>"#
+                ),
             ),
         ]);
-        let e = err(&urdf);
-        assert!(
-            matches!(e, ModelError::UnsupportedJoint { ref joint, ref what }
-                if joint == "follower" && what.contains("mimic")),
-            "{kind}: {e:?}"
-        );
-        assert!(e.to_string().contains("'follower'"), "{e}");
+        let model = build(&urdf).unwrap();
+        assert_eq!(model.coordinate_names, ["driver", "follower"], "{kind}");
+        assert_eq!((model.nq, model.nv), (2, 2));
+        let without =
+            build(&urdf.replace(r#"<mimic joint="driver" multiplier="2" offset="0.1"/>"#, ""))
+                .unwrap();
+        assert_eq!(model.lower_limit, without.lower_limit);
+        assert_eq!(model.upper_limit, without.upper_limit);
+        assert_eq!(model.velocity_limit, [1.0, 2.0]);
+        let q = [0.3, -0.2];
+        let (mut d, mut dw) = (Data::new(&model), Data::new(&without));
+        let k = forward_kinematics(&model, &mut d, &q).unwrap();
+        let kw = forward_kinematics(&without, &mut dw, &q).unwrap();
+        let c = model.frame_id("c").unwrap();
+        assert!(close(&k.frame_placement(c), &kw.frame_placement(c), 0.0));
     }
 }
 
@@ -769,4 +798,335 @@ fn a_single_link_robot_builds() {
     let ff = Model::from_urdf_str(&robot(&[massive_link("alone", 3.0)]), true).unwrap();
     assert_eq!((ff.nq, ff.nv), (7, 6));
     assert_eq!(ff.bodies[1].mass, 3.0);
+}
+
+// ---- what kinematics does not depend on is skipped, whatever it holds ----
+
+/// A link with a visual and a collision whose material has an empty
+/// `<texture/>` (iCub, icub_reduced), an unknown geometry and attributes
+/// urdf-rs could not read.
+const ODD_VISUAL: &str = r#"<visual name="v"><origin xyz="a b c"/><geometry><mesh/><blob size="?"/></geometry>
+    <material name="m"><texture/><color rgba="red"/></material></visual>
+    <collision><geometry><box size="1 2"/></geometry></collision>"#;
+
+#[test]
+fn empty_textures_and_odd_geometry_are_skipped() {
+    let plain = robot(&[
+        massive_link("a", 1.0),
+        massive_link("b", 2.0),
+        rev("j", "a", "b"),
+    ]);
+    let odd = robot(&[
+        // robot-level material with an empty texture (romeo_laas_small, line 3)
+        r#"<material name="LightGrey"><texture /><color rgba="0.9 0.9 0.9 1" /></material>"#.into(),
+        massive_link("a", 1.0).replace("</link>", &format!("{ODD_VISUAL}</link>")),
+        massive_link("b", 2.0).replace("<inertial>", &format!("{ODD_VISUAL}<inertial>")),
+        rev("j", "a", "b"),
+    ]);
+    let (a, b) = (build(&plain).unwrap(), build(&odd).unwrap());
+    assert_eq!(a.coordinate_names, b.coordinate_names);
+    assert_eq!(a.bodies, b.bodies);
+    assert_eq!(a.frames.len(), b.frames.len());
+}
+
+#[test]
+fn other_elements_are_skipped_whatever_they_hold() {
+    // Gazebo and transmission blocks (with a nested <joint> that is not a
+    // robot joint), namespaced xacro leftovers, comments, CDATA, a DOCTYPE,
+    // processing instructions, <calibration>, <dynamics>, <safety_controller>.
+    let urdf = format!(
+        r#"<?xml version="1.0" encoding="utf-8"?>
+<!DOCTYPE robot>
+<!-- a <joint> in a comment -->
+<robot name="r" xmlns:xacro="http://ros.org/wiki/xacro">
+  <?some instruction?>
+  {a}
+  <gazebo reference="a"><joint name="ghost" type="revolute"><parent link="nowhere"/></joint><mu1>0.9</mu1></gazebo>
+  <transmission name="t"><joint name="j"><hardwareInterface>x</hardwareInterface></joint></transmission>
+  <xacro:if value="${{x}}"><xacro:error/></xacro:if>
+  <sensor:contact xmlns:sensor="s"><![CDATA[ <link name="cdata"/> ]]></sensor:contact>
+  {b}
+  <joint name="j" type="revolute"><parent link="a"/><child link="b"/>
+    <calibration rising="0.1"/><dynamics damping="lots"/><safety_controller k_velocity="?"/>
+    {LIMIT}</joint>
+</robot>"#,
+        a = massive_link("a", 1.0),
+        b = massive_link("b", 2.0),
+    );
+    let model = build(&urdf).unwrap();
+    assert_eq!(model.coordinate_names, ["j"]);
+    assert_eq!(model.frames.len(), 4);
+    assert_eq!(model.total_mass, 2.0);
+}
+
+#[test]
+fn the_first_of_repeated_elements_counts_as_in_urdfdom() {
+    let urdf = robot(&[
+        r#"<link name="a"/><link name="b">
+          <inertial><mass value="2"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>
+          <inertial><mass value="5"/><inertia ixx="9" ixy="0" ixz="0" iyy="9" iyz="0" izz="9"/></inertial></link>"#
+            .into(),
+        joint(
+            "j",
+            "prismatic",
+            "a",
+            "b",
+            r#"<origin xyz="1 0 0"/><origin xyz="2 0 0"/><axis xyz="0 1 0"/><axis xyz="0 0 1"/>
+               <limit lower="-1" upper="1" velocity="3"/><limit lower="-5" upper="5" velocity="9"/>"#,
+        ),
+    ]);
+    let model = build(&urdf).unwrap();
+    assert_eq!(model.total_mass, 2.0);
+    let j = &model.joints[1];
+    assert_eq!(j.placement.translation, Vector3::new(1.0, 0.0, 0.0));
+    assert_eq!(j.kind, JointKind::Prismatic { axis: Vector3::y() });
+    assert_eq!((model.lower_limit[0], model.upper_limit[0]), (-1.0, 1.0));
+    assert_eq!(model.velocity_limit[0], 3.0);
+}
+
+#[test]
+fn defaults_are_urdfdoms() {
+    // no origin: identity; no axis: x; no inertial: no mass; a robot with no
+    // name (ur3.urdf); a limit without velocity: none; no limit: 0, 0
+    let urdf = r#"<robot><link name="a"/><link name="b"/><link name="c"/>
+        <joint name="j" type="revolute"><parent link="a"/><child link="b"/><limit lower="-1" upper="2"/></joint>
+        <joint name="k" type="revolute"><parent link="b"/><child link="c"/></joint></robot>"#;
+    let model = build(urdf).unwrap();
+    assert_eq!(model.name, "");
+    assert_eq!(model.joints[1].placement, Se3::identity());
+    assert_eq!(
+        model.joints[1].kind,
+        JointKind::Revolute { axis: Vector3::x() }
+    );
+    assert_eq!(model.total_mass, 0.0);
+    assert_eq!(model.lower_limit, [-1.0, 0.0]);
+    assert_eq!(model.upper_limit, [2.0, 0.0]);
+    assert_eq!(model.velocity_limit, [f64::INFINITY; 2]);
+}
+
+#[test]
+fn a_byte_order_mark_is_not_an_error() {
+    let urdf = format!("\u{feff}{TEST_URDF}");
+    assert_eq!(build(&urdf).unwrap().nq, test_model(false).nq);
+}
+
+// ---- real errors name the element and the line ----
+
+#[test]
+fn missing_or_unreadable_kinematic_values_name_the_element_and_line() {
+    let cases: [(&str, &str, &str); 11] = [
+        (r#"<link/>"#, "<link>", "has no name attribute"),
+        (
+            r#"<joint type="fixed"/>"#,
+            "<joint>",
+            "has no name attribute",
+        ),
+        (r#"<joint name="j"/>"#, "joint 'j'", "has no type attribute"),
+        (
+            r#"<joint name="j" type="hinge"/>"#,
+            "joint 'j'",
+            r#"type="hinge" is not a URDF joint type"#,
+        ),
+        (
+            r#"<joint name="j" type="fixed"><child link="a"/></joint>"#,
+            "joint 'j'",
+            "has no <parent link=...>",
+        ),
+        (
+            r#"<joint name="j" type="fixed"><parent link="a"/></joint>"#,
+            "joint 'j'",
+            "has no <child link=...>",
+        ),
+        (
+            r#"<joint name="j" type="fixed"><parent/></joint>"#,
+            "joint 'j', <parent>",
+            "has no link attribute",
+        ),
+        (
+            r#"<joint name="j" type="fixed"><origin xyz="1 2"/></joint>"#,
+            "joint 'j', <origin>",
+            r#"xyz="1 2" is not three numbers"#,
+        ),
+        (
+            r#"<joint name="j" type="fixed"><axis xyz="1 0 0 0"/></joint>"#,
+            "joint 'j', <axis>",
+            r#"xyz="1 0 0 0" is not three numbers"#,
+        ),
+        (
+            r#"<link name="l"><inertial><mass value="1"/></inertial></link>"#,
+            "link 'l', <inertial>",
+            "has no <inertia>",
+        ),
+        (
+            r#"<link name="l"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0"/></inertial></link>"#,
+            "link 'l', <inertia>",
+            "has no izz attribute",
+        ),
+    ];
+    for (element_xml, element, problem) in cases {
+        let urdf = format!("<robot name=\"r\">\n<link name=\"a\"/>\n{element_xml}\n</robot>");
+        assert_eq!(
+            err(&urdf),
+            ModelError::Element {
+                line: 3,
+                element: element.into(),
+                problem: problem.into()
+            },
+            "{element_xml}"
+        );
+    }
+    // a long value is cut in the message, which stays one line
+    let long = format!(
+        r#"<robot name="r"><link name="l"><inertial><mass value="{}&#10;x"/></inertial></link></robot>"#,
+        "9".repeat(100)
+    );
+    let e = err(&long).to_string();
+    assert!(e.ends_with("\"... is not a number"), "{e}");
+    assert!(e.len() < 120 && !e.contains('\n'), "{e}");
+}
+
+#[test]
+fn xml_errors_give_the_line() {
+    for (text, line, what) in [
+        (
+            "<robot name=\"r\">\n<link name=\"a\">\n</robot>",
+            3,
+            "expected `</link>`",
+        ),
+        (
+            "<robot name=\"r\">\n<link name=\"a\" name=\"b\"/>\n</robot>",
+            2,
+            "duplicate",
+        ),
+        ("<robot name=\"r\">\n<link name=\"a\"/>\n", 1, "ends inside"),
+        ("<robot name=\"r\"/>\n<robot name=\"s\"/>", 2, "second root"),
+        (
+            "<?xml version=\"1.0\"?>\n<model name=\"r\"/>",
+            2,
+            "not <robot>",
+        ),
+        ("<robot name=\"a&bogus;\"/>", 1, "attribute name"),
+        ("just text", 1, "no <robot>"),
+    ] {
+        let e = err(text);
+        assert!(
+            matches!(&e, ModelError::Xml { line: l, problem } if *l == line && problem.contains(what)),
+            "{text:?}: {e:?}, expected line {line} and {what:?}"
+        );
+    }
+}
+
+// ---- bounded input (issue 13): no recursion over the document's depth ----
+
+/// `depth` nested `<a>` elements inside the robot, as the acceptance check's
+/// deep.urdf (20,000 levels there).
+fn nested(depth: usize) -> String {
+    format!(
+        "<robot name=\"deep\"><link name=\"base\"/>\n{}{}</robot>",
+        "<a>".repeat(depth),
+        "</a>".repeat(depth)
+    )
+}
+
+#[test]
+fn nesting_deeper_than_the_limit_is_refused_naming_it() {
+    use crate::model::MAX_URDF_DEPTH;
+    // <robot> is level 1: MAX_URDF_DEPTH - 1 levels inside it are fine
+    build(&nested(MAX_URDF_DEPTH - 1)).unwrap();
+    for depth in [MAX_URDF_DEPTH, 20_000, 200_000] {
+        let started = std::time::Instant::now();
+        let e = err(&nested(depth));
+        assert_eq!(
+            e,
+            ModelError::TooDeep {
+                line: 2,
+                limit: MAX_URDF_DEPTH
+            }
+        );
+        assert!(
+            started.elapsed().as_secs_f64() < 1.0,
+            "{depth}: {:?}",
+            started.elapsed()
+        );
+    }
+    assert_eq!(
+        err(&nested(20_000)).to_string(),
+        "URDF line 2: elements nest deeper than the limit of 64 levels"
+    );
+}
+
+#[test]
+fn text_longer_than_the_limit_is_refused_naming_it() {
+    use crate::model::MAX_URDF_BYTES;
+    let pad = |n: usize| format!("{}{}", TEST_URDF, " ".repeat(n - TEST_URDF.len()));
+    build(&pad(MAX_URDF_BYTES)).unwrap();
+    let e = err(&pad(MAX_URDF_BYTES + 1));
+    assert_eq!(
+        e,
+        ModelError::TooLarge {
+            bytes: MAX_URDF_BYTES + 1,
+            limit: MAX_URDF_BYTES
+        }
+    );
+    assert_eq!(
+        e.to_string(),
+        "URDF of 16777217 bytes is larger than the limit of 16777216 bytes"
+    );
+}
+
+/// A chain of `n` links and `n - 1` revolute joints.
+fn chain(n: usize) -> String {
+    let mut parts = vec![link("l0")];
+    for i in 1..n {
+        parts.push(link(&format!("l{i}")));
+        parts.push(rev(
+            &format!("j{i}"),
+            &format!("l{}", i - 1),
+            &format!("l{i}"),
+        ));
+    }
+    robot(&parts)
+}
+
+#[test]
+fn more_links_than_the_limit_are_refused_naming_it() {
+    use crate::model::MAX_URDF_LINKS;
+    let e = err(&chain(MAX_URDF_LINKS + 1));
+    assert!(
+        matches!(
+            e,
+            ModelError::TooMany {
+                what: "link",
+                limit: MAX_URDF_LINKS,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        e.to_string().contains("more than the limit of 4096 links"),
+        "{e}"
+    );
+    let mut joints: Vec<String> = vec![link("a"), link("b")];
+    joints.extend((0..=MAX_URDF_LINKS).map(|i| rev(&format!("j{i}"), "a", "b")));
+    assert!(matches!(
+        err(&robot(&joints)),
+        ModelError::TooMany { what: "joint", .. }
+    ));
+}
+
+/// The deepest tree the reader takes builds on a small stack: the tree is
+/// walked with an explicit stack, not by recursion.
+#[test]
+fn the_deepest_chain_builds_on_a_small_stack() {
+    use crate::model::MAX_URDF_LINKS;
+    let urdf = chain(MAX_URDF_LINKS);
+    let model = std::thread::Builder::new()
+        .stack_size(128 * 1024)
+        .spawn(move || Model::from_urdf_str(&urdf, true).map(|m| (m.nq, m.joints.len())))
+        .unwrap()
+        .join()
+        .expect("no stack overflow")
+        .unwrap();
+    assert_eq!(model, (7 + MAX_URDF_LINKS - 1, 2 + MAX_URDF_LINKS - 1));
 }
