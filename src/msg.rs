@@ -25,8 +25,11 @@ use crate::model::Model;
 use crate::task::Pool;
 use crate::window;
 
-/// Capacity of [`JointState::q`] and [`JointState::v`].
-pub const MAX_NQ: usize = 64;
+/// Capacity of [`JointState::q`] and [`JointState::v`]: every robot of
+/// example-robot-data fits (the largest, tiago_dual, has nq 108), at 2080
+/// bytes a sample. A robot with more coordinates is refused up front by
+/// [`check_capacity`].
+pub const MAX_NQ: usize = 128;
 /// Capacity of the per-task arrays of [`Hypothesis`] and [`Status`].
 pub const MAX_ACTIVE: usize = 16;
 /// [`JointState::flags`] bit: `v` holds valid velocities.
@@ -182,6 +185,38 @@ pub struct Status {
     pub n_active: u32,
     /// The current hypothesis (pool indices, selection order).
     pub active: [u8; MAX_ACTIVE],
+}
+
+/// A robot whose configuration or velocity does not fit in a [`JointState`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "robot '{robot}' has nq {nq} and nv {nv}: more than the wire format's {capacity} coordinates (JointState, MAX_NQ)"
+)]
+pub struct CapacityError {
+    /// The model's name.
+    pub robot: String,
+    /// Its configuration size.
+    pub nq: usize,
+    /// Its velocity size.
+    pub nv: usize,
+    /// [`MAX_NQ`].
+    pub capacity: usize,
+}
+
+/// Checks that a model's configuration and velocity fit in a
+/// [`JointState`]: the daemon and every publisher call it before the first
+/// sample, so that a robot too large for the wire is a clear error, not a
+/// stream of rejected samples.
+pub fn check_capacity(model: &Model) -> Result<(), CapacityError> {
+    if model.nq > MAX_NQ || model.nv > MAX_NQ {
+        return Err(CapacityError {
+            robot: model.name.clone(),
+            nq: model.nq,
+            nv: model.nv,
+            capacity: MAX_NQ,
+        });
+    }
+    Ok(())
 }
 
 impl JointState {
@@ -413,6 +448,43 @@ mod tests {
         assert_eq!(s.positions(), q.as_slice());
         assert!(!s.has_velocities());
         assert!(JointState::new(0, 0, 0, &[0.0; MAX_NQ + 1], None).is_none());
+    }
+
+    /// A chain of `n` revolute joints on a free-flyer (nq `n + 7`).
+    fn chain(n: usize) -> Model {
+        let mut urdf = String::from("<robot name=\"chain\"><link name=\"l0\"/>");
+        for i in 1..=n {
+            urdf.push_str(&format!(
+                r#"<link name="l{i}"/><joint name="j{i}" type="continuous"><parent link="l{}"/><child link="l{i}"/></joint>"#,
+                i - 1
+            ));
+        }
+        urdf.push_str("</robot>");
+        Model::from_urdf_str(&urdf, true).unwrap()
+    }
+
+    #[test]
+    fn a_robot_larger_than_the_wire_is_refused_naming_the_capacity() {
+        check_capacity(&chain(MAX_NQ - 7)).unwrap();
+        let e = check_capacity(&chain(MAX_NQ - 6)).unwrap_err();
+        assert_eq!(
+            e,
+            CapacityError {
+                robot: "chain".into(),
+                nq: MAX_NQ + 1,
+                nv: MAX_NQ,
+                capacity: MAX_NQ
+            }
+        );
+        assert_eq!(
+            e.to_string(),
+            "robot 'chain' has nq 129 and nv 128: more than the wire format's 128 coordinates (JointState, MAX_NQ)"
+        );
+        // what fits the check fits a sample
+        let m = chain(MAX_NQ - 7);
+        let q = crate::model::neutral(&m);
+        let v = vec![0.0; m.nv];
+        assert!(JointState::new(0, 0, layout_hash(&m), &q, Some(&v)).is_some());
     }
 
     #[test]

@@ -119,6 +119,7 @@ fn c_header_matches_rust_layout() {
             "  printf(\"{s}.{f} %zu %zu\\n\", offsetof({s}, {f}), sizeof((({s} *)0)->{f}));\n"
         ));
     }
+    c.push_str("  printf(\"capacities %d %d\\n\", REVCTL_MAX_NQ, REVCTL_MAX_ACTIVE);\n");
     let escaped = names
         .replace('\\', "\\\\")
         .replace('"', "\\\"")
@@ -159,6 +160,15 @@ fn c_header_matches_rust_layout() {
             "offset and size of {s}.{f} (C vs Rust)"
         );
     }
+    assert_eq!(
+        lines.next().unwrap(),
+        format!(
+            "capacities {} {}",
+            revctl::msg::MAX_NQ,
+            revctl::msg::MAX_ACTIVE
+        ),
+        "REVCTL_MAX_NQ and REVCTL_MAX_ACTIVE vs MAX_NQ and MAX_ACTIVE"
+    );
     assert_eq!(
         lines.next().unwrap(),
         format!("hash {}", revctl::msg::layout_hash(&robot.model)),

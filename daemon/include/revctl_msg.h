@@ -24,7 +24,8 @@
 extern "C" {
 #endif
 
-#define REVCTL_MAX_NQ 64
+/* Capacity of q and v: every robot of example-robot-data fits (tiago_dual: nq 108). */
+#define REVCTL_MAX_NQ 128
 #define REVCTL_MAX_ACTIVE 16
 /* JointState.flags bit 0: v holds valid velocities. */
 #define REVCTL_FLAG_VELOCITIES 1u

@@ -59,6 +59,8 @@ struct Daemon {
 /// Runs the daemon until SIGINT/SIGTERM.
 pub fn run(cfg: DaemonConfig, origin: &str) -> Result<()> {
     let robot = Robot::hrp2();
+    // A robot too large for the wire would have every sample rejected.
+    msg::check_capacity(&robot.model)?;
     let pool = Pool::humanoid(&robot.model).context("shipped pool")?;
     // The daemon decides when to run the selection (every hop, or at the
     // newest sample when it falls behind): the stream's own hop is unused.

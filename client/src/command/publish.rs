@@ -13,7 +13,7 @@ use std::io::Write;
 use std::time::Duration;
 
 use anyhow::{Context, Result};
-use revctl::msg::{layout_hash, JointState};
+use revctl::msg::{check_capacity, layout_hash, JointState, MAX_NQ};
 use revctl::robot::Robot;
 
 use super::simulate::generate;
@@ -43,6 +43,8 @@ pub fn simulate_and_publish(args: &SimulateArgs) -> Result<()> {
     let mut motions = Vec::new();
     for path in &args.scenario {
         let g = generate(path, args)?;
+        check_capacity(&g.loaded.robot.model)
+            .with_context(|| format!("file {}", path.display()))?;
         motions.push(Motion {
             name: g.loaded.scenario.name.clone(),
             dt: g.loaded.scenario.dt,
@@ -117,7 +119,7 @@ fn publish_run(
         last_stamp = stamp;
         let sample = JointState::new(*seq, stamp, m.layout_hash, q, None).with_context(|| {
             format!(
-                "scenario {}: nq {} exceeds the wire format's 64",
+                "scenario {}: nq {} exceeds the wire format's {MAX_NQ}",
                 m.name,
                 q.len()
             )
