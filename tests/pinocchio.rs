@@ -80,3 +80,36 @@ fn hrp2_matches_pinocchio() {
 fn talos_matches_pinocchio() {
     check("talos");
 }
+
+/// Every URDF of example-robot-data that Pinocchio loads with a free-flyer
+/// root also loads in revctl and matches it to 1e-9 (issue 12):
+/// `scripts/pinocchio_robots.py`, 3 random configurations per file, every
+/// uniquely named body frame, the CoM and its Jacobian.
+#[test]
+fn every_example_robot_data_urdf_matches_pinocchio() {
+    let python = python();
+    let out = Command::new(python)
+        .arg(Path::new(ROOT).join("scripts/pinocchio_robots.py"))
+        .arg(env!("CARGO_BIN_EXE_revctl"))
+        .current_dir(ROOT)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}", python.display()));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    println!("{stdout}");
+    eprintln!("{stderr}");
+    let summary = stdout.lines().last().unwrap_or_default();
+    let counts = summary
+        .strip_prefix("example-robot-data: ")
+        .and_then(|s| s.split_once(" URDFs match"))
+        .and_then(|(n, _)| n.split_once('/'))
+        .and_then(|(a, b)| Some((a.parse::<usize>().ok()?, b.parse::<usize>().ok()?)));
+    let Some((matched, total)) = counts else {
+        panic!("unexpected output of pinocchio_robots.py:\n{stdout}\n{stderr}");
+    };
+    assert!(
+        out.status.success() && matched == total && total > 0,
+        "pinocchio_robots.py ({}): {summary}",
+        out.status
+    );
+}
