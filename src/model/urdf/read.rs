@@ -495,15 +495,13 @@ impl<'t> State<'t> {
                 let pose = self.pose(e, at, Open::Joint)?;
                 self.joint.as_mut().expect("open joint").origin = Some(pose);
             }
-            b"parent" | b"child" => {
+            b"parent" if j.parent.is_none() => {
                 let link = self.required(e, "link", at, name)?.into_owned();
-                let j = self.joint.as_mut().expect("open joint");
-                let slot = if tag == b"parent" {
-                    &mut j.parent
-                } else {
-                    &mut j.child
-                };
-                slot.get_or_insert(link);
+                self.joint.as_mut().expect("open joint").parent = Some(link);
+            }
+            b"child" if j.child.is_none() => {
+                let link = self.required(e, "link", at, name)?.into_owned();
+                self.joint.as_mut().expect("open joint").child = Some(link);
             }
             b"axis" if j.axis.is_none() => {
                 let axis = self.vector3(e, "xyz", at, name)?.unwrap_or([1.0, 0.0, 0.0]);
@@ -561,8 +559,12 @@ impl<'t> State<'t> {
                             format!("has no <{tag} link=...>"),
                         )
                     };
-                    let parent = j.parent.clone().ok_or_else(|| missing("parent"))?;
-                    let child = j.child.clone().ok_or_else(|| missing("child"))?;
+                    let Some(parent) = j.parent else {
+                        return Err(missing("parent"));
+                    };
+                    let Some(child) = j.child else {
+                        return Err(missing("child"));
+                    };
                     self.joints.push(Joint {
                         name: j.name,
                         joint_type: j.joint_type,

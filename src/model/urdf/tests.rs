@@ -549,9 +549,7 @@ fn mimic_joints_are_independent_joints() {
                 kind,
                 "b",
                 "c",
-                &format!(
-                    r#"<limit lower="-0.5" upper="0.25" effort="1" velocity="2"/><mimic joint="driver" multiplier="2" offset="0.1"/>"#
-                ),
+                r#"<limit lower="-0.5" upper="0.25" effort="1" velocity="2"/><mimic joint="driver" multiplier="2" offset="0.1"/>"#,
             ),
         ]);
         let model = build(&urdf).unwrap();
