@@ -46,24 +46,28 @@ fn python() -> &'static Path {
     })
 }
 
-fn check(robot: &str) {
+/// Runs `scripts/SCRIPT REVCTL ARGS...` with the reference venv's Python,
+/// echoing its output; its exit status and stdout.
+fn run_script(script: &str, args: &[&str]) -> (std::process::ExitStatus, String) {
     let python = python();
-    let revctl = env!("CARGO_BIN_EXE_revctl");
     let out = Command::new(python)
-        .arg(Path::new(ROOT).join("scripts/pinocchio_check.py"))
-        .arg(revctl)
-        .args(["--trials", "50", "--robot", robot])
+        .arg(Path::new(ROOT).join("scripts").join(script))
+        .arg(env!("CARGO_BIN_EXE_revctl"))
+        .args(args)
         .current_dir(ROOT)
         .output()
         .unwrap_or_else(|e| panic!("cannot run {}: {e}", python.display()));
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     println!("{stdout}");
-    eprintln!("{stderr}");
+    eprintln!("{}", String::from_utf8_lossy(&out.stderr));
+    (out.status, stdout)
+}
+
+fn check(robot: &str) {
+    let (status, stdout) = run_script("pinocchio_check.py", &["--trials", "50", "--robot", robot]);
     assert!(
-        out.status.success(),
-        "pinocchio_check.py --robot {robot} failed ({}):\n{stdout}\n{stderr}",
-        out.status
+        status.success(),
+        "pinocchio_check.py --robot {robot} failed ({status}):\n{stdout}"
     );
     assert!(
         stdout.contains(&format!("{robot}: 50 configurations")) && stdout.contains("-> OK"),
@@ -87,17 +91,7 @@ fn talos_matches_pinocchio() {
 /// uniquely named body frame, the CoM and its Jacobian.
 #[test]
 fn every_example_robot_data_urdf_matches_pinocchio() {
-    let python = python();
-    let out = Command::new(python)
-        .arg(Path::new(ROOT).join("scripts/pinocchio_robots.py"))
-        .arg(env!("CARGO_BIN_EXE_revctl"))
-        .current_dir(ROOT)
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run {}: {e}", python.display()));
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    println!("{stdout}");
-    eprintln!("{stderr}");
+    let (status, stdout) = run_script("pinocchio_robots.py", &[]);
     let summary = stdout.lines().last().unwrap_or_default();
     let counts = summary
         .strip_prefix("example-robot-data: ")
@@ -105,11 +99,10 @@ fn every_example_robot_data_urdf_matches_pinocchio() {
         .and_then(|(n, _)| n.split_once('/'))
         .and_then(|(a, b)| Some((a.parse::<usize>().ok()?, b.parse::<usize>().ok()?)));
     let Some((matched, total)) = counts else {
-        panic!("unexpected output of pinocchio_robots.py:\n{stdout}\n{stderr}");
+        panic!("unexpected output of pinocchio_robots.py:\n{stdout}");
     };
     assert!(
-        out.status.success() && matched == total && total > 0,
-        "pinocchio_robots.py ({}): {summary}",
-        out.status
+        status.success() && matched == total && total > 0,
+        "pinocchio_robots.py ({status}): {summary}"
     );
 }

@@ -252,6 +252,18 @@ impl<'t> State<'t> {
         }
     }
 
+    /// Whether a link or joint can be added to `count` of them.
+    fn room(&self, count: usize, what: &'static str, at: u64) -> Result<(), ModelError> {
+        if count < MAX_URDF_LINKS {
+            return Ok(());
+        }
+        Err(ModelError::TooMany {
+            what,
+            limit: MAX_URDF_LINKS,
+            line: line_of(self.text, at),
+        })
+    }
+
     /// How errors name the element `tag` inside the link or joint being read.
     fn owner(&self, inside: Open, tag: &str) -> String {
         match (inside, &self.link, &self.joint) {
@@ -371,13 +383,7 @@ impl<'t> State<'t> {
         };
         match (parent, tag) {
             (Open::Robot, b"link") => {
-                if self.links.len() == MAX_URDF_LINKS {
-                    return Err(ModelError::TooMany {
-                        what: "link",
-                        limit: MAX_URDF_LINKS,
-                        line: line_of(self.text, at),
-                    });
-                }
+                self.room(self.links.len(), "link", at)?;
                 let name = self
                     .required(e, "name", at, || "<link>".into())?
                     .into_owned();
@@ -389,13 +395,7 @@ impl<'t> State<'t> {
                 Ok(Open::Link)
             }
             (Open::Robot, b"joint") => {
-                if self.joints.len() == MAX_URDF_LINKS {
-                    return Err(ModelError::TooMany {
-                        what: "joint",
-                        limit: MAX_URDF_LINKS,
-                        line: line_of(self.text, at),
-                    });
-                }
+                self.room(self.joints.len(), "joint", at)?;
                 let name = self
                     .required(e, "name", at, || "<joint>".into())?
                     .into_owned();
