@@ -42,8 +42,9 @@ pub const MAX_URDF_BYTES: usize = 16 << 20;
 /// more).
 pub const MAX_URDF_DEPTH: usize = 64;
 
-/// Most links read, and most joints (tiago_dual has 180 links). The model's
-/// tables grow with the tree's depth times its size, so this bounds them.
+/// Most links read, and most joints (example-robot-data has at most 130
+/// links, tiago_dual). The model's tables grow with the tree's depth times
+/// its size, so this bounds them.
 pub const MAX_URDF_LINKS: usize = 4096;
 
 /// Longest attribute value quoted in an error message.
