@@ -133,8 +133,9 @@ fn nq_above_the_wires_capacity_is_refused() {
     let env = Env::new("nq", |t| t);
     let path = write(&env.dir, "long.urdf", &urdf);
     let nq = format!(
-        "robot 'long_chain' has nq {}, above the wire's capacity of {} coordinates",
+        "robot 'long_chain' has nq {} and nv {}: more than the wire format's {} coordinates",
         revctl::msg::MAX_NQ + 1,
+        revctl::msg::MAX_NQ,
         revctl::msg::MAX_NQ
     );
     write(

@@ -6,11 +6,13 @@
 #![allow(dead_code)] // each binary uses its own part
 
 use std::ffi::OsString;
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use revctl::config::DaemonConfig;
 use revctl::description::{Description, DescriptionError};
+use revctl::model::MAX_URDF_BYTES;
 use revctl::robot::Robot;
 use revctl::task::Pool;
 
@@ -25,6 +27,22 @@ const CRAWL_DEPTH: usize = 6;
 /// Reads a text file, naming it on failure.
 pub fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).with_context(|| format!("file {}: cannot read", path.display()))
+}
+
+/// Reads a URDF file, refusing one longer than the URDF reader takes
+/// without reading more of it (a huge file, or a device that never ends).
+fn read_urdf(path: &Path) -> Result<String> {
+    let cannot = || format!("file {}: cannot read", path.display());
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_URDF_BYTES as u64 + 1).read_to_end(&mut bytes))
+        .with_context(cannot)?;
+    anyhow::ensure!(
+        bytes.len() <= MAX_URDF_BYTES,
+        "file {}: larger than the URDF limit of {MAX_URDF_BYTES} bytes",
+        path.display()
+    );
+    String::from_utf8(bytes).with_context(cannot)
 }
 
 /// Where a file reference of a configuration file points: `package://PKG/REL`
@@ -151,20 +169,25 @@ pub fn robot(path: Option<&Path>, fixed_base: bool) -> Result<Robot> {
 /// A robot TOML (with the URDF and SRDF it names, resolved relative to it)
 /// or a URDF (free-flyer unless `fixed_base`).
 pub fn robot_file(path: &Path, fixed_base: bool) -> Result<Robot> {
-    let text = read_text(path)?;
     let ctx = || format!("file {}", path.display());
     if path.extension().is_some_and(|e| e == "toml") {
+        let text = read_text(path)?;
         let desc = Robot::parse_toml(&text).with_context(ctx)?;
         let base = path.parent().unwrap_or(Path::new("."));
-        let named = |key: &str, reference: &str| -> Result<String> {
-            let p = resolve(base, reference)
-                .with_context(|| format!("file {}, key '{key}'", path.display()))?;
-            read_text(&p).with_context(|| format!("file {}, key '{key}'", path.display()))
+        let named = |key: &str, reference: &str, read: fn(&Path) -> Result<String>| {
+            resolve(base, reference)
+                .and_then(|p| read(&p))
+                .with_context(|| format!("file {}, key '{key}'", path.display()))
         };
-        let urdf = named("urdf", &desc.urdf)?;
-        let srdf = desc.srdf.as_deref().map(|s| named("srdf", s)).transpose()?;
+        let urdf = named("urdf", &desc.urdf, read_urdf)?;
+        let srdf = desc
+            .srdf
+            .as_deref()
+            .map(|s| named("srdf", s, read_text))
+            .transpose()?;
         Robot::from_description(&text, &urdf, srdf.as_deref()).with_context(ctx)
     } else {
+        let text = read_urdf(path)?;
         Robot::from_urdf(&text, !fixed_base).with_context(ctx)
     }
 }
@@ -272,6 +295,8 @@ pub fn served(cfg: &DaemonConfig, config_file: Option<&Path>) -> Result<Served> 
             )
         }
     };
+    // A robot too large for the wire would have every sample rejected.
+    revctl::msg::check_capacity(&robot.model).with_context(|| at("robot.model"))?;
     if let Some(c) = cfg.robot.as_ref().and_then(|r| r.contact.as_deref()) {
         pool.use_contact(c).with_context(|| at("robot.contact"))?;
     }

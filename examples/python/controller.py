@@ -8,7 +8,7 @@ import ctypes
 import time
 
 import iceoryx2 as iox2
-from revctl_msg import Description, DescriptionRequest, JointState, fnv1a64, services
+from revctl_msg import MAX_NQ, Description, DescriptionRequest, JointState, fnv1a64, services
 
 ap = argparse.ArgumentParser()
 ap.add_argument("recording")
@@ -50,7 +50,7 @@ start = time.clock_gettime_ns(time.CLOCK_MONOTONIC)
 for seq, row in enumerate(rows):
     due = start + round((row[0] - rows[0][0]) * 1e9)
     node.wait(iox2.Duration.from_nanos(max(0, due - time.clock_gettime_ns(time.CLOCK_MONOTONIC))))
-    q = (ctypes.c_double * 64)(*(row[c] for c in columns))
+    q = (ctypes.c_double * MAX_NQ)(*(row[c] for c in columns))
     stamp = time.clock_gettime_ns(time.CLOCK_MONOTONIC)  # the real clock, at send time
     sample = publisher.loan_uninit()
     sample.write_payload(JointState(seq, stamp, layout_hash, len(names), 0, q)).send()

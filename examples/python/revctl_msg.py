@@ -6,7 +6,7 @@ import ctypes
 import os
 import tomllib
 
-MAX_NQ = 64
+MAX_NQ = 128  # REVCTL_MAX_NQ: the sizes must match the Rust side's exactly
 MAX_ACTIVE = 16
 NAME_LEN = 64
 KIND_LEN = 16
