@@ -6,6 +6,7 @@
 
 pub mod config;
 pub mod description;
+pub mod linalg;
 pub mod model;
 pub mod msg;
 pub mod noise;

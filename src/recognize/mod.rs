@@ -1,43 +1,57 @@
 //! Reverse control (paper §IV, Algorithm 1): which tasks of a pool explain a
 //! joint trajectory, with their fitted parameters.
 //!
-//! Steps, one file each: velocities from configurations ([`velocity`]),
-//! per-sample task Jacobians ([`samples`]), behaviour fitting, eq. (8)
-//! ([`fit_exponential`]), projection eq. (4) with coupling compensation
-//! eq. (9) and the stop criterion ([`select`]).
+//! Steps, one file each: the noise of the joint states and the smoothing
+//! rule ([`noise`]), velocities from configurations ([`velocity`]),
+//! per-sample task Jacobians ([`samples`]), behaviour fitting, eq. (8), on a
+//! grid of rates ([`fit_moments`]; refined for the report by
+//! [`fit_exponential`]), and the selection core, eq. (4), (8), (9) with the
+//! stop and significance tests and the minimal explanation ([`select`]),
+//! fed here by the whole recording ([`batch`]) and live by
+//! `crate::window::Stream`.
 //!
 //! A Gaze task whose pool gives no scene point gets its point estimated from
 //! the motion: the point on the camera's optical axis at the last sample
 //! (where the camera converges) whose depth best fits the behaviour model
 //! at the first iteration.
 
+pub mod batch;
 pub mod fit_exponential;
-pub mod projector;
+pub mod fit_moments;
+pub mod noise;
 pub mod samples;
 pub mod select;
 pub mod velocity;
 
-use nalgebra::{DVector, Vector3};
+use nalgebra::{DMatrix, DVector, Vector3};
 
+use crate::linalg::minimize::grid_golden;
+use crate::linalg::PinvSettings;
 use crate::model::{Model, ModelError};
 use crate::recording::Trajectory;
-use crate::sot::PinvSettings;
 use crate::task::Pool;
-use select::{select, Problem, SelectSettings};
+use batch::BatchEvidence;
+use noise::{Filter, NoiseHistogram, NoiseModel};
+use select::{select, SelectSettings};
 
-/// Settings of the recogniser.
-#[derive(Debug, Clone, Copy)]
+/// Settings of the recogniser (batch and stream alike).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
     /// Absolute stop threshold on `∫‖P q̇‖² dt` (the paper's ε); `None`:
-    /// relative, raised by the noise.
+    /// the noise test of [`select`].
     pub epsilon: Option<f64>,
-    /// Relative stop threshold: fraction of `∫‖q̇‖² dt`.
+    /// Numerical floor of the stop test: fraction of `∫‖q̇‖² dt`.
     pub epsilon_relative: f64,
-    /// Multiple of the expected noise energy added to the threshold.
-    pub noise_margin: f64,
-    /// Savitzky–Golay window (s); `None`: chosen from the estimated noise.
+    /// Significance of the noise tests, in standard deviations.
+    pub confidence: f64,
+    /// Savitzky–Golay window (s); `None`: chosen from the estimated noise
+    /// ([`noise::half_width`]).
     pub smooth: Option<f64>,
-    /// Use the recording's velocity columns when it has them.
+    /// Largest smoothing lag the automatic choice may take (s): the
+    /// half-window. The stream's latency bound; the batch's bias bound.
+    pub max_lag: f64,
+    /// Use measured velocities (a recording's `v.` columns, a joint state's
+    /// velocities) when there are some.
     pub use_velocities: bool,
     /// Projections.
     pub pinv: PinvSettings,
@@ -45,19 +59,53 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
+        let s = SelectSettings::default();
         Self {
-            epsilon: None,
-            epsilon_relative: 1e-3,
-            noise_margin: 3.0,
+            epsilon: s.epsilon,
+            epsilon_relative: s.epsilon_relative,
+            confidence: s.confidence,
             smooth: None,
+            max_lag: MAX_LAG,
             use_velocities: true,
-            pinv: PinvSettings {
-                threshold: 1e-5,
-                damping: 0.0,
-            },
+            pinv: PinvSettings::default(),
         }
     }
 }
+
+impl Settings {
+    /// The selection's settings.
+    pub fn select(&self) -> SelectSettings {
+        SelectSettings {
+            epsilon: self.epsilon,
+            epsilon_relative: self.epsilon_relative,
+            confidence: self.confidence,
+            ..SelectSettings::default()
+        }
+    }
+
+    /// The smoothing half-width for joint-angle noise `sigma` at period
+    /// `dt`: the given window, or the rule within [`Settings::max_lag`].
+    pub fn half_width(&self, sigma: f64, dt: f64) -> usize {
+        match self.smooth {
+            Some(w) => ((w / dt / 2.0).round() as usize).max(1),
+            None => noise::half_width(
+                sigma,
+                dt,
+                std::env::var("REVCTL_MAXLAG")
+                    .ok()
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(self.max_lag),
+            ),
+        }
+    }
+}
+
+/// Edge samples whose differentiator is noisier than this many times the
+/// centred one are left out (the first and last few of a one-sided cubic).
+pub const EDGE_GAIN: f64 = 4.0;
+
+/// Default of [`Settings::max_lag`] (s).
+pub const MAX_LAG: f64 = 0.3;
 
 /// Why recognition could not run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -146,19 +194,18 @@ pub struct Recognition {
     pub times: Vec<f64>,
 }
 
-/// The smoothing window (s) for an estimated joint-angle noise σ (rad):
-/// none for clean data, wider as the noise grows (measured on the paper
-/// scenarios at 0.5–5 mrad, 200 Hz; README "Recognition under noise").
-pub fn auto_window(sigma: f64) -> f64 {
-    if sigma < 5e-5 {
-        0.0
-    } else if sigma < 1.5e-3 {
-        0.3
-    } else if sigma < 3e-3 {
-        0.4
-    } else {
-        0.6
+
+/// The joint-angle noise of a trajectory's joints (not the free-flyer):
+/// [`NoiseHistogram::sigma`] of every third difference.
+pub fn estimate_noise(q: &[Vec<f64>], first: usize) -> f64 {
+    let mut h = NoiseHistogram::default();
+    for w in q.windows(4) {
+        h.update_third_differences(
+            [&w[0][first..], &w[1][first..], &w[2][first..], &w[3][first..]],
+            1.0,
+        );
     }
+    h.sigma()
 }
 
 /// Runs reverse control on a trajectory.
@@ -188,48 +235,86 @@ pub fn recognize(
         });
     }
     let first = if model.has_free_flyer() { 7 } else { 0 };
-    let base = if model.has_free_flyer() { 6 } else { 0 };
-    let sigma = velocity::estimate_noise(&traj.q, first);
-    // Velocities: the recording's columns, or the smoothed Lie-group difference.
-    let (h, qdot_full): (usize, Vec<Vec<f64>>) = match (&traj.qdot, settings.use_velocities) {
-        (Some(v), true) => (
-            0,
-            v.iter()
-                .map(|x| {
-                    let mut f = vec![0.0; base];
-                    f.extend_from_slice(x);
-                    f
-                })
-                .collect(),
-        ),
-        _ => {
-            let window = settings.smooth.unwrap_or_else(|| auto_window(sigma));
-            let h = ((window / dt / 2.0).round() as usize).max(1);
-            if nq < 2 * h + 3 {
-                return Err(RecognizeError::TooShort {
-                    got: nq,
-                    window: 2 * h + 1,
-                    needed: 2 * h + 3,
-                });
+    let sigma = estimate_noise(&traj.q, first);
+    // Velocities: the recording's columns, or the smoothed increments.
+    let (filter, increments, outputs): (Filter, Vec<DVector<f64>>, Vec<velocity::Output>) =
+        match (&traj.qdot, settings.use_velocities) {
+            (Some(v), true) => (
+                Filter::measured(),
+                v.iter().map(|x| DVector::from_column_slice(x)).collect(),
+                velocity::measured(nq),
+            ),
+            _ => {
+                let h = settings.half_width(sigma, dt);
+                if nq < 2 * h + 1 {
+                    return Err(RecognizeError::TooShort {
+                        got: nq,
+                        window: 2 * h + 1,
+                        needed: 2 * h + 1,
+                    });
+                }
+                (
+                    Filter::centred(h),
+                    velocity::increments(&traj.q, first, dt),
+                    velocity::smoothing(nq, h, EDGE_GAIN),
+                )
             }
-            (h, velocity::differentiate(model, &traj.q, dt, h)?)
-        }
-    };
-    let trimmed = h;
-    let used = trimmed..nq - trimmed;
-    let q_used = &traj.q[used.clone()];
-    let times: Vec<f64> = traj.times[used].to_vec();
+        };
+    let h = filter.half_width();
+    let (lo, hi) = (
+        outputs.first().map_or(0, |o| o.sample),
+        outputs.last().map_or(0, |o| o.sample + 1),
+    );
+    let qdot = velocity::velocities(&outputs, &increments);
+    let times: Vec<f64> = outputs.iter().map(|o| traj.times[o.sample]).collect();
     let tau: Vec<f64> = times.iter().map(|t| t - times[0]).collect();
-    let qdot: Vec<DVector<f64>> = qdot_full
-        .iter()
-        .map(|v| DVector::from_column_slice(&v[base..]))
-        .collect();
-    let mut smp = samples::build_samples(model, pool, q_used)?;
+    // measured velocities: their own noise, from first differences
+    let noise = NoiseModel::new(sigma, &filter, dt, outputs.len());
+    let noise = if h == 0 {
+        let sigma_v = measured_velocity_noise(&qdot);
+        NoiseModel {
+            velocity: sigma_v * sigma_v,
+            correlation: 1.0,
+            ..noise
+        }
+    } else {
+        noise
+    };
+    // each output's noise variance relative to the model's; the noisier
+    // ones count for less in the energies' spread
+    let weights: Vec<f64> = outputs.iter().map(|o| o.gain / filter.gain).collect();
+    let noise = NoiseModel {
+        samples: weights.iter().sum::<f64>().powi(2) / weights.iter().map(|w| w * w).sum::<f64>(),
+        ..noise
+    };
+    let q_used = &traj.q[..];
+    // the free-flyer placed on the first contact, where it is at the first
+    // sample (the velocities eliminate it through that contact, DESIGN.md)
+    let q_placed: Vec<Vec<f64>> = if model.has_free_flyer() && !pool.contacts.is_empty() {
+        let mut data = crate::model::Data::new(model);
+        let c = pool.contacts[0].contact.frame;
+        let anchor = {
+            let kin = crate::model::forward_kinematics(model, &mut data, &q_used[0])?;
+            kin.frame_placement(c)
+        };
+        q_used
+            .iter()
+            .map(|q| {
+                let mut q = q.clone();
+                crate::task::place_free_flyer(model, pool, &mut data, &mut q, &anchor)?;
+                Ok(q)
+            })
+            .collect::<Result<_, ModelError>>()?
+    } else {
+        q_used.to_vec()
+    };
+    let mut smp = samples::build_samples(model, pool, &q_placed)?;
     // Gaze points to estimate.
     let mut gaze_points = Vec::new();
     for (i, t) in pool.tasks.iter().enumerate() {
         if t.kind == "gaze" && !t.point_known {
-            let p = estimate_gaze_point(&smp, i, &qdot, &tau, dt);
+            let used: Vec<samples::Sample> = outputs.iter().map(|o| smp[o.sample].clone()).collect();
+            let p = estimate_gaze_point(&used, i, &qdot, &tau, dt);
             for s in smp.iter_mut() {
                 let (r, c, jc) = s.cameras[i].as_ref().expect("camera kept");
                 let (j, uv) = samples::gaze_from_camera(r, c, jc, &p);
@@ -240,60 +325,57 @@ pub fn recognize(
         }
     }
     let dims: Vec<usize> = pool.tasks.iter().map(|t| t.dim).collect();
-    let enabled = vec![true; dims.len()];
-    let smp_ref = &smp;
-    let jac = move |k: usize, i: usize| &smp_ref[k].jacobians[i];
     let contains = |a: usize, b: usize| {
         pool.tasks[a]
             .contains
             .iter()
             .any(|c| *c == pool.tasks[b].name)
     };
-    let problem = Problem {
-        jacobian: &jac,
-        dims: &dims,
-        enabled: &enabled,
-        contains: &contains,
-        qdot: &qdot,
-        tau: &tau,
+    let jacobians: Vec<Vec<DMatrix<f64>>> = smp.iter().map(|s| s.jacobians.clone()).collect();
+    let rows: usize = dims.iter().sum();
+    let reference = &smp[lo].features;
+    let signals: Vec<Vec<f64>> = outputs
+        .iter()
+        .map(|o| {
+            let mut y = vec![0.0; rows];
+            let mut at = 0;
+            for (i, f) in smp[o.sample].features.iter().enumerate() {
+                samples::fit_signal(f, &reference[i], &mut y[at..at + dims[i]]);
+                at += dims[i];
+            }
+            y
+        })
+        .collect();
+    let motion = batch::Motion {
+        jacobians: &jacobians,
+        increments: &increments,
+        outputs: &outputs,
+        signals: &signals,
+        times: &times,
         dt,
     };
-    let n = qdot.first().map_or(0, |v| v.len());
-    let norm_initial: f64 = qdot.iter().map(|v| v.norm_squared()).sum::<f64>() * dt;
-    // Expected energy of the smoothed noise per remaining joint-space dimension.
-    let w2: f64 = if h == 0 {
-        0.0
-    } else {
-        velocity::savitzky_golay_weights(h)
-            .iter()
-            .map(|w| w * w)
-            .sum()
-    };
-    let noise_per_dim = sigma * sigma * w2 / (dt * dt) * qdot.len() as f64 * dt;
-    let eps = |rank: f64| match settings.epsilon {
-        Some(e) => e,
-        None => {
-            settings.epsilon_relative * norm_initial
-                + settings.noise_margin * noise_per_dim * (n as f64 - rank).max(0.0)
-        }
-    };
-    let sel = select(
-        &problem,
-        SelectSettings {
-            pinv: settings.pinv,
-            skip_ratio: 1e-8,
-            max_iterations: dims.len(),
-        },
-        &eps,
-    );
+    let mut evidence = BatchEvidence::new(motion, dims, &contains, noise, &weights, settings.pinv);
+    let sel = select(&mut evidence, &settings.select()).expect("the batch has every level");
     let mut steps = Vec::new();
-    let mut rank = 0.0;
     for it in &sel.iterations {
         let t = &pool.tasks[it.task];
-        let f0 = &smp[0].features[it.task];
-        let target: Vec<f64> = (0..t.dim)
+        let m = t.dim;
+        // the reported parameters: the continuous fit of the same trajectory
+        let observed: Vec<Vec<f64>> = (0..m)
             .map(|d| {
-                let go = it.fit.amplitude[d] / it.fit.rate;
+                outputs
+                    .iter()
+                    .zip(&qdot)
+                    .map(|(o, qd)| (&smp[o.sample].jacobians[it.task] * qd)[d])
+                    .collect()
+            })
+            .collect();
+        let rows: Vec<&[f64]> = observed.iter().map(|v| v.as_slice()).collect();
+        let fit = fit_exponential::fit_exponential(&tau, &rows, dt);
+        let f0 = &smp[lo].features[it.task];
+        let target: Vec<f64> = (0..m)
+            .map(|d| {
+                let go = fit.amplitude[d] / fit.rate;
                 if d < f0.linear_dim {
                     f0.linear[d] + go
                 } else {
@@ -301,76 +383,62 @@ pub fn recognize(
                 }
             })
             .collect();
-        let fitted = (0..t.dim)
+        let fitted = (0..m)
             .map(|d| {
                 tau.iter()
-                    .map(|&x| fit_exponential::evaluate(&it.fit, d, x))
+                    .map(|&x| fit_exponential::evaluate(&fit, d, x))
                     .collect()
             })
             .collect();
         steps.push(Step {
             task: t.name.clone(),
             residue: it.score,
-            rate: it.fit.rate,
+            rate: fit.rate,
             target,
-            amplitude: it.fit.amplitude.clone(),
-            offset: it.fit.offset.clone(),
-            norm_after: it.norm_after,
+            amplitude: fit.amplitude.clone(),
+            offset: fit.offset.clone(),
+            norm_after: it.energy_after,
             candidates: it
                 .candidates
                 .iter()
-                .map(|c| (pool.tasks[c.task].name.clone(), c.score, c.projected_energy))
+                .map(|c| (pool.tasks[c.task].name.clone(), c.score, c.stats.projected))
                 .collect(),
-            observed: it.observed.clone(),
+            observed,
             fitted,
         });
-        rank += t.dim as f64;
     }
-    let order: Vec<String> = steps.iter().map(|s| s.task.clone()).collect();
-    // The minimal explanation: tasks the others make unnecessary are dropped.
-    let selected: Vec<usize> = sel.iterations.iter().map(|it| it.task).collect();
-    let converged = sel.norm_final < eps(rank.min(n as f64));
-    let (kept, dropped) = if converged {
-        select::prune(&problem, &selected, settings.pinv, &eps)
-    } else {
-        (selected.clone(), Vec::new())
-    };
-    let kept: Vec<String> = kept.iter().map(|&i| pool.tasks[i].name.clone()).collect();
-    let pruned: Vec<String> = dropped
-        .iter()
-        .map(|&i| pool.tasks[i].name.clone())
-        .collect();
-    let contained = |name: &str| {
-        kept.iter().any(|o| {
-            pool.task(o)
-                .is_some_and(|t| t.contains.iter().any(|c| c == name))
-        })
-    };
-    let detected: Vec<String> = kept.iter().filter(|o| !contained(o)).cloned().collect();
-    let mut implied: Vec<String> = Vec::new();
-    for d in &detected {
-        for c in &pool.task(d).expect("pool task").contains {
-            if !implied.contains(c) {
-                implied.push(c.clone());
-            }
-        }
-    }
+    let name = |i: &usize| pool.tasks[*i].name.clone();
     Ok(Recognition {
-        detected,
-        implied,
-        pruned,
-        order,
+        detected: sel.detected.iter().map(name).collect(),
+        implied: sel.implied.iter().map(name).collect(),
+        pruned: sel.pruned.iter().map(name).collect(),
+        order: steps.iter().map(|s| s.task.clone()).collect(),
         steps,
-        norm_initial: sel.norm_initial,
-        norm_final: sel.norm_final,
-        epsilon: eps(rank.min(n as f64)),
+        norm_initial: sel.energy_initial,
+        norm_final: sel.energy_final,
+        epsilon: sel.threshold,
         noise_sigma: sigma,
         smooth_half_width: h,
-        trimmed,
+        trimmed: lo.max(nq - hi),
         samples: qdot.len(),
         gaze_points,
         times,
     })
+}
+
+/// Noise of measured velocities: robust first differences,
+/// `σ_v = 1.4826 MAD(Δv) / √2`, pooled over the joints.
+fn measured_velocity_noise(qdot: &[DVector<f64>]) -> f64 {
+    let mut d: Vec<f64> = qdot
+        .windows(2)
+        .flat_map(|w| w[1].iter().zip(w[0].iter()).map(|(a, b)| (a - b).abs()))
+        .collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    let mid = d.len() / 2;
+    d.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
+    1.4826 * d[mid] / std::f64::consts::SQRT_2
 }
 
 /// The Gaze point on the last optical axis whose depth best fits the behaviour.
@@ -406,27 +474,7 @@ fn estimate_gaze_point(
             f64::INFINITY
         }
     };
-    let (lo, hi) = (0.2f64.ln(), 20f64.ln());
-    let mut best = (f64::INFINITY, lo);
-    const GRID: usize = 16;
-    for k in 0..=GRID {
-        let x = lo + (hi - lo) * k as f64 / GRID as f64;
-        let s = score(x.exp());
-        if s < best.0 {
-            best = (s, x);
-        }
-    }
-    let step = (hi - lo) / GRID as f64;
-    let (mut a, mut b) = (best.1 - step, best.1 + step);
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    for _ in 0..30 {
-        let x1 = b - g * (b - a);
-        let x2 = a + g * (b - a);
-        if score(x1.exp()) < score(x2.exp()) {
-            b = x2
-        } else {
-            a = x1
-        }
-    }
-    c + axis * (0.5 * (a + b)).exp()
+    // depth from 0.2 m to 20 m, searched in log depth
+    let (x, _) = grid_golden(|x| score(x.exp()), 0.2f64.ln(), 20f64.ln(), 16, 30, 0.0);
+    c + axis * x.exp()
 }

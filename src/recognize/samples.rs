@@ -5,7 +5,7 @@
 
 use nalgebra::{DMatrix, Matrix2x3, Matrix3, Vector3};
 
-use crate::model::se3::skew;
+use crate::model::se3::{log3, skew};
 use crate::model::{Model, ModelError};
 use crate::task::{Evaluator, Feature, Pool};
 
@@ -93,4 +93,19 @@ pub fn gaze_from_camera(
         j[(1, k)] = col.y;
     }
     (j, [u, v])
+}
+
+/// A task's fit signal (eq. 8 in the task space itself, the integral of
+/// `êᵢ = Jᵢ q̇`): its linear coordinates, then the rotation vector
+/// `log₃(R R_refᵀ)` (world axes) from a `reference` orientation of the
+/// same task. An orientation driven along a geodesic at an exponential
+/// rate (what the tasks' controllers do) keeps its axis, so its rotation
+/// vector from any point of the path is exponential too.
+pub fn fit_signal(feature: &Feature, reference: &Feature, out: &mut [f64]) {
+    let k = feature.linear_dim;
+    out[..k].copy_from_slice(&feature.linear.as_slice()[..k]);
+    if let (Some(r), Some(r0)) = (feature.rotation, reference.rotation) {
+        let w = log3(&(r * r0.transpose()));
+        out[k..k + 3].copy_from_slice(w.as_slice());
+    }
 }

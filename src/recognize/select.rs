@@ -1,307 +1,395 @@
 //! Algorithm 1 (paper §IV): greedy task selection by fitting, projection
-//! and coupling compensation, until the motion is explained.
+//! and coupling compensation, until the motion is explained. This is the
+//! one selection core of both recognisers: `recognize` drives it over a
+//! whole recording ([`super::batch`]), `window::Stream` over its rolling
+//! caches; each provides the same statistics through [`Evidence`].
 //!
-//! Per iteration, with `A` the tasks selected so far:
-//! - candidate `i`'s observed trajectory, eq. (9): `êᵢ = Jᵢ Pᴬ q̇ + Jᵢ Jᴬ⁺ ê_A`
-//!   with `ê_A` the *fitted* models of the selected tasks (with the observed
-//!   ones it would reduce to `Jᵢ q̇`, DESIGN.md);
-//! - its score: the residue of the behaviour fit (eq. 8) normalised by the
-//!   motion that would appear in its space, `∫‖Jᵢ Pᴬ q̇‖²` (equal to eq. 8's
-//!   denominator at the first iteration; a held task shows only once the
-//!   others are projected out); a candidate with no projected motion left is
-//!   skipped;
-//! - the best joins `A`; projection, eq. (4): `Pᴬ ← Pᴬ − (Jᵢ Pᴬ)⁺ (Jᵢ Pᴬ)`;
-//! - stop when `∫‖Pᴬ q̇‖² dt < ε`.
+//! Per iteration, with `A` the tasks selected so far (a *level*):
+//! - candidate `i`'s observed trajectory, eq. (9):
+//!   `êᵢ = Jᵢ Pᴬ q̇ + Jᵢ Jᴬ⁺ ê_A`. With the observed `ê_A = J_A q̇` the two
+//!   terms add up to `Jᵢ q̇` exactly (`Jᴬ⁺ Jᴬ q̇ = (I − Pᴬ) q̇`), so the
+//!   compensation needs no per-level refit and a rolling window can keep it
+//!   in running sums. What fitted models of `A` would add is the removal of
+//!   `A`'s noise from `êᵢ`; here that noise is accounted for instead, in
+//!   the expected residual below;
+//! - its fit (eq. 8) on the rate grid ([`super::fit_moments`]);
+//! - its **score**: the part of its motion that the model does not explain,
+//!   *beyond what noise explains*: `(R − E[R | noise])⁺ + z_s·sd(R)` over
+//!   `D − E[D | noise]`, with `R` the fit residual and `D = ∫‖Jᵢ Pᴬ q̇‖²`
+//!   the motion that would appear in its space (eq. 8's denominator at the
+//!   first iteration; a held task shows only once the others are projected
+//!   out). The noise terms are exact traces of the velocity noise through
+//!   `Jᵢ` and `Jᵢ Pᴬ` ([`super::noise::NoiseModel`]);
+//! - a candidate is **eligible** only if `D` is significantly more than the
+//!   noise in its dimensions (`z` deviations above its expectation): on
+//!   noise alone every candidate explains something, most of all the one
+//!   with the most parameters in the noisiest directions (NOISE.md);
+//! - the best eligible candidate joins `A`; projection, eq. (4):
+//!   `Pᴬ ← Pᴬ − (Jᵢ Pᴬ)⁺ (Jᵢ Pᴬ)`;
+//! - **stop** when no candidate is eligible, or when `∫‖Pᴬ q̇‖² dt` is not
+//!   significantly more than the noise left in the `n − rank` free
+//!   directions plus a small numerical floor (a fraction of `∫‖q̇‖²`), or,
+//!   in the paper's form, below an absolute ε.
+//!
+//! Families (Screw ⊃ Grab, Head ⊃ Gaze): when a family's member wins, its
+//! smallest member that still beats every other candidate is taken; the
+//! larger one must explain its extra rows on its own at a later level, as
+//! every candidate must, beyond the noise in those rows.
+//!
+//! Then the **minimal explanation**: a selected task whose removal leaves
+//! no significant motion is dropped (a task picked early is not needed once
+//! the others are in), and a detected task's sub-tasks are reported as
+//! implied, not detected.
 
-use nalgebra::{DMatrix, DVector};
+use super::noise::NoiseModel;
 
-use super::fit_exponential::{evaluate, fit_exponential, ExponentialFit};
-use super::projector::Projector;
-use crate::sot::PinvSettings;
+/// The motion left at one level (its selected tasks projected out).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct LevelStats {
+    /// `∫‖Pᴬ q̇‖² dt`.
+    pub energy: f64,
+    /// `∫ tr Pᴬ dt = ∫ (n − rank) dt`: its exposure to the velocity noise.
+    pub free: f64,
+    /// Mean rank of the selected rows.
+    pub rank: f64,
+}
 
-/// One candidate's score at one iteration.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CandidateScore {
-    /// Pool task index.
-    pub task: usize,
-    /// Normalised residue, `None` if skipped (no projected motion).
-    pub score: Option<f64>,
-    /// `∫‖Jᵢ Pᴬ q̇‖² dt`.
-    pub projected_energy: f64,
-    /// Fitted rate.
+/// One candidate at one level.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CandidateStats {
+    /// `∫‖Jᵢ Pᴬ q̇‖² dt`: the motion the candidate would explain.
+    pub projected: f64,
+    /// `∫ tr(Jᵢ Pᴬ Jᵢᵀ) dt`: the noise exposure of `projected`.
+    pub projected_trace: f64,
+    /// `∫ ‖Jᵢ‖²_F / n · ‖Pᴬ q̇‖² dt`: what an isotropic motion of the same
+    /// size would show in its space (numerical floor).
+    pub isotropic: f64,
+    /// Residual of the behaviour fit (eq. 8) of `êᵢ` (eq. 9):
+    /// `∫‖êᵢ − ė_x‖² dt`.
+    pub residual: f64,
+    /// `∫ tr(Jᵢ Jᵢᵀ) dt`: the noise exposure of `êᵢ`.
+    pub residual_trace: f64,
+    /// Fitted rate λ (1/s).
     pub rate: f64,
 }
 
-/// One iteration of the selection.
-#[derive(Debug, Clone)]
-pub struct Iteration {
-    /// Selected pool task.
-    pub task: usize,
-    /// Its score.
-    pub score: f64,
-    /// Its fit.
-    pub fit: ExponentialFit,
-    /// Observed trajectory `êᵢ` (dim × N) of the selected task.
-    pub observed: Vec<Vec<f64>>,
-    /// `∫‖Pᴬ q̇‖² dt` after projecting it out.
-    pub norm_after: f64,
-    /// Every candidate's score at this iteration.
-    pub candidates: Vec<CandidateScore>,
-}
-
-/// Inputs of the selection, all over the same N samples.
-pub struct Problem<'a> {
-    /// Per sample, per pool task: velocity Jacobian (dim × n).
-    pub jacobian: &'a dyn Fn(usize, usize) -> &'a DMatrix<f64>,
-    /// Task dimensions.
-    pub dims: &'a [usize],
-    /// Which pool tasks are candidates.
-    pub enabled: &'a [bool],
-    /// Whether task `a` contains task `b` as a sub-task.
-    pub contains: &'a dyn Fn(usize, usize) -> bool,
-    /// Actuated joint velocities per sample.
-    pub qdot: &'a [DVector<f64>],
-    /// Seconds since the first sample.
-    pub tau: &'a [f64],
-    /// Sample period.
-    pub dt: f64,
+/// What the selection needs to know about a motion.
+///
+/// A *prefix* is a selection order's first tasks (pool indices); its level
+/// is the motion with them projected out. The core asks for the level of a
+/// prefix, then for every candidate at that level; a prefix is always the
+/// previous one extended by a task or cut short.
+pub trait Evidence {
+    /// Every pool task's dimension.
+    fn dims(&self) -> &[usize];
+    /// Whether pool task `a` contains task `b` (a sub-task: Grab in Screw).
+    fn contains(&self, a: usize, b: usize) -> bool;
+    /// Actuated joints `n`.
+    fn joints(&self) -> usize;
+    /// The noise of the velocities.
+    fn noise(&self) -> NoiseModel;
+    /// The level of `prefix`; `None` while it is not available yet (the
+    /// stream rebuilds its caches after an order change).
+    fn level(&mut self, prefix: &[usize]) -> Option<LevelStats>;
+    /// Every pool task as a candidate at the level of `prefix` (as last
+    /// returned by [`Evidence::level`]), into `out` (pool order).
+    fn candidates(&mut self, prefix: &[usize], out: &mut Vec<CandidateStats>);
+    /// The motion with `tasks` projected out, in that order (for the
+    /// minimal explanation); `None` if not available.
+    fn subset(&mut self, tasks: &[usize]) -> Option<LevelStats>;
+    /// A selection order to prefer within [`SelectSettings::hysteresis`]
+    /// (the stream's cached one; none for a batch).
+    fn preferred(&self) -> &[usize] {
+        &[]
+    }
 }
 
 /// Settings of the selection.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SelectSettings {
-    /// Pseudo-inverse settings for the projections.
-    pub pinv: PinvSettings,
-    /// A candidate is skipped when its projected energy is below this
+    /// Absolute stop threshold on `∫‖Pᴬ q̇‖² dt` (the paper's ε); `None`:
+    /// the noise test.
+    pub epsilon: Option<f64>,
+    /// Numerical floor of the stop test: this fraction of `∫‖q̇‖² dt`.
+    pub epsilon_relative: f64,
+    /// Significance of the noise tests, in standard deviations.
+    pub confidence: f64,
+    /// Standard deviations of the residual's noise added to a score (an
+    /// upper bound: a candidate whose fit is only known loosely ranks below
+    /// one whose fit is known to be good).
+    pub score_confidence: f64,
+    /// A candidate is skipped when its projected motion is below this
     /// fraction of what an isotropic motion of the same size would show.
     pub skip_ratio: f64,
-    /// At most this many iterations.
-    pub max_iterations: usize,
+    /// A preferred candidate ([`Evidence::preferred`]) stays while its
+    /// score is within this factor of the best (1: no preference).
+    pub hysteresis: f64,
 }
 
-/// The result of the loop.
-#[derive(Debug, Clone)]
+impl Default for SelectSettings {
+    fn default() -> Self {
+        Self {
+            epsilon: None,
+            epsilon_relative: 1e-3,
+            confidence: 4.0,
+            score_confidence: 1.0,
+            skip_ratio: 1e-8,
+            hysteresis: 1.0,
+        }
+    }
+}
+
+/// One candidate's evaluation at one iteration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Candidate {
+    /// Pool task.
+    pub task: usize,
+    /// Its score; `None` if not eligible (no significant motion in its
+    /// space, or already selected).
+    pub score: Option<f64>,
+    /// Its statistics.
+    pub stats: CandidateStats,
+}
+
+/// One iteration of the selection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Iteration {
+    /// The selected pool task.
+    pub task: usize,
+    /// Its score.
+    pub score: f64,
+    /// Its fitted rate.
+    pub rate: f64,
+    /// The level's motion before the selection.
+    pub before: LevelStats,
+    /// `∫‖Pᴬ q̇‖² dt` after projecting it out.
+    pub energy_after: f64,
+    /// Every candidate at this iteration (pool order).
+    pub candidates: Vec<Candidate>,
+}
+
+/// The selection's result.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Selection {
-    /// Iterations in order.
+    /// The greedy iterations, in order.
     pub iterations: Vec<Iteration>,
     /// `∫‖q̇‖² dt`.
-    pub norm_initial: f64,
-    /// `∫‖Pᴬ q̇‖² dt` at the end.
-    pub norm_final: f64,
+    pub energy_initial: f64,
+    /// `∫‖Pᴬ q̇‖² dt` after every selected task.
+    pub energy_final: f64,
+    /// The stop bound at the last level: motion above it is significant.
+    pub threshold: f64,
+    /// The minimal explanation: selected tasks kept (selection order).
+    pub kept: Vec<usize>,
+    /// Selected, then made unnecessary by the others (or replaced by a
+    /// sub-task of theirs).
+    pub pruned: Vec<usize>,
+    /// Kept tasks that no other kept task contains: the detected set.
+    pub detected: Vec<usize>,
+    /// Sub-tasks of detected tasks (implied, not detected), pool order.
+    pub implied: Vec<usize>,
+    /// The noise model the tests used.
+    pub noise: NoiseModel,
 }
 
-fn energy(v: &[DVector<f64>], dt: f64) -> f64 {
-    v.iter().map(|x| x.norm_squared()).sum::<f64>() * dt
-}
-
-/// Runs Algorithm 1; `epsilon(rank)` is the stop threshold given the mean
-/// rank of the selected tasks' projection.
-pub fn select(
-    p: &Problem<'_>,
+/// The statistical tests, for one evidence and settings.
+struct Tests {
+    noise: NoiseModel,
     settings: SelectSettings,
-    epsilon: &dyn Fn(f64) -> f64,
-) -> Selection {
-    let nsamp = p.qdot.len();
-    let n = p.qdot.first().map_or(0, |v| v.len());
-    let mut proj: Vec<Projector> = vec![Projector::new(n); nsamp];
-    let mut r: Vec<DVector<f64>> = p.qdot.to_vec();
-    let mut x: Vec<DVector<f64>> = vec![DVector::zeros(n); nsamp];
-    let mut selected: Vec<usize> = Vec::new();
-    let mut rank_sum = 0.0;
-    let norm_initial = energy(p.qdot, p.dt);
-    let mut norm = norm_initial;
-    let mut iterations = Vec::new();
-    assert!(
-        p.dims.iter().all(|&m| m <= 6),
-        "task dimensions are at most 6"
-    );
-    let jnorm: Vec<Vec<f64>> = (0..p.dims.len())
-        .map(|task| {
-            (0..nsamp)
-                .map(|k| (p.jacobian)(k, task).norm_squared())
-                .collect()
-        })
-        .collect();
-    while norm >= epsilon(rank_sum) && iterations.len() < settings.max_iterations {
-        let mut best: Option<(f64, usize, ExponentialFit, Vec<Vec<f64>>)> = None;
-        let mut candidates = Vec::new();
-        for (task, jnorm_task) in jnorm.iter().enumerate() {
-            if !p.enabled[task] || selected.contains(&task) {
-                continue;
-            }
-            let m = p.dims[task];
-            let mut y = vec![vec![0.0; nsamp]; m];
-            let (mut den, mut iso) = (0.0, 0.0);
-            for k in 0..nsamp {
-                let j = (p.jacobian)(k, task);
-                // J r and J x without allocating (column-major J: m × n)
-                let (mut jr, mut jx) = ([0.0f64; 6], [0.0f64; 6]);
-                let js = j.as_slice();
-                let (rk, xk) = (r[k].as_slice(), x[k].as_slice());
-                for c in 0..n {
-                    let col = &js[c * m..c * m + m];
-                    let (rc, xc) = (rk[c], xk[c]);
-                    for d in 0..m {
-                        jr[d] += col[d] * rc;
-                        jx[d] += col[d] * xc;
-                    }
-                }
-                den += jr[..m].iter().map(|v| v * v).sum::<f64>();
-                iso += jnorm_task[k] / n as f64 * r[k].norm_squared();
-                for d in 0..m {
-                    y[d][k] = jr[d] + jx[d];
-                }
-            }
-            den *= p.dt;
-            iso *= p.dt;
-            if den <= settings.skip_ratio * iso || den <= 0.0 {
-                candidates.push(CandidateScore {
-                    task,
-                    score: None,
-                    projected_energy: den,
-                    rate: 0.0,
-                });
-                continue;
-            }
-            let rows: Vec<&[f64]> = y.iter().map(|v| v.as_slice()).collect();
-            let fit = fit_exponential(p.tau, &rows, p.dt);
-            let score = fit.residual / den;
-            candidates.push(CandidateScore {
-                task,
-                score: Some(score),
-                projected_energy: den,
-                rate: fit.rate,
-            });
-            if best.as_ref().is_none_or(|b| score < b.0) {
-                best = Some((score, task, fit, y));
-            }
+    floor: f64,
+    joints: f64,
+}
+
+impl Tests {
+    /// Motion above this at a level is more than noise.
+    fn bound(&self, level: &LevelStats) -> f64 {
+        if let Some(e) = self.settings.epsilon {
+            return e;
         }
-        let Some((mut score, mut task, mut fit, mut observed)) = best else {
+        let free_dims = (self.joints - level.rank).max(1.0);
+        self.floor
+            + self.noise.expected(level.free)
+            + self.settings.confidence * self.noise.deviation(level.free, free_dims)
+    }
+
+    /// The candidate's score, or `None` if it is not eligible.
+    fn score(&self, c: &CandidateStats, dim: usize, level: &LevelStats) -> Option<f64> {
+        if !(c.projected > 0.0) || c.projected <= self.settings.skip_ratio * c.isotropic {
+            return None;
+        }
+        let m = dim as f64;
+        let span = m.min((self.joints - level.rank).max(1.0));
+        let noise_d = self.noise.expected(c.projected_trace);
+        let signal = c.projected - noise_d;
+        if signal <= self.settings.confidence * self.noise.deviation(c.projected_trace, span) {
+            return None;
+        }
+        let params = 2.0 * m + 1.0;
+        let noise_r = self.noise.fit_expected(c.residual_trace, params, m);
+        let sd_r = self.noise.fit_deviation(c.residual_trace, m);
+        let misfit = (c.residual - noise_r).max(0.0) + self.settings.score_confidence * sd_r;
+        if std::env::var_os("REVCTL_DEBUG").is_some() {
+            eprintln!("    dim {m} D {:.3e} muD {:.3e} sdD {:.3e} R {:.3e} muR {:.3e} sdR {:.3e} score {:.3e}", c.projected, noise_d, self.noise.deviation(c.projected_trace, span), c.residual, noise_r, sd_r, misfit / signal);
+        }
+        Some(misfit / signal)
+    }
+}
+
+/// Runs Algorithm 1 on `evidence`. `None` while the evidence cannot give a
+/// level it needs (the stream then holds its previous hypothesis).
+pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<Selection> {
+    let k = evidence.dims().len();
+    let noise = evidence.noise();
+    let mut prefix: Vec<usize> = Vec::with_capacity(k);
+    let first = evidence.level(&prefix)?;
+    let mut settings = *settings;
+    if let Some(z) = std::env::var("REVCTL_ZS").ok().and_then(|v| v.parse().ok()) {
+        settings.score_confidence = z;
+    }
+    if let Some(z) = std::env::var("REVCTL_Z").ok().and_then(|v| v.parse().ok()) {
+        settings.confidence = z;
+    }
+    let settings = &settings;
+    let tests = Tests {
+        noise,
+        settings: *settings,
+        floor: settings.epsilon_relative * first.energy,
+        joints: evidence.joints() as f64,
+    };
+    let preferred: Vec<usize> = evidence.preferred().to_vec();
+    let mut level = first;
+    let mut iterations: Vec<Iteration> = Vec::new();
+    let mut stats = Vec::with_capacity(k);
+    while prefix.len() < k && level.energy > tests.bound(&level) {
+        if std::env::var_os("REVCTL_DEBUG").is_some() {
+            eprintln!("level {:?}: E {:.4e} bound {:.4e} (floor {:.3e} noise {:.3e} sd {:.3e}) rank {:.2}", prefix, level.energy, tests.bound(&level), tests.floor, tests.noise.expected(level.free), tests.noise.deviation(level.free, (tests.joints - level.rank).max(1.0)), level.rank);
+        }
+        evidence.candidates(&prefix, &mut stats);
+        let candidates: Vec<Candidate> = (0..k)
+            .map(|task| Candidate {
+                task,
+                score: if prefix.contains(&task) {
+                    None
+                } else {
+                    tests.score(&stats[task], evidence.dims()[task], &level)
+                },
+                stats: stats[task],
+            })
+            .collect();
+        let Some(best) = candidates
+            .iter()
+            .filter(|c| c.score.is_some())
+            .min_by(|a, b| a.score.partial_cmp(&b.score).expect("finite scores"))
+            .map(|c| c.task)
+        else {
             break;
         };
-        // A task and its sub-tasks form a family (Screw ⊃ Grab): when the
-        // family wins, its smallest member that still beats every other
-        // candidate is taken first; the larger one must then explain its
-        // extra rows on its own at a later iteration.
-        let others = candidates
-            .iter()
-            .filter(|c| c.task != task && !(p.contains)(task, c.task))
-            .filter_map(|c| c.score)
+        let score = |t: usize| candidates[t].score;
+        // families (Screw ⊃ Grab): the smallest member that beats every other candidate
+        let others = (0..k)
+            .filter(|&t| t != best && !evidence.contains(best, t))
+            .filter_map(score)
             .fold(f64::INFINITY, f64::min);
-        if let Some(sub) = candidates
-            .iter()
-            .filter(|c| (p.contains)(task, c.task))
-            .filter(|c| c.score.is_some_and(|s| s < others))
-            .min_by(|a, b| {
-                p.dims[a.task].cmp(&p.dims[b.task]).then(
-                    a.score
-                        .partial_cmp(&b.score)
-                        .unwrap_or(std::cmp::Ordering::Equal),
-                )
+        let dims = evidence.dims();
+        let mut pick = (0..k)
+            .filter(|&t| evidence.contains(best, t) && score(t).is_some_and(|s| s < others))
+            .min_by(|&a, &b| {
+                dims[a]
+                    .cmp(&dims[b])
+                    .then(score(a).partial_cmp(&score(b)).expect("finite scores"))
             })
-        {
-            let (sub_task, sub_score) = (sub.task, sub.score.expect("scored"));
-            let m = p.dims[sub_task];
-            let mut y = vec![vec![0.0; nsamp]; m];
-            for k in 0..nsamp {
-                let j = (p.jacobian)(k, sub_task);
-                let e = j * (&r[k] + &x[k]);
-                for d in 0..m {
-                    y[d][k] = e[d];
+            .unwrap_or(best);
+        // the preferred order's task at this level stays within the hysteresis
+        if let Some(&p) = preferred.get(prefix.len()) {
+            if let (Some(sp), Some(sb)) = (score(p), score(pick)) {
+                if sp <= settings.hysteresis * sb {
+                    pick = p;
                 }
             }
-            let rows: Vec<&[f64]> = y.iter().map(|v| v.as_slice()).collect();
-            fit = fit_exponential(p.tau, &rows, p.dt);
-            observed = y;
-            score = sub_score;
-            task = sub_task;
         }
-        // eq. (4) and the compensation term of eq. (9), per sample
-        let m = p.dims[task];
-        let mut rank_total = 0usize;
-        for k in 0..nsamp {
-            let j = (p.jacobian)(k, task);
-            let added = proj[k].add(j, settings.pinv);
-            rank_total += added.rank();
-            let fitted = DVector::from_fn(m, |d, _| evaluate(&fit, d, p.tau[k]));
-            let dx = added.apply_pinv(&(fitted - j * &x[k]));
-            x[k] += dx;
-            r[k] = proj[k].project(&p.qdot[k]);
-        }
-        rank_sum += rank_total as f64 / nsamp.max(1) as f64;
-        norm = energy(&r, p.dt);
-        selected.push(task);
+        prefix.push(pick);
+        let next = evidence.level(&prefix)?;
         iterations.push(Iteration {
-            task,
-            score,
-            fit,
-            observed,
-            norm_after: norm,
+            task: pick,
+            score: score(pick).expect("eligible"),
+            rate: stats[pick].rate,
+            before: level,
+            energy_after: next.energy,
             candidates,
         });
+        level = next;
     }
-    Selection {
-        iterations,
-        norm_initial,
-        norm_final: norm,
-    }
-}
-
-/// Samples used by [`residual_energy`]: at most about this many, evenly spaced.
-const PRUNE_SAMPLES: usize = 100;
-
-/// `∫‖P^S q̇‖² dt` and the mean rank of `J_S` for a subset `S` of the pool's
-/// tasks, projected in the given order (eq. 4); the integral is estimated on
-/// at most about [`PRUNE_SAMPLES`] evenly spaced samples.
-pub fn residual_energy(p: &Problem<'_>, subset: &[usize], pinv: PinvSettings) -> (f64, f64) {
-    let n = p.qdot.first().map_or(0, |v| v.len());
-    let stride = p.qdot.len().div_ceil(PRUNE_SAMPLES).max(1);
-    let mut energy = 0.0;
-    let mut rank = 0usize;
-    let mut used = 0usize;
-    for (k, qd) in p.qdot.iter().enumerate().step_by(stride) {
-        used += 1;
-        let mut proj = Projector::new(n);
-        for &task in subset {
-            proj.add((p.jacobian)(k, task), pinv);
-        }
-        rank += proj.rank();
-        energy += proj.project(qd).norm_squared();
-    }
-    let scale = p.qdot.len() as f64 / used.max(1) as f64;
-    (energy * scale * p.dt, rank as f64 / used.max(1) as f64)
-}
-
-/// The minimal explanation: drops, one at a time, the selected task whose
-/// removal leaves the least unexplained motion, while what is left stays
-/// below the stop threshold (a task picked on noise early in the greedy
-/// order is not needed once the true ones are in). Returns the kept tasks
-/// in selection order and the dropped ones.
-pub fn prune(
-    p: &Problem<'_>,
-    selected: &[usize],
-    pinv: PinvSettings,
-    epsilon: &dyn Fn(f64) -> f64,
-) -> (Vec<usize>, Vec<usize>) {
-    let mut kept = selected.to_vec();
-    let mut dropped = Vec::new();
-    while kept.len() > 1 {
-        let best = (0..kept.len())
-            .map(|i| {
-                let rest: Vec<usize> = kept
-                    .iter()
-                    .enumerate()
-                    .filter(|(j, _)| *j != i)
-                    .map(|(_, &t)| t)
+    let threshold = tests.bound(&level);
+    let converged = level.energy <= threshold;
+    // the minimal explanation: drop a task, or replace it by a sub-task
+    // (Screw by its Grab), while no significant motion is left; the
+    // change that removes the most task dimensions first, then the one
+    // that leaves the least motion
+    let mut kept = prefix.clone();
+    let mut pruned = Vec::new();
+    if converged {
+        loop {
+            let mut best: Option<(usize, Option<usize>, (usize, f64))> = None;
+            for i in 0..kept.len() {
+                let options: Vec<Option<usize>> = std::iter::once(None)
+                    .chain(
+                        (0..k)
+                            .filter(|&t| evidence.contains(kept[i], t) && !kept.contains(&t))
+                            .map(Some),
+                    )
                     .collect();
-                let (e, r) = residual_energy(p, &rest, pinv);
-                (i, e, r)
-            })
-            .min_by(|a, b| a.1.total_cmp(&b.1));
-        match best {
-            Some((i, e, r)) if e < epsilon(r) => dropped.push(kept.remove(i)),
-            _ => break,
+                for sub in options {
+                    let trial: Vec<usize> = kept
+                        .iter()
+                        .enumerate()
+                        .filter(|&(j, _)| j != i)
+                        .map(|(_, &t)| t)
+                        .chain(sub)
+                        .collect();
+                    if trial.is_empty() {
+                        continue;
+                    }
+                    let Some(l) = evidence.subset(&trial) else {
+                        continue;
+                    };
+                    let removed = evidence.dims()[kept[i]] - sub.map_or(0, |t| evidence.dims()[t]);
+                    let key = (removed, -l.energy);
+                    if l.energy <= tests.bound(&l) && best.is_none_or(|b| key > b.2) {
+                        best = Some((i, sub, key));
+                    }
+                }
+            }
+            match best {
+                Some((i, sub, _)) => {
+                    pruned.push(kept[i]);
+                    match sub {
+                        Some(t) => kept[i] = t,
+                        None => {
+                            kept.remove(i);
+                        }
+                    }
+                }
+                None => break,
+            }
         }
     }
-    (kept, dropped)
+    let detected: Vec<usize> = kept
+        .iter()
+        .copied()
+        .filter(|&b| !kept.iter().any(|&a| a != b && evidence.contains(a, b)))
+        .collect();
+    let implied: Vec<usize> = (0..k)
+        .filter(|&b| detected.iter().any(|&a| a != b && evidence.contains(a, b)))
+        .collect();
+    Some(Selection {
+        iterations,
+        energy_initial: first.energy,
+        energy_final: level.energy,
+        threshold,
+        kept,
+        pruned,
+        detected,
+        implied,
+        noise,
+    })
 }

@@ -1,7 +1,6 @@
 //! The stack-of-tasks motion generator (paper §III): the prioritised law of
 //! eq. (3) with augmented null-space projectors, scenarios, simulation.
 
-mod pseudo_inverse;
 pub mod random;
 mod resolve;
 mod scenario;
@@ -9,7 +8,7 @@ mod sequence;
 mod simulate;
 mod stack;
 
-pub use pseudo_inverse::{pseudo_inverse, PinvSettings};
+pub use crate::linalg::{pseudo_inverse, PinvSettings};
 pub use random::{random_case, random_cases, RandomCase, RandomError, Rejection};
 pub use resolve::{resolve_targets, ReadScenario};
 pub use scenario::{
@@ -20,5 +19,6 @@ pub use sequence::{
     is_sequence, resolve_sequence_targets, simulate_sequence, Phase, Sequence, SequenceError,
     SequenceSimulation, TaskSpan,
 };
-pub use simulate::{feature_at, place_free_flyer, simulate, SimError, Simulation};
+pub use crate::task::place_free_flyer;
+pub use simulate::{feature_at, simulate, SimError, Simulation};
 pub use stack::{solve_stack, Level, LevelReport};

@@ -31,10 +31,11 @@
 use nalgebra::DMatrix;
 use serde::Deserialize;
 
-use super::pseudo_inverse::PinvSettings;
+use crate::linalg::PinvSettings;
 use super::resolve::{resolve_targets, ReadScenario};
 use super::scenario::{Entry, Scenario, ScenarioError, TargetTable, TargetToml};
-use super::simulate::{place_free_flyer, resolve, SimError};
+use super::simulate::{resolve, SimError};
+use crate::task::place_free_flyer;
 use super::stack::{solve_stack, Level, LevelReport};
 use crate::model::{forward_kinematics, Data, Model, Se3};
 use crate::robot::Robot;

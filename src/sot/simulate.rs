@@ -4,10 +4,10 @@
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
-use super::pseudo_inverse::PinvSettings;
+use crate::linalg::PinvSettings;
+use crate::task::place_free_flyer;
 use super::scenario::{LinearSpec, RotationSpec, Scenario, Target};
 use super::stack::{solve_stack, Level, LevelReport};
-use crate::model::se3::matrix_to_quaternion;
 use crate::model::{forward_kinematics, Data, Model, ModelError, Se3};
 use crate::task::{Behaviour, Evaluator, Feature, Gaze, Pool, TaskFunction};
 
@@ -49,25 +49,6 @@ pub struct Simulation {
     pub final_features: Vec<Feature>,
     /// Placement of the first contact at the start.
     pub contact_placement: Option<Se3>,
-}
-
-/// The world placement of the free-flyer that puts the contact frame at
-/// `contact` given the joint angles of `q` (written into `q`).
-pub fn place_free_flyer(
-    model: &Model,
-    pool: &Pool,
-    data: &mut Data,
-    q: &mut [f64],
-    contact: &Se3,
-) -> Result<(), ModelError> {
-    q[0..3].copy_from_slice(&[0.0; 3]);
-    q[3..7].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
-    let kin = forward_kinematics(model, data, q)?;
-    let local = kin.frame_placement(pool.contacts[0].contact.frame);
-    let base = contact.compose(&local.inverse());
-    q[0..3].copy_from_slice(base.translation.as_slice());
-    q[3..7].copy_from_slice(&matrix_to_quaternion(&base.rotation));
-    Ok(())
 }
 
 /// Gaze functions with the stack's points, as overrides of the pool's.

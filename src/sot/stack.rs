@@ -5,7 +5,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::pseudo_inverse::{pseudo_inverse, PinvSettings};
+use crate::linalg::{pseudo_inverse, PinvSettings};
 
 /// One level of the stack at one instant: the task's Jacobian over the
 /// actuated joints and its desired rate.

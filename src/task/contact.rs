@@ -6,7 +6,8 @@ use nalgebra::{DMatrix, Matrix6, Matrix6xX};
 
 use super::frame_task::evaluate_frame;
 use super::{TaskEval, TaskFunction};
-use crate::model::{FrameId, Kinematics, ModelError};
+use crate::model::se3::{matrix_to_quaternion, Se3};
+use crate::model::{forward_kinematics, Data, FrameId, Kinematics, Model, ModelError};
 
 /// Placement of a contact frame.
 #[derive(Debug, Clone)]
@@ -67,4 +68,23 @@ pub fn reduce_jacobian(j: &DMatrix<f64>, k: &DMatrix<f64>, out: &mut DMatrix<f64
             }
         }
     }
+}
+
+/// The world placement of the free-flyer that puts the contact frame at
+/// `contact` given the joint angles of `q` (written into `q`).
+pub fn place_free_flyer(
+    model: &Model,
+    pool: &super::Pool,
+    data: &mut Data,
+    q: &mut [f64],
+    contact: &Se3,
+) -> Result<(), ModelError> {
+    q[0..3].copy_from_slice(&[0.0; 3]);
+    q[3..7].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+    let kin = forward_kinematics(model, data, q)?;
+    let local = kin.frame_placement(pool.contacts[0].contact.frame);
+    let base = contact.compose(&local.inverse());
+    q[0..3].copy_from_slice(base.translation.as_slice());
+    q[3..7].copy_from_slice(&matrix_to_quaternion(&base.rotation));
+    Ok(())
 }

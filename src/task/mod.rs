@@ -28,7 +28,7 @@ use nalgebra::Matrix6xX;
 pub use behaviour::{Behaviour, BehaviourKind, Exponential};
 pub use chest::Chest;
 pub use com::Com;
-pub use contact::Contact;
+pub use contact::{place_free_flyer, Contact};
 pub use evaluator::Evaluator;
 pub use feature::{so3_left_jacobian_inverse, Feature, TaskEval};
 pub use gaze::Gaze;

@@ -31,16 +31,15 @@
 //!
 //! Pure: time is passed in with each sample, nothing here reads a clock.
 
-mod basis;
 mod fit_sums;
 
 use std::collections::VecDeque;
 
 use crate::model::{Model, ModelError};
-use crate::recognize::velocity::savitzky_golay_weights;
+use crate::recognize::noise::savitzky_golay_weights;
 use crate::recognize::Settings;
 use crate::task::{Evaluator, Pool};
-use basis::{axpy, dot};
+use crate::linalg::basis::{self, axpy, dot};
 use fit_sums::FitWindow;
 
 /// Settings of the streaming recogniser.
@@ -747,7 +746,7 @@ impl Stream {
             Some(e) => e,
             None => {
                 set.epsilon_relative * norm0
-                    + set.noise_margin * noise_per_dim * (n - rank).max(0.0)
+                    + set.confidence * noise_per_dim * (n - rank).max(0.0)
             }
         };
         let rate0 = norm0 / (t_end - t_start).max(dt);

@@ -4,11 +4,11 @@
 //! `n × rank` numbers instead of `n × n` and cheaper updates).
 //!
 //! Singular values of `Jᵢ Pᴬ` at or below the absolute threshold are dropped
-//! (DESIGN.md: a relative one re-inflates directions already projected out).
+//! ([`super`]: a relative one re-inflates directions already projected out).
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::sot::PinvSettings;
+use super::PinvSettings;
 
 /// `Pᴬ = I − U Uᵀ` over n joints.
 #[derive(Debug, Clone)]

@@ -4,7 +4,7 @@
 //! For `A` (m × n, m ≤ n typically) with `A Aᵀ = U Σ² Uᵀ`,
 //! `A⁺ = Aᵀ U diag(1/σ²) Uᵀ` over the singular values `σ > threshold`
 //! (damped: `σ² + μ²` instead of `σ²`). The threshold is absolute: a relative
-//! one re-inflates directions already projected out (DESIGN.md).
+//! one re-inflates directions already projected out ([`super`]).
 
 use nalgebra::DMatrix;
 
@@ -20,7 +20,7 @@ pub struct PinvSettings {
 impl Default for PinvSettings {
     fn default() -> Self {
         Self {
-            threshold: 1e-6,
+            threshold: super::SINGULAR_VALUE_THRESHOLD,
             damping: 0.0,
         }
     }

@@ -1,0 +1,502 @@
+//! The noise of the joint states, and what it becomes in the velocities
+//! Algorithm 1 works on: the yardstick of every test of the selection
+//! ([`super::select`]).
+//!
+//! - **Estimate.** Third differences remove the motion (`Δ³q = q‴ dt³`, 1e-7
+//!   rad at 200 Hz) and keep the noise, of variance `20 σ²` for independent
+//!   joint-angle noise of variance σ². The estimate is the mean square of
+//!   `Δ³q` over the joints and samples, trimmed of its largest
+//!   [`TRIM`] (the velocity jumps at task switches), corrected for the
+//!   trimming as for Gaussian noise. A mean square, not a median: under
+//!   encoder quantisation a joint that moves slowly shows a staircase,
+//!   most of its differences are exactly 0 and a median would see no noise
+//!   at all, while the mean square keeps the energy of the steps.
+//!   [`NoiseHistogram`] holds the values in log-spaced bins, so that a
+//!   sliding window adds and removes them in constant time and the batch
+//!   and the stream compute the same estimate.
+//! - **Velocities.** A linear derivative filter `q̇ₖ = Σⱼ wⱼ q̃ₖ₊ⱼ / dt`
+//!   (Savitzky–Golay, a local parabola) passes noise of variance
+//!   `σ² Σwⱼ² / dt²`, correlated over the filter's width ([`Filter`]).
+//! - **Smoothing.** [`half_width`]: the shortest centred window whose
+//!   velocity noise is at most [`VELOCITY_NOISE`], within a largest lag.
+
+/// Share of the largest `|Δ³q|` values left out of the estimate.
+pub const TRIM: f64 = 0.01;
+
+/// Velocity noise (rad/s per joint) the smoothing rule aims at.
+pub const VELOCITY_NOISE: f64 = 0.01;
+
+/// Variance of `Δ³` of independent unit-variance noise: `1 + 9 + 9 + 1`.
+const THIRD_DIFFERENCE_GAIN: f64 = 20.0;
+
+/// Savitzky–Golay first-derivative weights for a centred window of
+/// `2h + 1` samples, local line or parabola (the same weights):
+/// `w_k = k / Σ k²`, `k = −h … h` (per sample: divide by dt).
+pub fn savitzky_golay_weights(h: usize) -> Vec<f64> {
+    let h = h as i64;
+    let s: f64 = (-h..=h).map(|k| (k * k) as f64).sum();
+    (-h..=h).map(|k| k as f64 / s).collect()
+}
+
+/// Degree of the local polynomial of the differentiator: a parabola. Its
+/// centred weights are a line's (the least noise for the width); off
+/// centre, at the edges of a recording or of a window restarted at a task
+/// switch, the parabola keeps the curvature that a line would turn into a
+/// lag.
+pub const DEGREE: usize = 2;
+
+/// What a linear velocity filter does to white joint-angle noise.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Filter {
+    /// Samples before the one it differentiates.
+    pub before: usize,
+    /// Samples after it: the filter's lag.
+    pub after: usize,
+    /// Its weights, offsets `−before … after` (per sample: divide by dt).
+    pub weights: Vec<f64>,
+    /// `Σ wⱼ²`: velocity noise variance `σ² gain / dt²`.
+    pub gain: f64,
+    /// `Σ_τ ρ(τ)²` over the lags of the filtered noise's autocorrelation
+    /// ρ: a sum of N squared filtered values varies as much as a sum of
+    /// `N / correlation` independent ones.
+    pub correlation: f64,
+}
+
+impl Filter {
+    /// The Savitzky–Golay differentiator: the derivative at offset 0 of the
+    /// least-squares polynomial of degree `degree` (at most the window's
+    /// width − 1) through offsets `−before … after`.
+    pub fn savitzky_golay(degree: usize, before: usize, after: usize) -> Self {
+        let width = before + after + 1;
+        let degree = degree.min(width - 1).max(1);
+        let scale = before.max(after).max(1) as f64;
+        let u: Vec<f64> = (0..width)
+            .map(|i| (i as f64 - before as f64) / scale)
+            .collect();
+        let p = degree + 1;
+        // normal equations G c = e₁ of the fit in u = k / scale
+        let g = nalgebra::DMatrix::from_fn(p, p, |i, j| {
+            u.iter().map(|x| x.powi((i + j) as i32)).sum::<f64>()
+        });
+        let mut e1 = nalgebra::DVector::zeros(p);
+        e1[1] = 1.0;
+        let c = g
+            .lu()
+            .solve(&e1)
+            .expect("the Gram matrix of distinct points is regular");
+        let weights: Vec<f64> = u
+            .iter()
+            .map(|x| (0..p).map(|j| c[j] * x.powi(j as i32)).sum::<f64>() / scale)
+            .collect();
+        Self::from_weights(before, after, weights)
+    }
+
+    /// The centred differentiator of half-width `h ≥ 1`, of degree
+    /// [`DEGREE`] (for h = 1: the central difference).
+    pub fn centred(h: usize) -> Self {
+        let h = h.max(1);
+        Self::savitzky_golay(DEGREE, h, h)
+    }
+
+    /// Velocities measured, not differentiated: white noise of their own.
+    pub fn measured() -> Self {
+        Self::from_weights(0, 0, vec![1.0])
+    }
+
+    /// Half-width of a centred filter (its lag).
+    pub fn half_width(&self) -> usize {
+        self.after
+    }
+
+    fn from_weights(before: usize, after: usize, weights: Vec<f64>) -> Self {
+        let gain: f64 = weights.iter().map(|w| w * w).sum();
+        let n = weights.len();
+        let rho = |lag: usize| -> f64 {
+            weights[..n - lag]
+                .iter()
+                .zip(&weights[lag..])
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                / gain
+        };
+        let correlation = 1.0 + 2.0 * (1..n).map(|l| rho(l).powi(2)).sum::<f64>();
+        Self {
+            before,
+            after,
+            weights,
+            gain,
+            correlation,
+        }
+    }
+
+    /// `Σⱼ wⱼ xⱼ / dt` over the window's samples `x` (oldest first).
+    pub fn apply(&self, x: &[&[f64]], dt: f64, out: &mut [f64]) {
+        out.fill(0.0);
+        for (w, xk) in self.weights.iter().zip(x) {
+            for (o, v) in out.iter_mut().zip(xk.iter()) {
+                *o += w / dt * v;
+            }
+        }
+    }
+}
+
+/// The smoothing rule (both recognisers): the smallest half-width whose
+/// centred differentiator ([`Filter::centred`]) has a velocity noise
+/// `σ √gain / dt` of at most [`VELOCITY_NOISE`], for joint-angle noise
+/// `sigma` (rad) and period `dt` (s); at least 1, and at most `max_lag / dt`
+/// samples (`max_lag` in s).
+pub fn half_width(sigma: f64, dt: f64, max_lag: f64) -> usize {
+    let cap = ((max_lag / dt).floor() as usize).max(1);
+    if !(sigma > 0.0 && dt > 0.0) {
+        return 1;
+    }
+    let noisy = |h: usize| sigma * Filter::centred(h).gain.sqrt() / dt > VELOCITY_NOISE;
+    // the noise falls with h: bisection on [1, cap]
+    if !noisy(1) {
+        return 1;
+    }
+    let (mut lo, mut hi) = (1usize, cap);
+    if noisy(hi) {
+        return cap;
+    }
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if noisy(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
+}
+
+/// Log-spaced bins: 8 per octave, from 2⁻⁴⁰ (1e-12) to 2⁸.
+const SUB_BITS: u32 = 3;
+const LOWEST_EXPONENT: i64 = -40;
+const OCTAVES: usize = 48;
+const BINS: usize = OCTAVES << SUB_BITS;
+
+/// The bin of `|x|` (0 for 0 and below the range, the last above it).
+fn bin(x: f64) -> usize {
+    let bits = x.abs().to_bits();
+    // exponent and the top SUB_BITS of the mantissa: ⌊8 log2|x|⌋ + const
+    let key = (bits >> (52 - SUB_BITS)) as i64 - ((1023 + LOWEST_EXPONENT) << SUB_BITS);
+    key.clamp(0, BINS as i64 - 1) as usize
+}
+
+/// `|Δ³q|` values in log-spaced bins (counts and sums of squares), added
+/// and removed one at a time, for a trimmed mean square over a window.
+#[derive(Debug, Clone)]
+pub struct NoiseHistogram {
+    counts: Vec<u64>,
+    squares: Vec<f64>,
+    total: u64,
+}
+
+impl Default for NoiseHistogram {
+    fn default() -> Self {
+        Self {
+            counts: vec![0; BINS],
+            squares: vec![0.0; BINS],
+            total: 0,
+        }
+    }
+}
+
+impl NoiseHistogram {
+    /// Forgets every value.
+    pub fn clear(&mut self) {
+        self.counts.fill(0);
+        self.squares.fill(0.0);
+        self.total = 0;
+    }
+
+    /// Adds (`sign > 0`) or removes a value.
+    pub fn update(&mut self, x: f64, sign: f64) {
+        if !x.is_finite() {
+            return;
+        }
+        let b = bin(x);
+        if sign > 0.0 {
+            self.counts[b] += 1;
+            self.squares[b] += x * x;
+            self.total += 1;
+        } else if self.counts[b] > 0 {
+            self.counts[b] -= 1;
+            self.squares[b] = if self.counts[b] == 0 {
+                0.0
+            } else {
+                (self.squares[b] - x * x).max(0.0)
+            };
+            self.total -= 1;
+        }
+    }
+
+    /// The third differences of joint `j` at the sample after `q0`:
+    /// `q3 − 3 q2 + 3 q1 − q0`, one per coordinate, added or removed.
+    pub fn update_third_differences(
+        &mut self,
+        q: [&[f64]; 4],
+        sign: f64,
+    ) {
+        for (((a, b), c), d) in q[0].iter().zip(q[1]).zip(q[2]).zip(q[3]) {
+            self.update(d - 3.0 * c + 3.0 * b - a, sign);
+        }
+    }
+
+    /// Values held.
+    pub fn len(&self) -> u64 {
+        self.total
+    }
+
+    /// Whether no value is held.
+    pub fn is_empty(&self) -> bool {
+        self.total == 0
+    }
+
+    /// The joint-angle noise σ (rad): the trimmed mean square of the
+    /// values, over the third-difference gain, corrected for the trim.
+    pub fn sigma(&self) -> f64 {
+        if self.total == 0 {
+            return 0.0;
+        }
+        let keep = ((1.0 - TRIM) * self.total as f64).ceil() as u64;
+        let (mut n, mut sum) = (0u64, 0.0);
+        for (&c, &s) in self.counts.iter().zip(&self.squares) {
+            if n + c <= keep {
+                n += c;
+                sum += s;
+            } else {
+                // part of the bin, at its mean square
+                let take = keep - n;
+                if c > 0 {
+                    sum += s * take as f64 / c as f64;
+                }
+                n += take;
+                break;
+            }
+        }
+        if n == 0 {
+            return 0.0;
+        }
+        (sum / n as f64 / (THIRD_DIFFERENCE_GAIN * trimmed_share(TRIM))).sqrt()
+    }
+}
+
+/// The mean square of a standard Gaussian variable with its largest `p`
+/// share of `|x|` removed, over the kept values (≈ 0.925 for p = 1 %).
+fn trimmed_share(p: f64) -> f64 {
+    // z with P(|x| > z) = p, by bisection on erfc
+    let (mut lo, mut hi) = (0.0f64, 10.0f64);
+    for _ in 0..80 {
+        let z = 0.5 * (lo + hi);
+        if erfc(z / std::f64::consts::SQRT_2) > p {
+            lo = z;
+        } else {
+            hi = z;
+        }
+    }
+    let z = 0.5 * (lo + hi);
+    let density = (-0.5 * z * z).exp() / (2.0 * std::f64::consts::PI).sqrt();
+    // E[x²; |x| > z] = 2 (z φ(z) + Q(z)), Q(z) = p / 2
+    (1.0 - 2.0 * (z * density + 0.5 * p)) / (1.0 - p)
+}
+
+/// The complementary error function (Numerical Recipes' `erfcc`, relative
+/// error below 1.2e-7).
+fn erfc(x: f64) -> f64 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let r = t
+        * (-z * z - 1.265_512_23
+            + t * (1.000_023_68
+                + t * (0.374_091_96
+                    + t * (0.096_784_18
+                        + t * (-0.186_288_06
+                            + t * (0.278_868_07
+                                + t * (-1.135_203_98
+                                    + t * (1.488_515_87
+                                        + t * (-0.822_152_23 + t * 0.170_872_77)))))))))
+            .exp();
+    if x >= 0.0 {
+        r
+    } else {
+        2.0 - r
+    }
+}
+
+/// The noise Algorithm 1 compares the motion against: per joint,
+/// independent across joints, in the velocities (the energies of the
+/// projections) and in the joint angles (the fits, made on the task
+/// features, [`super::select`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NoiseModel {
+    /// Velocity noise variance per joint (rad²/s²).
+    pub velocity: f64,
+    /// Correlation length of the velocity noise ([`Filter::correlation`]).
+    pub correlation: f64,
+    /// Samples of the velocity sums (the effective number, when their noise
+    /// varies from sample to sample).
+    pub samples: f64,
+    /// Joint-angle noise variance (rad²), white.
+    pub position: f64,
+    /// Samples of the fits.
+    pub fit_samples: f64,
+}
+
+impl NoiseModel {
+    /// For joint-angle noise `sigma` (rad), velocities through `filter` at
+    /// period `dt`, over `samples` samples.
+    pub fn new(sigma: f64, filter: &Filter, dt: f64, samples: usize) -> Self {
+        Self {
+            velocity: sigma * sigma * filter.gain / (dt * dt),
+            correlation: filter.correlation,
+            samples: samples as f64,
+            position: sigma * sigma,
+            fit_samples: samples as f64,
+        }
+    }
+
+    /// Expected `∫‖A ν‖² dt` of the velocity noise ν through a linear map
+    /// `A`, for `trace = ∫ tr(A Aᵀ) dt`.
+    pub fn expected(&self, trace: f64) -> f64 {
+        self.velocity * trace
+    }
+
+    /// Standard deviation of that energy when `A` spans about `dims`
+    /// dimensions: `expected · √(2 correlation / (samples · dims))`.
+    pub fn deviation(&self, trace: f64, dims: f64) -> f64 {
+        self.expected(trace) * (2.0 * self.correlation / (self.samples * dims.max(1.0))).sqrt()
+    }
+
+    /// Expected residual of a fit with `params` parameters to `dims`
+    /// coordinates `A δq` of the joint-angle noise δq alone, for
+    /// `trace = ∫ tr(A Aᵀ) dt`: the fit takes `params` of the
+    /// `dims · samples` noise values with it.
+    pub fn fit_expected(&self, trace: f64, params: f64, dims: f64) -> f64 {
+        let dof = dims * self.fit_samples;
+        self.position * trace * (1.0 - params / dof.max(params)).max(0.0)
+    }
+
+    /// Standard deviation of that residual.
+    pub fn fit_deviation(&self, trace: f64, dims: f64) -> f64 {
+        self.position * trace * (2.0 / (self.fit_samples * dims.max(1.0))).sqrt()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+
+    #[test]
+    fn the_bins_are_monotone_and_eight_per_octave() {
+        let mut prev = 0;
+        let mut x = 1e-11;
+        while x < 100.0 {
+            let b = bin(x);
+            assert!(b >= prev);
+            prev = b;
+            x *= 1.01;
+        }
+        assert_eq!(bin(2.0) - bin(1.0), 8);
+        assert_eq!(bin(0.0), 0);
+        assert_eq!(bin(1e300), BINS - 1);
+    }
+
+    #[test]
+    fn estimates_gaussian_noise_on_a_moving_signal() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for sigma in [1e-4, 1e-3, 5e-3] {
+            let normal = Normal::new(0.0, sigma).unwrap();
+            let q: Vec<Vec<f64>> = (0..600)
+                .map(|k| {
+                    let t = k as f64 * 0.005;
+                    (0..20)
+                        .map(|j| 0.3 * (-(2.0 + j as f64 * 0.1) * t).exp() + normal.sample(&mut rng))
+                        .collect()
+                })
+                .collect();
+            let mut h = NoiseHistogram::default();
+            for w in q.windows(4) {
+                h.update_third_differences([&w[0], &w[1], &w[2], &w[3]], 1.0);
+            }
+            let est = h.sigma();
+            assert!((est / sigma - 1.0).abs() < 0.03, "σ {sigma}: {est}");
+            // removing every value again empties it
+            for w in q.windows(4) {
+                h.update_third_differences([&w[0], &w[1], &w[2], &w[3]], -1.0);
+            }
+            assert!(h.is_empty() && h.sigma() == 0.0);
+        }
+    }
+
+    #[test]
+    fn trimming_share_is_that_of_a_gaussian() {
+        assert!((trimmed_share(0.01) - 0.9247).abs() < 1e-3, "{}", trimmed_share(0.01));
+        assert!((trimmed_share(1e-9) - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn savitzky_golay_weights_differentiate_polynomials() {
+        // a line's weights are k / Σk²
+        let line = Filter::savitzky_golay(1, 5, 5);
+        for (w, v) in line.weights.iter().zip(savitzky_golay_weights(5)) {
+            assert!((w - v).abs() < 1e-14);
+        }
+        // cubic, centred and lopsided: exact on cubics (derivative at 0)
+        for (b, a) in [(6, 6), (9, 3), (0, 8), (8, 0)] {
+            let f = Filter::savitzky_golay(3, b, a);
+            let p = |k: f64| 0.3 - 1.2 * k + 0.05 * k * k + 0.004 * k * k * k;
+            let d: f64 = f
+                .weights
+                .iter()
+                .enumerate()
+                .map(|(i, w)| w * p(i as f64 - b as f64))
+                .sum();
+            assert!((d + 1.2).abs() < 1e-10, "({b}, {a}): {d}");
+        }
+    }
+
+    #[test]
+    fn filter_gain_and_correlation() {
+        let f = Filter::savitzky_golay(1, 5, 5);
+        assert!((f.gain - 1.0 / 110.0).abs() < 1e-15);
+        // a sum of squares of the filtered noise varies as predicted
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let normal = Normal::new(0.0, 1.0).unwrap();
+        let (n, trials) = (400, 400);
+        let mut sums = Vec::new();
+        for _ in 0..trials {
+            let x: Vec<f64> = (0..n + 10).map(|_| normal.sample(&mut rng)).collect();
+            let s: f64 = x
+                .windows(11)
+                .map(|w| w.iter().zip(&f.weights).map(|(a, b)| a * b).sum::<f64>().powi(2))
+                .sum();
+            sums.push(s);
+        }
+        let mean = sums.iter().sum::<f64>() / trials as f64;
+        let var = sums.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / trials as f64;
+        let model = NoiseModel {
+            velocity: f.gain,
+            correlation: f.correlation,
+            samples: n as f64,
+            position: 1.0,
+            fit_samples: n as f64,
+        };
+        let expected = model.expected(n as f64);
+        assert!((mean / expected - 1.0).abs() < 0.05, "{mean} vs {expected}");
+        let dev = model.deviation(n as f64, 1.0);
+        assert!((var.sqrt() / dev - 1.0).abs() < 0.2, "{} vs {dev}", var.sqrt());
+    }
+
+    #[test]
+    fn half_width_follows_the_noise_within_the_lag() {
+        assert_eq!(half_width(0.0, 0.005, 1.0), 1);
+        let h = half_width(1e-3, 0.005, 1.0);
+        assert!(1e-3 * Filter::centred(h).gain.sqrt() / 0.005 <= VELOCITY_NOISE);
+        assert!(1e-3 * Filter::centred(h - 1).gain.sqrt() / 0.005 > VELOCITY_NOISE);
+        assert_eq!(half_width(1e-2, 0.005, 0.05), 10);
+    }
+}
