@@ -5,6 +5,7 @@
 #![warn(missing_docs)]
 
 pub mod config;
+pub mod limits;
 pub mod model;
 pub mod msg;
 pub mod noise;
