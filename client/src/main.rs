@@ -5,13 +5,17 @@ mod cli;
 mod command;
 mod load;
 mod plot;
+mod usage;
 
 use std::process::ExitCode;
 
 use clap::Parser;
 
 fn main() -> ExitCode {
-    let args = cli::Cli::parse();
+    let args = match cli::Cli::try_parse() {
+        Ok(a) => a,
+        Err(e) => return usage::error(&e, "revctl"),
+    };
     match command::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

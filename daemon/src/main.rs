@@ -7,6 +7,8 @@ mod ingest;
 mod serve;
 mod stats;
 mod transport;
+#[path = "../../client/src/usage.rs"]
+mod usage;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -24,7 +26,10 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
+    let args = match Args::try_parse() {
+        Ok(a) => a,
+        Err(e) => return usage::error(&e, "revctld"),
+    };
     transport::init_iceoryx_log();
     let (cfg, origin) = match transport::load_config(args.config.as_deref()) {
         Ok(c) => c,

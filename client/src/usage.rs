@@ -1,0 +1,30 @@
+//! Command-line usage errors (clap's) in the shape of every other error:
+//! one line on stderr, exit code 2. Shared by `revctl` and `revctld`.
+
+use std::process::ExitCode;
+
+/// A command-line error as one line `NAME: error: ...`, exit code 2 (help
+/// and version are printed as clap prints them).
+pub fn error(e: &clap::Error, name: &str) -> ExitCode {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        e.exit();
+    }
+    let text = e.render().to_string();
+    let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
+    let first = lines.next().unwrap_or("invalid arguments");
+    let first = first.strip_prefix("error:").unwrap_or(first).trim();
+    let tips: Vec<&str> = lines.filter(|l| l.starts_with("tip:")).collect();
+    let tips = if tips.is_empty() {
+        String::new()
+    } else {
+        format!("; {}", tips.join("; "))
+    };
+    eprintln!("{name}: error: {first}{tips} (see '--help')");
+    ExitCode::from(2)
+}
