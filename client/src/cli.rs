@@ -1,8 +1,58 @@
-//! Command-line arguments.
+//! Command-line arguments. Every number is checked by its value parser
+//! against the engine's range for it (`revctl::limits`): a refused value is
+//! a usage error naming the flag and the range.
 
 use std::path::PathBuf;
 
+use clap::builder::TypedValueParser;
 use clap::{Parser, Subcommand};
+use revctl::limits::{self, Count, Limit};
+
+/// A real flag value checked against a [`Limit`].
+#[derive(Debug, Clone, Copy)]
+pub struct Within(pub Limit);
+
+impl TypedValueParser for Within {
+    type Value = f64;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<f64, clap::Error> {
+        let limit = self.0;
+        clap::builder::StringValueParser::new()
+            .try_map(move |s| {
+                let x: f64 = s
+                    .trim()
+                    .parse()
+                    .map_err(|_| format!("'{s}' is not a number ({limit})"))?;
+                limit.check(x).map_err(|e| e.to_string())
+            })
+            .parse_ref(cmd, arg, value)
+    }
+}
+
+/// An integer flag value checked against a [`Count`].
+#[derive(Debug, Clone, Copy)]
+pub struct CountIn(pub Count);
+
+impl TypedValueParser for CountIn {
+    type Value = u64;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<u64, clap::Error> {
+        let count = self.0;
+        clap::value_parser!(u64)
+            .try_map(move |x| count.check(x))
+            .parse_ref(cmd, arg, value)
+    }
+}
 
 /// revctl: tell, from a joint trajectory, which tasks a robot is executing.
 #[derive(Debug, Parser)]
@@ -97,7 +147,7 @@ pub struct InjectArgs {
     #[arg(long, value_enum)]
     pub fault: Fault,
     /// Good samples before and after the faulty one.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = CountIn(limits::INJECT_SAMPLES))]
     pub good: u64,
     /// Daemon configuration (service names).
     #[arg(long, value_name = "FILE")]
@@ -110,14 +160,14 @@ pub struct EvaluateArgs {
     #[arg(long, value_name = "DIR", default_value = "config/scenarios")]
     pub scenarios: PathBuf,
     /// Joint-angle noise levels σ (rad), one column each.
-    #[arg(long, value_name = "SIGMA", num_args = 1.., default_values_t = [0.0])]
+    #[arg(long, value_name = "SIGMA", num_args = 1.., default_values_t = [0.0], value_parser = Within(limits::NOISE))]
     pub noise: Vec<f64>,
     /// Noise seeds per level σ > 0 (seeds 1..=N; σ = 0 runs once).
-    #[arg(long, value_name = "N", default_value_t = 20)]
+    #[arg(long, value_name = "N", default_value_t = 20, value_parser = CountIn(limits::SEEDS))]
     pub seeds: u64,
     /// Instead of the scenario files: N random compatible stacks of the shipped pool.
-    #[arg(long, value_name = "N")]
-    pub random: Option<usize>,
+    #[arg(long, value_name = "N", value_parser = CountIn(limits::RANDOM_CASES))]
+    pub random: Option<u64>,
     /// Seed of the random stacks.
     #[arg(long, value_name = "S", default_value_t = 1, requires = "random")]
     pub seed: u64,
@@ -125,14 +175,14 @@ pub struct EvaluateArgs {
     #[arg(long)]
     pub json: bool,
     /// Absolute stop threshold on ∫|Pq̇|²dt (default: relative, raised by the estimated noise).
-    #[arg(long)]
+    #[arg(long, value_name = "E", value_parser = Within(limits::EPSILON))]
     pub epsilon: Option<f64>,
     /// Savitzky-Golay smoothing window in seconds (default: from the estimated noise).
-    #[arg(long)]
+    #[arg(long, value_name = "S", value_parser = Within(limits::SMOOTH))]
     pub smooth: Option<f64>,
     /// Worker threads (default: the available cores).
-    #[arg(long, value_name = "N")]
-    pub jobs: Option<usize>,
+    #[arg(long, value_name = "N", value_parser = CountIn(limits::JOBS))]
+    pub jobs: Option<u64>,
     /// Write every failing run as a recording DIR/<case>-sigma<σ>-seed<s>.csv.
     #[arg(long, value_name = "DIR", hide = true)]
     pub dump_failures: Option<PathBuf>,
@@ -149,10 +199,10 @@ pub struct AnalyzeArgs {
     #[arg(long)]
     pub robot: Option<PathBuf>,
     /// Absolute stop threshold on ∫|Pq̇|²dt (default: relative, raised by the estimated noise).
-    #[arg(long)]
+    #[arg(long, value_name = "E", value_parser = Within(limits::EPSILON))]
     pub epsilon: Option<f64>,
     /// Savitzky-Golay smoothing window in seconds (default: from the estimated noise; 0: central differences).
-    #[arg(long)]
+    #[arg(long, value_name = "S", value_parser = Within(limits::SMOOTH))]
     pub smooth: Option<f64>,
     /// Ignore the recording's velocity columns: differentiate positions.
     #[arg(long)]
@@ -174,14 +224,23 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Duration in seconds (default: the scenario's).
-    #[arg(long)]
+    #[arg(long, value_name = "S", value_parser = Within(limits::DURATION))]
     pub duration: Option<f64>,
+    /// Control period in seconds, instead of the scenario's (or sequence's) dt (1 kHz: 0.001).
+    #[arg(long, value_name = "S", value_parser = Within(limits::DT))]
+    pub dt: Option<f64>,
     /// Gaussian noise of SIGMA rad added to the joint angles (emulated motion capture).
-    #[arg(long, value_name = "SIGMA")]
+    #[arg(long, value_name = "SIGMA", value_parser = Within(limits::NOISE))]
     pub noise: Option<f64>,
     /// Seed of the noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Round each joint angle to an encoder of BITS bits per turn (step 2π/2^BITS), after the noise.
+    #[arg(long, value_name = "BITS", value_parser = CountIn(limits::QUANTIZE_BITS))]
+    pub quantize: Option<u64>,
+    /// Write the motion even if a joint leaves its limits or a held task drifts.
+    #[arg(long)]
+    pub allow_unphysical: bool,
     /// Also write the commanded joint velocities as `v.JOINT` columns.
     #[arg(long)]
     pub velocities: bool,
@@ -193,7 +252,7 @@ pub struct SimulateArgs {
     #[arg(long, conflicts_with = "out")]
     pub publish: bool,
     /// Samples per second (default: the scenario's 1/dt; 0: as fast as possible).
-    #[arg(long, value_name = "HZ", requires = "publish")]
+    #[arg(long, value_name = "HZ", requires = "publish", value_parser = Within(limits::RATE))]
     pub rate: Option<f64>,
     /// Repeat forever (the sequence number continues; 0.5 s pause between runs).
     #[arg(long = "loop", requires = "publish")]

@@ -193,12 +193,6 @@ fn describe_target(e: &revctl::sot::Entry) -> Value {
 
 pub fn run(args: EvaluateArgs) -> Result<()> {
     let started = Instant::now();
-    for &s in &args.noise {
-        anyhow::ensure!(
-            s >= 0.0 && s.is_finite(),
-            "--noise {s} is not a standard deviation"
-        );
-    }
     let mut levels: Vec<f64> = Vec::new();
     for &s in &args.noise {
         if !levels.contains(&s) {
@@ -210,19 +204,10 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         "--seeds {} : at least one seed per noise level",
         args.seeds
     );
-    if let Some(e) = args.epsilon {
-        anyhow::ensure!(
-            e >= 0.0 && e.is_finite(),
-            "--epsilon {e} is not a threshold"
-        );
-    }
-    if let Some(w) = args.smooth {
-        anyhow::ensure!(w >= 0.0 && w.is_finite(), "--smooth {w} is not a window");
-    }
-    let threads = args
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1);
+    let threads = args.jobs.map_or_else(
+        || std::thread::available_parallelism().map_or(1, |n| n.get()),
+        |n| n as usize,
+    );
     if let Some(dir) = &args.dump_failures {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("directory {}: cannot create", dir.display()))?;
@@ -234,7 +219,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
     let mut rejections: Vec<(String, usize)> = Vec::new();
     let source;
     if let Some(count) = args.random {
-        anyhow::ensure!(count >= 1, "--random {count}: draw at least one stack");
+        let count = count as usize;
         let robot = Robot::hrp2();
         let pool = Pool::humanoid(&robot.model).context("shipped pool")?;
         let drawn = parallel(count, threads, |i| {

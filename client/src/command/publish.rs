@@ -34,12 +34,6 @@ struct Motion {
 
 pub fn simulate_and_publish(args: &SimulateArgs) -> Result<()> {
     transport::init_iceoryx_log();
-    if let Some(r) = args.rate {
-        anyhow::ensure!(
-            r >= 0.0 && r.is_finite(),
-            "--rate {r} is not a rate (Hz, 0: as fast as possible)"
-        );
-    }
     let mut motions = Vec::new();
     for path in &args.scenario {
         let g = generate(path, args)?;
