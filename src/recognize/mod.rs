@@ -43,6 +43,28 @@ pub struct Settings {
     pub pinv: PinvSettings,
 }
 
+impl Settings {
+    /// Checks the settings a user gives (`epsilon`, `smooth`) against
+    /// their ranges ([`crate::limits::EPSILON`], [`crate::limits::SMOOTH`]).
+    pub fn check(&self) -> Result<(), RecognizeError> {
+        let bad = |field: &'static str, error| RecognizeError::Setting { field, error };
+        if let Some(e) = self.epsilon {
+            crate::limits::EPSILON
+                .check(e)
+                .map_err(|e| bad("epsilon", e))?;
+        }
+        if let Some(w) = self.smooth {
+            crate::limits::SMOOTH
+                .check(w)
+                .map_err(|e| bad("smooth", e))?;
+        }
+        Ok(())
+    }
+}
+
+/// The fewest samples the recogniser takes (a wider smoothing window needs more).
+pub const MIN_SAMPLES: usize = 5;
+
 impl Default for Settings {
     fn default() -> Self {
         Self {
@@ -66,7 +88,21 @@ pub enum RecognizeError {
     /// Kinematics refused a sample.
     #[error(transparent)]
     Model(#[from] ModelError),
-    /// Too few samples.
+    /// A setting out of its range.
+    #[error("setting '{field}': {error}")]
+    Setting {
+        /// `epsilon` or `smooth`.
+        field: &'static str,
+        /// The value and its range.
+        error: crate::limits::OutOfRange,
+    },
+    /// Fewer samples than [`MIN_SAMPLES`].
+    #[error("{got} samples: the recogniser needs at least {MIN_SAMPLES}")]
+    TooFew {
+        /// Samples given.
+        got: usize,
+    },
+    /// Too few samples for the smoothing window.
     #[error("{got} samples, the smoother (window {window} samples) needs at least {needed}")]
     TooShort {
         /// Samples given.
@@ -168,13 +204,10 @@ pub fn recognize(
     traj: &Trajectory,
     settings: &Settings,
 ) -> Result<Recognition, RecognizeError> {
+    settings.check()?;
     let nq = traj.q.len();
-    if nq < 3 {
-        return Err(RecognizeError::TooShort {
-            got: nq,
-            window: 3,
-            needed: 3,
-        });
+    if nq < MIN_SAMPLES {
+        return Err(RecognizeError::TooFew { got: nq });
     }
     let periods: Vec<f64> = traj.times.windows(2).map(|w| w[1] - w[0]).collect();
     let dt = (traj.times[nq - 1] - traj.times[0]) / (nq - 1) as f64;
@@ -204,12 +237,15 @@ pub fn recognize(
         ),
         _ => {
             let window = settings.smooth.unwrap_or_else(|| auto_window(sigma));
+            // Saturating: a window far longer than the recording is
+            // refused, not wrapped round.
             let h = ((window / dt / 2.0).round() as usize).max(1);
-            if nq < 2 * h + 3 {
+            let width = h.saturating_mul(2).saturating_add(1);
+            if nq < width.saturating_add(2) {
                 return Err(RecognizeError::TooShort {
                     got: nq,
-                    window: 2 * h + 1,
-                    needed: 2 * h + 3,
+                    window: width,
+                    needed: width.saturating_add(2),
                 });
             }
             (h, velocity::differentiate(model, &traj.q, dt, h)?)
