@@ -5,7 +5,8 @@
 
 use std::fmt::Write as _;
 
-use crate::model::{Model, ModelError};
+use crate::limits::{self, OutOfRange};
+use crate::model::{Model, ModelError, QUATERNION_NORM_TOLERANCE};
 
 /// A recording that cannot be read, naming line and column.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -44,6 +45,51 @@ pub enum RecordingError {
         /// Cells in the row.
         got: usize,
     },
+    /// A number outside the range its column accepts (NaN, 1e300, a
+    /// joint far beyond its limits, samples closer than 1 µs).
+    #[error("line {line}, column {column} ('{name}'): {error}")]
+    Cell {
+        /// Line number (1-based).
+        line: usize,
+        /// Column number (1-based).
+        column: usize,
+        /// Column name.
+        name: String,
+        /// The value and the range.
+        error: OutOfRange,
+    },
+    /// The time step from the previous sample is too small.
+    #[error("line {line}, column 1 ('t'): time step from the previous sample: {error}")]
+    TimeStep {
+        /// Line number (1-based).
+        line: usize,
+        /// The step and its range.
+        error: OutOfRange,
+    },
+    /// A free-flyer quaternion of a row is not of unit norm.
+    #[error("line {line}, columns {} ('{}' .. '{}'): quaternion norm {norm}, expected 1 (tolerance {QUATERNION_NORM_TOLERANCE:e})", columns.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(", "), names[0], names[3])]
+    Quaternion {
+        /// Line number (1-based).
+        line: usize,
+        /// Its four columns (1-based), x y z w.
+        columns: [usize; 4],
+        /// Their names.
+        names: [String; 4],
+        /// Its norm.
+        norm: f64,
+    },
+    /// The `# stack:` comment names a task the pool does not have.
+    #[error("line {line}: '# stack:' names task '{task}', which pool '{pool}' does not have (known: {known}); give the pool it was made with (--pool) or remove the line")]
+    UnknownTask {
+        /// Line of the comment.
+        line: usize,
+        /// The task named.
+        task: String,
+        /// The pool's name.
+        pool: String,
+        /// The pool's tasks.
+        known: String,
+    },
     /// Time not strictly increasing.
     #[error("line {line}, column 1 ('t'): time {t} does not increase (previous {previous})")]
     TimeNotIncreasing {
@@ -54,13 +100,13 @@ pub enum RecordingError {
         /// Time of the previous row.
         previous: f64,
     },
-    /// A sample the model refuses (NaN, bad quaternion).
-    #[error("line {line}: {source}")]
+    /// A sample the model refuses.
+    #[error("line {line}: {error}")]
     Sample {
         /// Line number.
         line: usize,
         /// Why.
-        source: ModelError,
+        error: ModelError,
     },
     /// Duplicate column.
     #[error("line {line}: column '{column}' appears twice")]
@@ -77,6 +123,8 @@ pub enum RecordingError {
 pub struct Recording {
     /// `# key: value` comment lines, in order.
     pub meta: Vec<(String, String)>,
+    /// Line number of each `meta` entry.
+    pub meta_lines: Vec<usize>,
     /// Column names (first is `t`).
     pub columns: Vec<String>,
     /// Rows of numbers.
@@ -117,8 +165,43 @@ impl Recording {
         })
     }
 
-    /// Parses the text of a recording.
+    /// The reference stack, every task checked against the pool's task
+    /// names (a reference the pool cannot match would make every result a
+    /// mismatch).
+    pub fn reference(
+        &self,
+        pool: &crate::task::Pool,
+    ) -> Result<Option<Vec<String>>, RecordingError> {
+        let Some(stack) = self.stack() else {
+            return Ok(None);
+        };
+        let line = self
+            .meta
+            .iter()
+            .position(|(k, _)| k == "stack")
+            .and_then(|i| self.meta_lines.get(i).copied())
+            .unwrap_or(0);
+        if let Some(task) = stack.iter().find(|t| pool.index(t).is_none()) {
+            return Err(RecordingError::UnknownTask {
+                line,
+                task: task.clone(),
+                pool: pool.name.clone(),
+                known: pool
+                    .tasks
+                    .iter()
+                    .map(|t| t.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            });
+        }
+        Ok(Some(stack))
+    }
+
+    /// Parses the text of a recording (a leading UTF-8 byte-order mark is
+    /// skipped). Every cell must be a finite number; times must lie in
+    /// [`limits::TIME`] and increase by at least [`limits::SAMPLE_STEP`].
     pub fn parse(text: &str) -> Result<Recording, RecordingError> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut rec = Recording::default();
         let mut previous = f64::NEG_INFINITY;
         for (i, raw) in text.lines().enumerate() {
@@ -130,6 +213,7 @@ impl Recording {
             if let Some(c) = l.strip_prefix('#') {
                 if let Some((k, v)) = c.split_once(':') {
                     rec.meta.push((k.trim().to_owned(), v.trim().to_owned()));
+                    rec.meta_lines.push(line);
                 }
                 continue;
             }
@@ -168,11 +252,26 @@ impl Recording {
                     name: rec.columns[k].clone(),
                     cell: c.trim().to_owned(),
                 })?;
+                if !v.is_finite() {
+                    let limit = if k == 0 {
+                        limits::TIME
+                    } else {
+                        limits::COORDINATE
+                    };
+                    return Err(rec.cell(line, k, limit.check(v).unwrap_err()));
+                }
                 row.push(v);
             }
-            let t = row[0];
-            if t.partial_cmp(&previous) != Some(std::cmp::Ordering::Greater) || !t.is_finite() {
+            let t = limits::TIME
+                .check(row[0])
+                .map_err(|e| rec.cell(line, 0, e))?;
+            if t.partial_cmp(&previous) != Some(std::cmp::Ordering::Greater) {
                 return Err(RecordingError::TimeNotIncreasing { line, t, previous });
+            }
+            if previous.is_finite() {
+                limits::SAMPLE_STEP
+                    .check(t - previous)
+                    .map_err(|error| RecordingError::TimeStep { line, error })?;
             }
             previous = t;
             rec.rows.push(row);
@@ -184,8 +283,21 @@ impl Recording {
         Ok(rec)
     }
 
+    /// The error of cell `column` (0-based) of `line`.
+    fn cell(&self, line: usize, column: usize, error: OutOfRange) -> RecordingError {
+        RecordingError::Cell {
+            line,
+            column: column + 1,
+            name: self.columns[column].clone(),
+            error,
+        }
+    }
+
     /// Maps the columns onto the model's coordinates (by name) and checks
-    /// every sample.
+    /// every sample: a joint with finite limits within
+    /// [`limits::joint_range`], other coordinates within
+    /// [`limits::COORDINATE`], unit quaternions, velocities within
+    /// [`limits::VELOCITY`].
     pub fn trajectory(&self, model: &Model) -> Result<Trajectory, RecordingError> {
         let index = |name: &str| self.columns.iter().position(|c| c == name);
         let mut cols = Vec::with_capacity(model.nq);
@@ -196,6 +308,22 @@ impl Recording {
             })?);
         }
         let offset = if model.has_free_flyer() { 7 } else { 0 };
+        let ranges: Vec<limits::Limit> = (0..model.nq)
+            .map(|c| {
+                let (lo, hi) = (model.lower_limit[c], model.upper_limit[c]);
+                if c < offset {
+                    if c < 3 {
+                        limits::COORDINATE
+                    } else {
+                        limits::QUATERNION
+                    }
+                } else if lo.is_finite() && hi.is_finite() {
+                    limits::joint_range(lo, hi)
+                } else {
+                    limits::COORDINATE
+                }
+            })
+            .collect();
         let vcols: Option<Vec<usize>> = model.coordinate_names[offset..]
             .iter()
             .map(|n| index(&format!("v.{n}")))
@@ -205,22 +333,35 @@ impl Recording {
         let mut qs = Vec::with_capacity(self.rows.len());
         let mut vs = vcols.as_ref().map(|_| Vec::with_capacity(self.rows.len()));
         for (row, &line) in self.rows.iter().zip(&self.lines) {
-            let q: Vec<f64> = cols.iter().map(|&c| row[c]).collect();
+            let mut q: Vec<f64> = Vec::with_capacity(model.nq);
+            for (&c, range) in cols.iter().zip(&ranges) {
+                q.push(range.check(row[c]).map_err(|e| self.cell(line, c, e))?);
+            }
+            if offset == 7 {
+                let norm = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
+                if (norm - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
+                    let c: [usize; 4] = std::array::from_fn(|k| cols[3 + k]);
+                    return Err(RecordingError::Quaternion {
+                        line,
+                        columns: c.map(|c| c + 1),
+                        names: c.map(|c| self.columns[c].clone()),
+                        norm,
+                    });
+                }
+            }
             crate::model::forward_kinematics(model, &mut data, &q)
-                .map_err(|source| RecordingError::Sample { line, source })?;
-            let mut q = q;
+                .map_err(|error| RecordingError::Sample { line, error })?;
             crate::model::normalize(model, &mut q);
             times.push(row[0]);
             qs.push(q);
             if let (Some(vc), Some(vs)) = (&vcols, &mut vs) {
-                let v: Vec<f64> = vc.iter().map(|&c| row[c]).collect();
-                if let Some(k) = v.iter().position(|x| !x.is_finite()) {
-                    return Err(RecordingError::NotNumber {
-                        line,
-                        column: vc[k] + 1,
-                        name: self.columns[vc[k]].clone(),
-                        cell: v[k].to_string(),
-                    });
+                let mut v = Vec::with_capacity(vc.len());
+                for &c in vc {
+                    v.push(
+                        limits::VELOCITY
+                            .check(row[c])
+                            .map_err(|e| self.cell(line, c, e))?,
+                    );
                 }
                 vs.push(v);
             }

@@ -24,6 +24,7 @@ mod urdf;
 
 pub use configuration::{
     check_configuration, difference, integrate, neutral, normalize, random_configuration,
+    QUATERNION_NORM_TOLERANCE,
 };
 pub use data::Data;
 pub use error::ModelError;

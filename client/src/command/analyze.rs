@@ -35,6 +35,7 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
     let text = load::read_text(&args.file)?;
     let rec = Recording::parse(&text).with_context(|| file.clone())?;
     let traj = rec.trajectory(model).with_context(|| file.clone())?;
+    let reference = rec.reference(&pool).with_context(|| file.clone())?;
     let mut settings = Settings {
         epsilon: args.epsilon,
         smooth: args.smooth,
@@ -49,7 +50,6 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
         pb.finish_and_clear();
     }
     let r = r.with_context(|| file.clone())?;
-    let reference = rec.stack();
     if let Some(dir) = &args.plot {
         crate::plot::write(dir, &args.file, &r, &pool)?;
     }
