@@ -20,6 +20,19 @@ pub enum PoolError {
     /// Not TOML, or not the schema.
     #[error("{0}")]
     Toml(String),
+    /// A scene point is not a position.
+    #[error("[scene] point '{point}', coordinate {coordinate}: {error}")]
+    Scene {
+        /// The point's name.
+        point: String,
+        /// Which coordinate (1-based: x, y, z).
+        coordinate: usize,
+        /// The value and the range.
+        error: crate::limits::OutOfRange,
+    },
+    /// The pool has no task.
+    #[error("the pool has no [[task]]: the recogniser needs at least one task to select")]
+    NoTask,
     /// A task entry is wrong.
     #[error("task '{task}', field '{field}': {problem}")]
     Task {
@@ -148,6 +161,18 @@ impl Pool {
     pub fn from_toml(text: &str, model: &Model) -> Result<Pool, PoolError> {
         let raw: PoolToml = toml::from_str(text)
             .map_err(|e| PoolError::Toml(crate::robot::one_line(&e.to_string())))?;
+        for (point, v) in &raw.scene {
+            crate::limits::POSITION
+                .check_all(v)
+                .map_err(|(i, error)| PoolError::Scene {
+                    point: point.clone(),
+                    coordinate: i + 1,
+                    error,
+                })?;
+        }
+        if raw.tasks.is_empty() {
+            return Err(PoolError::NoTask);
+        }
         let scene: BTreeMap<String, Vector3<f64>> = raw
             .scene
             .iter()
@@ -204,6 +229,17 @@ impl Pool {
                         .filter(|f| f.len() == 2)
                         .ok_or_else(|| err("frames", "two_feet needs frames = [left sole, right sole]".into()))?;
                     let (l, r) = (frame(&fs[0], "frames")?, frame(&fs[1], "frames")?);
+                    if model.frame(l).joint == model.frame(r).joint {
+                        let what = if fs[0] == fs[1] {
+                            format!("'{}' is given twice", fs[0])
+                        } else {
+                            format!("'{}' and '{}' move with the same joint", fs[0], fs[1])
+                        };
+                        return Err(err(
+                            "frames",
+                            format!("two_feet needs two soles that move apart: {what}, so their relative placement is constant"),
+                        ));
+                    }
                     (Box::new(TwoFeet { left: l, right: r }), 6, vec![l, r])
                 }
                 "gaze" => {
@@ -213,7 +249,12 @@ impl Pool {
                             point_known = false;
                             Vector3::new(1.0, 0.0, 1.0)
                         }
-                        Some(PointToml::At(p)) => Vector3::from(*p),
+                        Some(PointToml::At(p)) => {
+                            crate::limits::POSITION.check_all(p).map_err(|(i, e)| {
+                                err("point", format!("coordinate {}: {e}", i + 1))
+                            })?;
+                            Vector3::from(*p)
+                        }
                         Some(PointToml::Named(n)) => *scene
                             .get(n)
                             .ok_or_else(|| err("point", format!("no scene point '{n}' in [scene]")))?,
