@@ -131,31 +131,39 @@ impl DaemonConfig {
     }
 
     fn check(&self) -> Result<(), ConfigError> {
+        use crate::limits;
         let bad = |key: &'static str, problem: String| Err(ConfigError::Invalid { key, problem });
-        if !(self.window.seconds.is_finite() && self.window.seconds > 0.0) {
-            return bad(
-                "window.seconds",
-                format!("{} is not a positive duration", self.window.seconds),
-            );
+        if let Err(e) = limits::WINDOW.check(self.window.seconds) {
+            return bad("window.seconds", e.to_string());
         }
-        if self.window.hop == 0 {
-            return bad("window.hop", "must be at least 1".into());
+        if let Err(e) = limits::HOP.check_usize(self.window.hop) {
+            return bad("window.hop", e.to_string());
         }
+        // Shared memory is sized from these up front: bounded, so that a
+        // typo cannot take gigabytes (or leave a huge sparse file behind).
+        let c = &self.capacities;
         let caps = [
             (
                 "capacities.subscriber_buffer",
-                self.capacities.subscriber_buffer,
+                c.subscriber_buffer,
+                limits::SUBSCRIBER_BUFFER,
             ),
-            ("capacities.max_publishers", self.capacities.max_publishers),
+            ("capacities.history", c.history, limits::HISTORY),
+            (
+                "capacities.max_publishers",
+                c.max_publishers,
+                limits::PUBLISHERS,
+            ),
             (
                 "capacities.max_subscribers",
-                self.capacities.max_subscribers,
+                c.max_subscribers,
+                limits::SUBSCRIBERS,
             ),
-            ("capacities.max_clients", self.capacities.max_clients),
+            ("capacities.max_clients", c.max_clients, limits::CLIENTS),
         ];
-        for (key, v) in caps {
-            if v == 0 {
-                return bad(key, "must be at least 1".into());
+        for (key, v, limit) in caps {
+            if let Err(e) = limit.check_usize(v) {
+                return bad(key, e.to_string());
             }
         }
         let names = [
@@ -164,9 +172,15 @@ impl DaemonConfig {
             ("services.status", &self.services.status),
             ("services.daemon", &self.services.daemon),
         ];
-        for (key, v) in names {
+        for (k, (key, v)) in names.iter().enumerate() {
             if v.trim().is_empty() {
                 return bad(key, "empty service name".into());
+            }
+            if let Some((other, _)) = names[..k].iter().find(|(_, o)| o == v) {
+                return bad(
+                    key,
+                    format!("'{v}' is also {other}: each service needs its own name"),
+                );
             }
         }
         Ok(())
@@ -248,6 +262,38 @@ mod tests {
         let text = DEFAULT_DAEMON_TOML.replace("wake = \"event\"", "wake = \"sleep\"");
         let e = DaemonConfig::from_toml(&text).unwrap_err().to_string();
         assert!(e.contains("wake"), "{e}");
+    }
+
+    #[test]
+    fn capacities_and_window_are_bounded() {
+        for (from, to, key) in [
+            ("history = 1", "history = 1000000000", "capacities.history"),
+            (
+                "subscriber_buffer = 256",
+                "subscriber_buffer = 100000",
+                "capacities.subscriber_buffer",
+            ),
+            ("seconds = 1.0", "seconds = 1e12", "window.seconds"),
+            ("seconds = 1.0", "seconds = nan", "window.seconds"),
+        ] {
+            let text = DEFAULT_DAEMON_TOML.replace(from, to);
+            let e = DaemonConfig::from_toml(&text).unwrap_err().to_string();
+            assert!(e.starts_with(&format!("key '{key}'")), "{e}");
+            assert!(e.contains("outside") || e.contains("finite"), "{e}");
+        }
+    }
+
+    #[test]
+    fn two_services_with_one_name_are_refused() {
+        let text = DEFAULT_DAEMON_TOML.replace(
+            "status = \"revctl/status\"",
+            "status = \"revctl/joint_state\"",
+        );
+        let e = DaemonConfig::from_toml(&text).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "key 'services.status': 'revctl/joint_state' is also services.joint_state: each service needs its own name"
+        );
     }
 
     #[test]
