@@ -1,6 +1,7 @@
 //! The stack-of-tasks motion generator (paper §III): the prioritised law of
 //! eq. (3) with augmented null-space projectors, scenarios, simulation.
 
+mod physical;
 mod pseudo_inverse;
 pub mod random;
 mod resolve;
@@ -9,12 +10,15 @@ mod sequence;
 mod simulate;
 mod stack;
 
+pub use physical::{
+    check_joint_limits, check_sequence, check_simulation, JointLimit, Unphysical, HELD_TOLERANCE,
+};
 pub use pseudo_inverse::{pseudo_inverse, PinvSettings};
 pub use random::{random_case, random_cases, RandomCase, RandomError, Rejection};
 pub use resolve::{resolve_targets, ReadScenario};
 pub use scenario::{
-    Entry, LinearSpec, RotationSpec, Scenario, ScenarioError, Target, TargetTable, TargetToml,
-    DEFAULT_GAIN,
+    check_gain, check_timing, Entry, LinearSpec, RotationSpec, Scenario, ScenarioError, Target,
+    TargetTable, TargetToml, DEFAULT_GAIN,
 };
 pub use sequence::{
     is_sequence, resolve_sequence_targets, simulate_sequence, Phase, Sequence, SequenceError,

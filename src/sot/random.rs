@@ -385,22 +385,21 @@ pub fn check(
     {
         return Err(Rejection::NoMotion);
     }
-    let model = &robot.model;
-    let first = if model.has_free_flyer() { 7 } else { 0 };
-    for (q, &time) in sim.q.iter().zip(&sim.times) {
-        for (c, &value) in q.iter().enumerate().skip(first) {
-            let (lower, upper) = (model.lower_limit[c], model.upper_limit[c]);
-            // NaN fails too.
-            if !(lower..=upper).contains(&value) {
-                return Err(Rejection::JointLimit {
-                    joint: model.coordinate_names[c].clone(),
-                    value,
-                    lower,
-                    upper,
-                    time,
-                });
-            }
-        }
+    if let Err(super::physical::JointLimit {
+        joint,
+        value,
+        lower,
+        upper,
+        time,
+    }) = super::physical::check_joint_limits(&robot.model, &sim.times, &sim.q)
+    {
+        return Err(Rejection::JointLimit {
+            joint,
+            value,
+            lower,
+            upper,
+            time,
+        });
     }
     for (reports, &time) in sim.reports.iter().zip(&sim.times) {
         for (r, e) in reports.iter().zip(&scenario.stack) {

@@ -4,6 +4,7 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 
+use crate::limits::{self, Limit};
 use crate::model::se3::{quaternion_to_matrix, rpy_to_matrix};
 use crate::task::{Feature, Pool};
 
@@ -177,7 +178,93 @@ pub struct Scenario {
 /// Default gain where an entry names none.
 pub const DEFAULT_GAIN: f64 = 2.0;
 
+/// Checks a duration and control period: each in its range, the period
+/// dividing the duration into a whole number of steps (within 1e-6 of a
+/// step), their number in [`limits::STEPS`]. The number of steps, or the
+/// field at fault and why.
+pub fn check_timing(duration: f64, dt: f64) -> Result<usize, (&'static str, String)> {
+    limits::DT.check(dt).map_err(|e| ("dt", e.to_string()))?;
+    limits::DURATION
+        .check(duration)
+        .map_err(|e| ("duration", e.to_string()))?;
+    let ratio = duration / dt;
+    let steps = ratio.round();
+    if (ratio - steps).abs() > 1e-6 {
+        return Err((
+            "dt",
+            format!(
+                "{} s does not divide the duration {} s into whole steps ({ratio:.3} steps): the last sample would not be at the end",
+                limits::num(dt),
+                limits::num(duration)
+            ),
+        ));
+    }
+    limits::STEPS.check(steps as u64).map_err(|e| {
+        (
+            "dt",
+            format!(
+                "{} s over {} s: {e}",
+                limits::num(dt),
+                limits::num(duration)
+            ),
+        )
+    })?;
+    Ok(steps as usize)
+}
+
+/// Checks a gain λ: in [`limits::GAIN`], and `λ·dt` at most
+/// [`limits::GAIN_DT`] (the exponential needs at least two samples per time
+/// constant, or the discrete law overshoots).
+pub fn check_gain(gain: f64, dt: f64) -> Result<(), String> {
+    limits::GAIN.check(gain).map_err(|e| e.to_string())?;
+    if gain * dt > limits::GAIN_DT {
+        return Err(format!(
+            "gain {} 1/s with dt {} s: gain × dt = {} exceeds {} (fewer than two samples per time constant; lower the gain or dt)",
+            limits::num(gain),
+            limits::num(dt),
+            limits::num(gain * dt),
+            limits::GAIN_DT
+        ));
+    }
+    Ok(())
+}
+
+/// `v`'s elements checked against `limit`; the problem names the element
+/// (1-based) and, if given, the sub-field.
+fn check_vector(limit: &Limit, field: &str, v: &[f64]) -> Result<(), String> {
+    limit.check_all(v).map_err(|(i, e)| {
+        if field.is_empty() {
+            format!("element {}: {e}", i + 1)
+        } else {
+            format!("{field}, element {}: {e}", i + 1)
+        }
+    })
+}
+
 impl Scenario {
+    /// Sets another duration and/or control period (`revctl simulate
+    /// --duration`, `--dt`) and checks the timing and every gain again.
+    pub fn set_timing(
+        &mut self,
+        duration: Option<f64>,
+        dt: Option<f64>,
+    ) -> Result<(), ScenarioError> {
+        let (duration, dt) = (duration.unwrap_or(self.duration), dt.unwrap_or(self.dt));
+        check_timing(duration, dt)
+            .map_err(|(field, problem)| ScenarioError::Field { field, problem })?;
+        for (k, e) in self.stack.iter().enumerate() {
+            check_gain(e.gain, dt).map_err(|problem| ScenarioError::Entry {
+                index: k + 1,
+                task: e.name.clone(),
+                field: "gain",
+                problem,
+            })?;
+        }
+        self.duration = duration;
+        self.dt = dt;
+        Ok(())
+    }
+
     /// Parses the pool and robot paths only (to know what to load first).
     pub fn header(text: &str) -> Result<(Option<String>, Option<String>), ScenarioError> {
         let raw: ScenarioToml = toml::from_str(text)
@@ -189,18 +276,8 @@ impl Scenario {
     pub fn from_toml(text: &str, pool: &Pool) -> Result<Scenario, ScenarioError> {
         let raw: ScenarioToml = toml::from_str(text)
             .map_err(|e| ScenarioError::Toml(crate::robot::one_line(&e.to_string())))?;
-        if !(raw.dt > 0.0 && raw.dt.is_finite()) {
-            return Err(ScenarioError::Field {
-                field: "dt",
-                problem: format!("{} is not a positive period", raw.dt),
-            });
-        }
-        if !(raw.duration > 0.0 && raw.duration.is_finite()) {
-            return Err(ScenarioError::Field {
-                field: "duration",
-                problem: format!("{} is not a positive duration", raw.duration),
-            });
-        }
+        check_timing(raw.duration, raw.dt)
+            .map_err(|(field, problem)| ScenarioError::Field { field, problem })?;
         if raw.stack.is_empty() {
             return Err(ScenarioError::Field {
                 field: "stack",
@@ -235,9 +312,7 @@ impl Scenario {
             }
             let t = &pool.tasks[task];
             let gain = e.gain.unwrap_or(DEFAULT_GAIN);
-            if !(gain > 0.0 && gain.is_finite()) {
-                return Err(err("gain", format!("{gain} is not a positive gain")));
-            }
+            check_gain(gain, raw.dt).map_err(|problem| err("gain", problem))?;
             let lin = match t.kind {
                 "com" | "grab" | "screw" | "head" | "two_feet" => 3,
                 "gaze" => 2,
@@ -274,6 +349,12 @@ impl Scenario {
                             ),
                         ));
                     }
+                    let limit = if lin == 2 {
+                        limits::IMAGE
+                    } else {
+                        limits::POSITION
+                    };
+                    check_vector(&limit, "", v).map_err(|p| err("target", p))?;
                     let mut l = Vector3::zeros();
                     l.as_mut_slice()[..lin].copy_from_slice(v);
                     Target::Spec {
@@ -293,6 +374,34 @@ impl Scenario {
                         }
                         Target::FinalOf(f.clone())
                     } else {
+                        let fields: [(&str, Option<&[f64]>, Limit); 5] = [
+                            (
+                                "position",
+                                tab.position.as_ref().map(|x| &x[..]),
+                                limits::POSITION,
+                            ),
+                            (
+                                "offset",
+                                tab.offset.as_ref().map(|x| &x[..]),
+                                limits::POSITION,
+                            ),
+                            ("rpy", tab.rpy.as_ref().map(|x| &x[..]), limits::ANGLE),
+                            (
+                                "rotate_rpy",
+                                tab.rotate_rpy.as_ref().map(|x| &x[..]),
+                                limits::ANGLE,
+                            ),
+                            (
+                                "quaternion",
+                                tab.quaternion.as_ref().map(|x| &x[..]),
+                                limits::QUATERNION,
+                            ),
+                        ];
+                        for (name, v, limit) in fields {
+                            if let Some(v) = v {
+                                check_vector(&limit, name, v).map_err(|p| err("target", p))?;
+                            }
+                        }
                         let linear = match (tab.position, tab.offset) {
                             (Some(_), Some(_)) => {
                                 return Err(err(
@@ -349,6 +458,9 @@ impl Scenario {
                     }
                 }
             };
+            if let Some(p) = &e.point {
+                check_vector(&limits::POSITION, "", p).map_err(|p| err("point", p))?;
+            }
             let point = match (t.kind, e.point) {
                 ("gaze", Some(p)) => Some(Vector3::from(p)),
                 ("gaze", None) => {

@@ -33,7 +33,9 @@ use serde::Deserialize;
 
 use super::pseudo_inverse::PinvSettings;
 use super::resolve::{resolve_targets, ReadScenario};
-use super::scenario::{Entry, Scenario, ScenarioError, TargetTable, TargetToml};
+use super::scenario::{
+    check_gain, check_timing, Entry, Scenario, ScenarioError, TargetTable, TargetToml,
+};
 use super::simulate::{place_free_flyer, resolve, SimError};
 use super::stack::{solve_stack, Level, LevelReport};
 use crate::model::{forward_kinematics, Data, Model, Se3};
@@ -186,7 +188,12 @@ fn known(pool: &Pool) -> String {
 }
 
 /// One `add` entry through the scenario parser, as a one-entry stack.
-fn parse_entry(a: &AddToml, pool: &Pool) -> Result<Entry, (&'static str, String)> {
+fn parse_entry(
+    a: &AddToml,
+    pool: &Pool,
+    duration: f64,
+    dt: f64,
+) -> Result<Entry, (&'static str, String)> {
     if let Some(t) = &a.target {
         if let Err(e) = TargetToml::deserialize(t.clone()) {
             let detail = match t {
@@ -220,6 +227,8 @@ fn parse_entry(a: &AddToml, pool: &Pool) -> Result<Entry, (&'static str, String)
     }
     let mut doc = toml::Table::new();
     doc.insert("name".into(), toml::Value::String("phase".into()));
+    doc.insert("duration".into(), toml::Value::Float(duration));
+    doc.insert("dt".into(), toml::Value::Float(dt));
     doc.insert(
         "stack".into(),
         toml::Value::Array(vec![toml::Value::Table(entry)]),
@@ -244,6 +253,8 @@ impl Sequence {
     /// scenario's stack, only active tasks removed, no task added while active.
     pub fn from_toml(text: &str, pool: &Pool) -> Result<Sequence, SequenceError> {
         let raw = parse(text)?;
+        check_timing(raw.duration, raw.dt)
+            .map_err(|(field, problem)| SequenceError::Field { field, problem })?;
         let mut phases = Vec::with_capacity(raw.phases.len());
         for (k, p) in raw.phases.iter().enumerate() {
             for r in &p.remove {
@@ -265,13 +276,15 @@ impl Sequence {
                 .iter()
                 .enumerate()
                 .map(|(i, a)| {
-                    parse_entry(a, pool).map_err(|(field, problem)| SequenceError::Entry {
-                        phase: k + 1,
-                        at: p.at,
-                        index: i + 1,
-                        task: a.task.clone(),
-                        field,
-                        problem,
+                    parse_entry(a, pool, raw.duration, raw.dt).map_err(|(field, problem)| {
+                        SequenceError::Entry {
+                            phase: k + 1,
+                            at: p.at,
+                            index: i + 1,
+                            task: a.task.clone(),
+                            field,
+                            problem,
+                        }
                     })
                 })
                 .collect::<Result<Vec<_>, _>>()?;
@@ -300,6 +313,17 @@ impl Sequence {
     pub fn stacks(&self) -> Result<Vec<(f64, Vec<String>)>, SequenceError> {
         let plan = plan(self)?;
         Ok(plan.named(self.dt))
+    }
+
+    /// Sets another control period (`revctl simulate --dt`) and checks the
+    /// sequence again (timing, phase steps, gains); unchanged on error.
+    pub fn set_dt(&mut self, dt: f64) -> Result<(), SequenceError> {
+        let old = std::mem::replace(&mut self.dt, dt);
+        if let Err(e) = plan(self) {
+            self.dt = old;
+            return Err(e);
+        }
+        Ok(())
     }
 
     /// Number of control steps (`duration / dt`, rounded).
@@ -401,18 +425,8 @@ fn step_of(at: f64, dt: f64) -> usize {
 }
 
 fn plan(seq: &Sequence) -> Result<Plan, SequenceError> {
-    if !(seq.dt > 0.0 && seq.dt.is_finite()) {
-        return Err(SequenceError::Field {
-            field: "dt",
-            problem: format!("{} is not a positive period", seq.dt),
-        });
-    }
-    if !(seq.duration > 0.0 && seq.duration.is_finite()) {
-        return Err(SequenceError::Field {
-            field: "duration",
-            problem: format!("{} is not a positive duration", seq.duration),
-        });
-    }
+    check_timing(seq.duration, seq.dt)
+        .map_err(|(field, problem)| SequenceError::Field { field, problem })?;
     if seq.phases.is_empty() {
         return Err(SequenceError::Field {
             field: "phase",
@@ -518,6 +532,14 @@ fn plan(seq: &Sequence) -> Result<Plan, SequenceError> {
             activations[a].removed = Some(k);
         }
         for (i, e) in p.add.iter().enumerate() {
+            check_gain(e.gain, seq.dt).map_err(|problem| SequenceError::Entry {
+                phase: k + 1,
+                at: p.at,
+                index: i + 1,
+                task: e.name.clone(),
+                field: "gain",
+                problem,
+            })?;
             if let Some(&a) = stack.iter().find(|&&a| activations[a].entry.task == e.task) {
                 let by = activations[a].phase;
                 let problem = if by == k {
@@ -573,6 +595,11 @@ pub struct TaskSpan {
     pub target: Feature,
     /// Error norm when added and at the last sample it was active.
     pub error_norms: (f64, f64),
+    /// Whether its target is `"hold"`.
+    pub held: bool,
+    /// The largest error norm while it was active, and when (s): for a
+    /// held task, how far it drifted.
+    pub max_error: (f64, f64),
 }
 
 /// A simulated sequence.
@@ -664,6 +691,7 @@ pub fn simulate_sequence(
     let mut targets: Vec<Option<Feature>> = vec![None; acts.len()];
     let mut gazes: Vec<Option<Gaze>> = vec![None; pool.tasks.len()];
     let steps = sequence.steps();
+    let mut max_errors = vec![(0.0, 0.0); acts.len()];
     let mut out = SequenceSimulation {
         times: Vec::with_capacity(steps + 1),
         q: Vec::with_capacity(steps + 1),
@@ -710,6 +738,11 @@ pub fn simulate_sequence(
             if step == added_step[a] {
                 e0[a].copy_from_slice(&errs[a]);
             }
+            let size = norm(&errs[a]);
+            // Written so that a NaN error is kept.
+            if !(size <= max_errors[a].0) {
+                max_errors[a] = (size, t);
+            }
             let since = (step - added_step[a]) as f64 * dt;
             behaviours[a].desired_rate(since, &errs[a], &e0[a], &mut rates[a]);
         }
@@ -748,6 +781,8 @@ pub fn simulate_sequence(
             removed: act.removed.map(|p| plan.phases[p].0 as f64 * dt),
             target: targets[a].expect("every added task is resolved at its first step"),
             error_norms: (norm(&e0[a]), norm(&errs[a])),
+            held: act.entry.target == super::scenario::Target::Hold,
+            max_error: max_errors[a],
         })
         .collect();
     Ok(out)

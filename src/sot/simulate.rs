@@ -27,6 +27,14 @@ pub enum SimError {
     /// A sequence that is not valid (phase times, tasks added or removed).
     #[error("sequence: {0}")]
     Sequence(String),
+    /// A duration or control period out of range, or not dividing.
+    #[error("field '{field}': {problem}")]
+    Timing {
+        /// `duration` or `dt`.
+        field: &'static str,
+        /// What is wrong.
+        problem: String,
+    },
 }
 
 /// A simulated motion.
@@ -43,6 +51,9 @@ pub struct Simulation {
     pub reports: Vec<Vec<LevelReport>>,
     /// Per stack entry: error norm at the start and at the end.
     pub error_norms: Vec<(f64, f64)>,
+    /// Per stack entry: the largest error norm over the run, and when (s):
+    /// for a held task, how far it drifted.
+    pub max_errors: Vec<(f64, f64)>,
     /// Per stack entry: the resolved target.
     pub targets: Vec<Feature>,
     /// Per stack entry: the feature at the end.
@@ -133,6 +144,8 @@ pub fn simulate(
     duration: f64,
     settings: PinvSettings,
 ) -> Result<Simulation, SimError> {
+    let steps = super::scenario::check_timing(duration, scenario.dt)
+        .map_err(|(field, problem)| SimError::Timing { field, problem })?;
     let free_flyer = model.has_free_flyer();
     if free_flyer && pool.contacts.is_empty() {
         return Err(SimError::NoContact);
@@ -178,13 +191,14 @@ pub fn simulate(
         .collect();
     let mut rates = errs.clone();
     let mut e0 = errs.clone();
-    let steps = (duration / scenario.dt).round() as usize;
+    let mut max_errors = vec![(0.0, 0.0); scenario.stack.len()];
     let mut out = Simulation {
         times: Vec::with_capacity(steps + 1),
         q: Vec::with_capacity(steps + 1),
         qdot: Vec::with_capacity(steps + 1),
         reports: Vec::with_capacity(steps),
         error_norms: Vec::new(),
+        max_errors: Vec::new(),
         targets: targets.clone(),
         final_features: Vec::new(),
         contact_placement,
@@ -200,6 +214,11 @@ pub fn simulate(
             ev.error_jacobian(e.task, &targets[k], &mut errs[k], &mut jacs[k]);
             if step == 0 {
                 e0[k].copy_from_slice(&errs[k]);
+            }
+            let size = norm(&errs[k]);
+            // Written so that a NaN error is kept.
+            if !(size <= max_errors[k].0) {
+                max_errors[k] = (size, t);
             }
             behaviours[k].desired_rate(t, &errs[k], &e0[k], &mut rates[k]);
         }
@@ -232,6 +251,7 @@ pub fn simulate(
         .zip(&errs)
         .map(|(a, b)| (norm(a), norm(b)))
         .collect();
+    out.max_errors = max_errors;
     out.final_features = scenario.stack.iter().map(|e| *ev.feature(e.task)).collect();
     Ok(out)
 }

@@ -23,28 +23,49 @@ pub struct Generated {
     pub phases: Option<Vec<(f64, Vec<String>)>>,
 }
 
+/// The emulated sensors of `--noise` and `--quantize` on the joint angles
+/// (noise first: the encoder reads the noisy angle); their recording
+/// metadata.
+fn sensors(model: &revctl::model::Model, q: &mut [Vec<f64>], args: &SimulateArgs) {
+    if let Some(sigma) = args.noise {
+        let first = if model.has_free_flyer() { 7 } else { 0 };
+        revctl::noise::add_joint_noise(q, first, sigma, args.seed);
+    }
+    if let Some(bits) = args.quantize {
+        revctl::noise::quantize_joints(model, q, bits as u32);
+    }
+}
+
+/// The error for a motion that is not physical.
+fn unphysical(path: &Path, e: impl std::fmt::Display) -> anyhow::Error {
+    anyhow::anyhow!(
+        "file {}: the motion is not physical: {e} (--allow-unphysical writes it anyway)",
+        path.display()
+    )
+}
+
 /// A sequence file simulated: its phases, as a `Generated` whose scenario
 /// has an empty stack.
 fn generate_sequence(path: &Path, args: &SimulateArgs) -> Result<Generated> {
-    let (robot, pool, seq) = load::sequence(path)?;
+    let (robot, pool, mut seq) = load::sequence(path)?;
     let ctx = || format!("file {}", path.display());
     anyhow::ensure!(
         args.duration.is_none(),
         "file {}: --duration does not apply to a sequence (its phases set it)",
         path.display()
     );
+    if let Some(dt) = args.dt {
+        seq.set_dt(dt)
+            .with_context(|| format!("file {} with --dt {dt}", path.display()))?;
+    }
     let q0 = robot.posture(&seq.posture).with_context(ctx)?.to_vec();
     let s = revctl::sot::simulate_sequence(&robot.model, &pool, &seq, &q0, PinvSettings::default())
         .with_context(ctx)?;
-    let mut q = s.q.clone();
-    if let Some(sigma) = args.noise {
-        anyhow::ensure!(
-            sigma >= 0.0 && sigma.is_finite(),
-            "--noise {sigma} is not a standard deviation"
-        );
-        let first = if robot.model.has_free_flyer() { 7 } else { 0 };
-        revctl::noise::add_joint_noise(&mut q, first, sigma, args.seed);
+    if !args.allow_unphysical {
+        revctl::sot::check_sequence(&robot.model, &s).map_err(|e| unphysical(path, e))?;
     }
+    let mut q = s.q.clone();
+    sensors(&robot.model, &mut q, args);
     let scenario = revctl::sot::Scenario {
         name: seq.name.clone(),
         description: seq.description.clone(),
@@ -61,6 +82,7 @@ fn generate_sequence(path: &Path, args: &SimulateArgs) -> Result<Generated> {
         qdot: s.qdot,
         reports: Vec::new(),
         error_norms: Vec::new(),
+        max_errors: Vec::new(),
         targets: Vec::new(),
         final_features: Vec::new(),
         contact_placement: s.contact_placement,
@@ -78,33 +100,37 @@ fn generate_sequence(path: &Path, args: &SimulateArgs) -> Result<Generated> {
     })
 }
 
-/// Loads and simulates one scenario file with `args`' duration and noise.
+/// Loads and simulates one scenario file with `args`' duration, period,
+/// noise and quantisation; refuses a motion that is not physical unless
+/// `--allow-unphysical`.
 pub fn generate(path: &Path, args: &SimulateArgs) -> Result<Generated> {
     if revctl::sot::is_sequence(&load::read_text(path)?) {
         return generate_sequence(path, args);
     }
-    let l = load::scenario(path)?;
+    let mut l = load::scenario(path)?;
+    if args.duration.is_some() || args.dt.is_some() {
+        let flags = [("--duration", args.duration), ("--dt", args.dt)]
+            .iter()
+            .filter_map(|(f, v)| v.map(|v| format!("{f} {v}")))
+            .collect::<Vec<_>>()
+            .join(" ");
+        l.scenario
+            .set_timing(args.duration, args.dt)
+            .with_context(|| format!("file {} with {flags}", path.display()))?;
+    }
     let (robot, pool, sc) = (&l.robot, &l.pool, &l.scenario);
     let model = &robot.model;
     let q0 = robot
         .posture(&sc.posture)
         .with_context(|| format!("file {}", path.display()))?;
-    let duration = args.duration.unwrap_or(sc.duration);
-    anyhow::ensure!(
-        duration > 0.0 && duration.is_finite(),
-        "--duration {duration} is not a positive duration"
-    );
+    let duration = sc.duration;
     let sim = simulate(model, pool, sc, q0, duration, PinvSettings::default())
         .with_context(|| format!("file {}", path.display()))?;
-    let mut q = sim.q.clone();
-    let first = if model.has_free_flyer() { 7 } else { 0 };
-    if let Some(sigma) = args.noise {
-        anyhow::ensure!(
-            sigma >= 0.0 && sigma.is_finite(),
-            "--noise {sigma} is not a standard deviation"
-        );
-        revctl::noise::add_joint_noise(&mut q, first, sigma, args.seed);
+    if !args.allow_unphysical {
+        revctl::sot::check_simulation(model, sc, &sim).map_err(|e| unphysical(path, e))?;
     }
+    let mut q = sim.q.clone();
+    sensors(model, &mut q, args);
     Ok(Generated {
         loaded: l,
         sim,
@@ -175,6 +201,15 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         meta.push((
             "noise".to_owned(),
             format!("sigma={sigma} rad, seed={}", args.seed),
+        ));
+    }
+    if let Some(bits) = args.quantize {
+        meta.push((
+            "quantize".to_owned(),
+            format!(
+                "{bits} bits per turn (step {:.3e} rad)",
+                std::f64::consts::TAU / 2f64.powi(bits as i32)
+            ),
         ));
     }
     let text = write_recording(
