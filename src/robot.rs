@@ -108,6 +108,12 @@ impl Robot {
                         "has a root placement but the model has no free-flyer".into()
                     ));
                 }
+                crate::limits::POSITION
+                    .check_all(&root.translation)
+                    .map_err(|(i, e)| bad(format!("root translation, element {}: {e}", i + 1)))?;
+                crate::limits::QUATERNION
+                    .check_all(&root.quaternion)
+                    .map_err(|(i, e)| bad(format!("root quaternion, element {}: {e}", i + 1)))?;
                 q[0..3].copy_from_slice(&root.translation);
                 q[3..7].copy_from_slice(&root.quaternion);
             }
@@ -116,9 +122,15 @@ impl Robot {
                     .coordinate_index(joint)
                     .filter(|_| model.joint_index(joint).is_some())
                     .ok_or_else(|| bad(format!("unknown joint '{joint}'")))?;
-                if !value.is_finite() {
-                    return Err(bad(format!("joint '{joint}' is not finite")));
-                }
+                let (lo, hi) = (model.lower_limit[i], model.upper_limit[i]);
+                let range = if lo.is_finite() && hi.is_finite() {
+                    crate::limits::joint_range(lo, hi)
+                } else {
+                    crate::limits::COORDINATE
+                };
+                range
+                    .check(*value)
+                    .map_err(|e| bad(format!("joint '{joint}': {e}")))?;
                 q[i] = *value;
             }
             crate::model::forward_kinematics(&model, &mut crate::model::Data::new(&model), &q)
