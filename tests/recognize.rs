@@ -141,11 +141,18 @@ fn bad_recordings_name_line_and_column() {
     let mut cells: Vec<&str> = lines[8].split(',').collect();
     cells[12] = "NaN";
     lines[8] = cells.join(",");
-    let e = Recording::parse(&lines.join("\n"))
-        .unwrap()
-        .trajectory(&robot.model)
-        .unwrap_err();
-    assert!(matches!(e, RecordingError::Sample { line: 9, .. }), "{e}");
+    let e = Recording::parse(&lines.join("\n")).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            RecordingError::Cell {
+                line: 9,
+                column: 13,
+                ..
+            }
+        ),
+        "{e}"
+    );
     // fewer samples than the smoother needs
     let short = Trajectory {
         times: traj.times[..5].to_vec(),

@@ -170,9 +170,6 @@ impl Pool {
                     error,
                 })?;
         }
-        if raw.tasks.is_empty() {
-            return Err(PoolError::NoTask);
-        }
         let scene: BTreeMap<String, Vector3<f64>> = raw
             .scene
             .iter()
@@ -330,6 +327,9 @@ impl Pool {
             return Err(PoolError::Toml(
                 "the robot has a free-flyer: the pool needs a [[contact]] to resolve it".into(),
             ));
+        }
+        if tasks.is_empty() {
+            return Err(PoolError::NoTask);
         }
         Ok(Pool {
             name: raw.name.unwrap_or_else(|| "pool".into()),
