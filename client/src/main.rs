@@ -26,6 +26,12 @@ fn main() -> ExitCode {
             }) {
                 return ExitCode::SUCCESS;
             }
+            // Publishing to nobody: said, exit code 1 (as `revctl status`
+            // with no daemon).
+            if let Some(n) = e.downcast_ref::<command::NoSubscriber>() {
+                eprintln!("revctl: {n}");
+                return ExitCode::from(1);
+            }
             eprintln!(
                 "revctl: error: {}",
                 revctl::robot::one_line(&format!("{e:#}"))

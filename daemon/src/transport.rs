@@ -98,8 +98,28 @@ pub trait Ctx<T> {
 
 impl<T, E: Debug> Ctx<T> for std::result::Result<T, E> {
     fn ctx(self, what: impl FnOnce() -> String) -> Result<T> {
-        self.map_err(|e| anyhow!("{}: {e:?}", what()))
+        self.map_err(|e| {
+            let e = format!("{e:?}");
+            match explain(&e) {
+                Some(why) => anyhow!("{}: {why} ({e})", what()),
+                None => anyhow!("{}: {e}", what()),
+            }
+        })
     }
+}
+
+/// What the iceoryx2 errors a user can cause mean, in words.
+fn explain(debug: &str) -> Option<&'static str> {
+    [
+        ("IncompatibleTypes", "the service exists with another payload type: another program, or another part of this configuration, uses the name; give each service its own name"),
+        ("IncompatibleMessagingPattern", "the service exists with another messaging pattern: another program uses the name; choose other service names"),
+        ("DoesNotSupportRequested", "the service exists with smaller capacities than this configuration asks for: the programs on it must use the same [capacities]"),
+        ("IncompatibleOverflowBehavior", "the service exists with another overflow behaviour: another program uses the name"),
+        ("InsufficientPermissions", "no permission to open the service's shared memory (another user's?)"),
+    ]
+    .iter()
+    .find(|(k, _)| debug.contains(k))
+    .map(|(_, why)| *why)
 }
 
 /// Removes the resources of dead nodes (processes killed with SIGKILL), so
@@ -231,6 +251,8 @@ pub struct ControllerPorts {
     pub notifier: Notifier<Svc>,
     /// Service name, for errors.
     pub service: String,
+    /// The joint-state service (its subscriber count).
+    factory: publish_subscribe::PortFactory<Svc, JointState, ()>,
 }
 
 impl ControllerPorts {
@@ -252,24 +274,47 @@ impl ControllerPorts {
             publisher,
             notifier,
             service: s,
+            factory: svc,
         })
     }
 
-    /// Publishes one sample and notifies the daemon.
-    pub fn send(&self, sample: JointState) -> Result<()> {
+    /// Subscribers of the joint-state service now.
+    pub fn subscribers(&self) -> usize {
+        self.factory.dynamic_config().number_of_subscribers()
+    }
+
+    /// Waits up to `timeout` for a subscriber (the daemon) on the
+    /// joint-state service: `Some(true)` when there is one, `Some(false)`
+    /// if none came, `None` on SIGINT/SIGTERM.
+    pub fn wait_for_subscriber(&self, timeout: Duration) -> Option<bool> {
+        let start = std::time::Instant::now();
+        loop {
+            if self.subscribers() > 0 {
+                return Some(true);
+            }
+            if start.elapsed() >= timeout {
+                return Some(false);
+            }
+            self.node.wait(Duration::from_millis(10)).ok()?;
+        }
+    }
+
+    /// Publishes one sample and notifies the daemon; how many subscribers
+    /// it was delivered to.
+    pub fn send(&self, sample: JointState) -> Result<usize> {
         let s = &self.service;
         let uninit = self
             .publisher
             .loan_uninit()
             .ctx(|| format!("service '{s}': loaning a sample"))?;
-        uninit
+        let delivered = uninit
             .write_payload(sample)
             .send()
             .ctx(|| format!("service '{s}': sending a sample"))?;
         self.notifier
             .notify()
             .ctx(|| format!("service '{s}' (event): notifying"))?;
-        Ok(())
+        Ok(delivered)
     }
 }
 

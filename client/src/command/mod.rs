@@ -12,6 +12,7 @@ mod transport;
 mod watch;
 
 use anyhow::Result;
+pub use publish::NoSubscriber;
 
 use crate::cli::{Cli, Command};
 

@@ -24,6 +24,32 @@ use crate::cli::{Fault, InjectArgs, SimulateArgs};
 const PAUSE: Duration = Duration::from_millis(500);
 /// After the last sample, before dropping the publisher.
 const LINGER: Duration = Duration::from_millis(200);
+/// How long a controller waits for a subscriber (the daemon) before each run.
+pub const SUBSCRIBER_WAIT: Duration = Duration::from_secs(2);
+
+/// No subscriber came: nothing was published. `revctl` exits with code 1.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("no subscriber on service '{service}' within {} s: nothing published (is revctld running, with the same --config?)", waited.as_secs_f64())]
+pub struct NoSubscriber {
+    /// The joint-state service.
+    pub service: String,
+    /// How long it waited.
+    pub waited: Duration,
+}
+
+/// Waits for a subscriber: `Ok(true)` when there is one, `Ok(false)` on
+/// SIGINT/SIGTERM, [`NoSubscriber`] if none came in time.
+fn heard(ports: &ControllerPorts) -> Result<bool> {
+    match ports.wait_for_subscriber(SUBSCRIBER_WAIT) {
+        None => Ok(false),
+        Some(true) => Ok(true),
+        Some(false) => Err(NoSubscriber {
+            service: ports.service.clone(),
+            waited: SUBSCRIBER_WAIT,
+        }
+        .into()),
+    }
+}
 
 struct Motion {
     name: String,
@@ -54,16 +80,19 @@ pub fn simulate_and_publish(args: &SimulateArgs) -> Result<()> {
                 return Ok(());
             }
             first = false;
+            if !heard(&ports)? {
+                return Ok(());
+            }
             let rate = args.rate.unwrap_or(1.0 / m.dt);
             let started = transport::now_ns();
-            let Some(sent) = publish_run(&ports, m, rate, &mut seq)? else {
+            let Some((sent, received)) = publish_run(&ports, m, rate, &mut seq)? else {
                 return Ok(());
             };
             if !args.quiet {
                 let secs = (transport::now_ns() - started) as f64 * 1e-9;
                 writeln!(
                     std::io::stderr(),
-                    "scenario {}: published {sent} samples in {secs:.2} s ({:.0} Hz) on '{}'",
+                    "scenario {}: published {sent} samples in {secs:.2} s ({:.0} Hz) on '{}', {received} of them received",
                     m.name,
                     sent as f64 / secs.max(1e-9),
                     cfg.services.joint_state
@@ -84,16 +113,18 @@ fn pause(ports: &ControllerPorts, d: Duration) -> bool {
 }
 
 /// Publishes one motion at `rate` Hz (0: as fast as possible); the number
-/// of samples sent, or `None` if a signal stopped it.
+/// of samples sent and of those a subscriber received, or `None` if a
+/// signal stopped it.
 fn publish_run(
     ports: &ControllerPorts,
     m: &Motion,
     rate: f64,
     seq: &mut u64,
-) -> Result<Option<usize>> {
+) -> Result<Option<(usize, usize)>> {
     let start = transport::now_ns();
     let period_ns = if rate > 0.0 { 1e9 / rate } else { 0.0 };
     let mut last_stamp = 0u64;
+    let mut received = 0;
     for (k, q) in m.q.iter().enumerate() {
         let stamp = if rate > 0.0 {
             let due = start + (k as f64 * period_ns).round() as u64;
@@ -116,10 +147,12 @@ fn publish_run(
                 q.len()
             )
         })?;
-        ports.send(sample)?;
+        if ports.send(sample)? > 0 {
+            received += 1;
+        }
         *seq += 1;
     }
-    Ok(Some(m.q.len()))
+    Ok(Some((m.q.len(), received)))
 }
 
 /// `revctl inject`: `good` samples of the half-sitting posture at 200 Hz,
@@ -134,6 +167,9 @@ pub fn inject(args: InjectArgs) -> Result<()> {
         .context("shipped posture")?
         .to_vec();
     let ports = ControllerPorts::open(&cfg, "revctl-inject")?;
+    if !heard(&ports)? {
+        return Ok(());
+    }
     let period = 5_000_000u64;
     let start = transport::now_ns();
     let mut seq = 0u64;
