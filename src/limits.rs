@@ -296,11 +296,29 @@ pub const CLIENTS: Count = Count::new("a number of clients", "", 1, 64);
 pub fn joint_range(lower: f64, upper: f64) -> Limit {
     let w = (upper - lower).max(1.0);
     Limit::new(
-        "a reading of this joint (its limits widened by their width on each side)",
+        "a value of this joint (its limits widened by their width on each side)",
         "",
         lower - w,
         upper + w,
     )
+}
+
+/// The values a configuration coordinate `c` of `model` may take where a
+/// configuration enters (recordings, postures): free-flyer translation and
+/// joints without limits within [`COORDINATE`], quaternion components
+/// within [`QUATERNION`], other joints within [`joint_range`].
+pub fn coordinate_limit(model: &crate::model::Model, c: usize) -> Limit {
+    let free_flyer = model.has_free_flyer();
+    let (lo, hi) = (model.lower_limit[c], model.upper_limit[c]);
+    if free_flyer && c < 3 {
+        COORDINATE
+    } else if free_flyer && c < 7 {
+        QUATERNION
+    } else if lo.is_finite() && hi.is_finite() {
+        joint_range(lo, hi)
+    } else {
+        COORDINATE
+    }
 }
 
 #[cfg(test)]

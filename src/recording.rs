@@ -294,10 +294,8 @@ impl Recording {
     }
 
     /// Maps the columns onto the model's coordinates (by name) and checks
-    /// every sample: a joint with finite limits within
-    /// [`limits::joint_range`], other coordinates within
-    /// [`limits::COORDINATE`], unit quaternions, velocities within
-    /// [`limits::VELOCITY`].
+    /// every sample: coordinates within [`limits::coordinate_limit`], unit
+    /// quaternions, velocities within [`limits::VELOCITY`].
     pub fn trajectory(&self, model: &Model) -> Result<Trajectory, RecordingError> {
         let index = |name: &str| self.columns.iter().position(|c| c == name);
         let mut cols = Vec::with_capacity(model.nq);
@@ -309,20 +307,7 @@ impl Recording {
         }
         let offset = if model.has_free_flyer() { 7 } else { 0 };
         let ranges: Vec<limits::Limit> = (0..model.nq)
-            .map(|c| {
-                let (lo, hi) = (model.lower_limit[c], model.upper_limit[c]);
-                if c < offset {
-                    if c < 3 {
-                        limits::COORDINATE
-                    } else {
-                        limits::QUATERNION
-                    }
-                } else if lo.is_finite() && hi.is_finite() {
-                    limits::joint_range(lo, hi)
-                } else {
-                    limits::COORDINATE
-                }
-            })
+            .map(|c| limits::coordinate_limit(model, c))
             .collect();
         let vcols: Option<Vec<usize>> = model.coordinate_names[offset..]
             .iter()

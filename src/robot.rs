@@ -122,13 +122,7 @@ impl Robot {
                     .coordinate_index(joint)
                     .filter(|_| model.joint_index(joint).is_some())
                     .ok_or_else(|| bad(format!("unknown joint '{joint}'")))?;
-                let (lo, hi) = (model.lower_limit[i], model.upper_limit[i]);
-                let range = if lo.is_finite() && hi.is_finite() {
-                    crate::limits::joint_range(lo, hi)
-                } else {
-                    crate::limits::COORDINATE
-                };
-                range
+                crate::limits::coordinate_limit(&model, i)
                     .check(*value)
                     .map_err(|e| bad(format!("joint '{joint}': {e}")))?;
                 q[i] = *value;

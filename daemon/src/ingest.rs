@@ -21,7 +21,8 @@ pub enum Reject {
     Layout,
     /// The stamp does not increase.
     Time,
-    /// Anything else (non-unit quaternion, …).
+    /// Anything else (non-unit quaternion, a coordinate far outside its
+    /// range, …).
     Other,
 }
 
@@ -97,6 +98,8 @@ pub struct Ingest {
     stream: Stream,
     layout_hash: u64,
     pool_hash: u64,
+    /// Per coordinate: the values accepted (`revctl::limits::coordinate_limit`).
+    ranges: Vec<revctl::limits::Limit>,
     session: Option<Session>,
     counters: Counters,
     newest_stamp_ns: u64,
@@ -108,10 +111,15 @@ impl Ingest {
     pub fn new(stream: Stream) -> Ingest {
         let layout_hash = msg::layout_hash(stream.model());
         let pool_hash = msg::pool_hash(stream.model(), stream.pool());
+        let model = stream.model();
+        let ranges = (0..model.nq)
+            .map(|c| revctl::limits::coordinate_limit(model, c))
+            .collect();
         Ingest {
             stream,
             layout_hash,
             pool_hash,
+            ranges,
             session: None,
             counters: Counters::default(),
             newest_stamp_ns: 0,
@@ -149,6 +157,16 @@ impl Ingest {
         if s.nq as usize != model_nq {
             self.advance_seq(publisher, s.seq);
             return self.rejected(Reject::Nq);
+        }
+        // Finite but far outside its range (NaN is the stream's to refuse).
+        let out_of_range = s
+            .positions()
+            .iter()
+            .zip(&self.ranges)
+            .any(|(&x, r)| x.is_finite() && !r.contains(x));
+        if out_of_range {
+            self.advance_seq(publisher, s.seq);
+            return self.rejected(Reject::Other);
         }
         let restart = match &self.session {
             None => true,
@@ -271,11 +289,15 @@ mod tests {
         assert_eq!(i.push(1, &s), Verdict::Rejected(Reject::Layout));
         let s = sample(&i, 6, 1_000 + MS5, &q);
         assert_eq!(i.push(1, &s), Verdict::Rejected(Reject::Time));
-        let s = sample(&i, 7, 1_000 + 7 * MS5, &q);
+        let mut far = q.clone();
+        far[12] = 1e300;
+        let s = sample(&i, 7, 1_000 + 7 * MS5, &far);
+        assert_eq!(i.push(1, &s), Verdict::Rejected(Reject::Other));
+        let s = sample(&i, 8, 1_000 + 8 * MS5, &q);
         assert_eq!(i.push(1, &s), Verdict::Accepted { new_session: false });
         let c = i.counters();
         assert_eq!(c.accepted, 4);
-        assert_eq!(c.rejected, [1, 1, 1, 1, 0]);
+        assert_eq!(c.rejected, [1, 1, 1, 1, 1]);
         assert_eq!(c.dropped, 0);
         assert_eq!(c.sessions, 1);
     }

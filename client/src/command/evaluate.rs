@@ -272,6 +272,9 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
                 PinvSettings::default(),
             )
             .with_context(|| format!("file {}", path.display()))?;
+            revctl::sot::check_simulation(&l.robot.model, &l.scenario, &sim).map_err(|e| {
+                anyhow::anyhow!("file {}: the motion is not physical: {e}", path.display())
+            })?;
             Ok((l, sim))
         });
         for r in loaded {
