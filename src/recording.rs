@@ -198,8 +198,10 @@ impl Recording {
     }
 
     /// Parses the text of a recording (a leading UTF-8 byte-order mark is
-    /// skipped). Every cell must be a finite number; times must lie in
-    /// [`limits::TIME`] and increase by at least [`limits::SAMPLE_STEP`].
+    /// skipped). Every cell must be a number; times must lie in
+    /// [`limits::TIME`] and increase by at least [`limits::SAMPLE_STEP`]
+    /// (the other columns are checked by [`Recording::trajectory`], which
+    /// knows what they hold).
     pub fn parse(text: &str) -> Result<Recording, RecordingError> {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut rec = Recording::default();
@@ -252,14 +254,6 @@ impl Recording {
                     name: rec.columns[k].clone(),
                     cell: c.trim().to_owned(),
                 })?;
-                if !v.is_finite() {
-                    let limit = if k == 0 {
-                        limits::TIME
-                    } else {
-                        limits::COORDINATE
-                    };
-                    return Err(rec.cell(line, k, limit.check(v).unwrap_err()));
-                }
                 row.push(v);
             }
             let t = limits::TIME

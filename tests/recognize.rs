@@ -141,7 +141,10 @@ fn bad_recordings_name_line_and_column() {
     let mut cells: Vec<&str> = lines[8].split(',').collect();
     cells[12] = "NaN";
     lines[8] = cells.join(",");
-    let e = Recording::parse(&lines.join("\n")).unwrap_err();
+    let e = Recording::parse(&lines.join("\n"))
+        .unwrap()
+        .trajectory(&robot.model)
+        .unwrap_err();
     assert!(
         matches!(
             e,

@@ -17,9 +17,7 @@ pub const HELD_TOLERANCE: f64 = 1e-3;
 
 /// A joint out of its limits.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error(
-    "joint '{joint}' at {value:.4} leaves its limits [{lower:.4}, {upper:.4}] at t = {time:.3} s"
-)]
+#[error("joint '{joint}' at {value:.4} leaves its limits [{lower:.4}, {upper:.4}] (by {:.1e}) at t = {time:.3} s", (lower - value).max(value - upper))]
 pub struct JointLimit {
     /// Coordinate name.
     pub joint: String,
