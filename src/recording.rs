@@ -67,14 +67,16 @@ pub enum RecordingError {
         error: OutOfRange,
     },
     /// A free-flyer quaternion of a row is not of unit norm.
-    #[error("line {line}, columns {} ('{}' .. '{}'): quaternion norm {norm}, expected 1 (tolerance {QUATERNION_NORM_TOLERANCE:e})", columns.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(", "), names[0], names[3])]
+    #[error("line {line}, columns {} ('{first}' .. '{last}'): quaternion norm {norm}, expected 1 (tolerance {QUATERNION_NORM_TOLERANCE:e})", columns.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(", "))]
     Quaternion {
         /// Line number (1-based).
         line: usize,
         /// Its four columns (1-based), x y z w.
         columns: [usize; 4],
-        /// Their names.
-        names: [String; 4],
+        /// Name of the first (x).
+        first: String,
+        /// Name of the last (w).
+        last: String,
         /// Its norm.
         norm: f64,
     },
@@ -323,7 +325,8 @@ impl Recording {
                     return Err(RecordingError::Quaternion {
                         line,
                         columns: c.map(|c| c + 1),
-                        names: c.map(|c| self.columns[c].clone()),
+                        first: self.columns[c[0]].clone(),
+                        last: self.columns[c[3]].clone(),
                         norm,
                     });
                 }

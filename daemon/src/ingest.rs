@@ -302,6 +302,140 @@ mod tests {
         assert_eq!(c.sessions, 1);
     }
 
+    /// One sample on the wire: a good one with some fields replaced, or
+    /// arbitrary bytes.
+    #[derive(Debug, Clone)]
+    enum Wire {
+        /// A good sample of publisher `.0` (0..3), `.1` periods after the
+        /// start, with `.2` edits.
+        Edited(u8, u32, Vec<Field>),
+        /// 1056 arbitrary bytes.
+        Bytes(Vec<u8>),
+    }
+
+    #[derive(Debug, Clone)]
+    enum Field {
+        Seq(u64),
+        Stamp(u64),
+        Layout(u64),
+        Nq(u32),
+        Flags(u32),
+        /// Coordinate `.0 % 64` set to the bits `.1`.
+        Q(u8, u64),
+        /// Coordinate `.0 % nq` moved by `.1` (rad or m).
+        Nudge(u8, f64),
+        V(u8, u64),
+    }
+
+    fn field() -> impl proptest::strategy::Strategy<Value = Field> {
+        use proptest::prelude::*;
+        prop_oneof![
+            1 => any::<u64>().prop_map(Field::Seq),
+            1 => any::<u64>().prop_map(Field::Stamp),
+            1 => any::<u64>().prop_map(Field::Layout),
+            1 => prop_oneof![any::<u32>(), 30u32..45].prop_map(Field::Nq),
+            1 => any::<u32>().prop_map(Field::Flags),
+            3 => (any::<u8>(), any::<u64>()).prop_map(|(i, b)| Field::Q(i, b)),
+            3 => (any::<u8>(), -0.5f64..0.5).prop_map(|(i, d)| Field::Nudge(i, d)),
+            1 => (any::<u8>(), any::<u64>()).prop_map(|(i, b)| Field::V(i, b)),
+        ]
+    }
+
+    fn wire() -> impl proptest::strategy::Strategy<Value = Wire> {
+        use proptest::prelude::*;
+        prop_oneof![
+            8 => (0u8..3, 0u32..400, proptest::collection::vec(field(), 0..3))
+                .prop_map(|(p, k, f)| Wire::Edited(p, k, f)),
+            1 => proptest::collection::vec(any::<u8>(), std::mem::size_of::<JointState>())
+                .prop_map(Wire::Bytes),
+        ]
+    }
+
+    fn decode(i: &Ingest, q: &[f64], w: &Wire) -> (u128, JointState) {
+        match w {
+            Wire::Bytes(b) => {
+                assert_eq!(b.len(), std::mem::size_of::<JointState>());
+                // SAFETY: JointState is #[repr(C)] of integers and floats
+                // only, for which every bit pattern is a value; the buffer
+                // has its size, and the read is unaligned.
+                (9, unsafe { std::ptr::read_unaligned(b.as_ptr().cast()) })
+            }
+            Wire::Edited(p, k, fields) => {
+                let mut s = sample(i, u64::from(*k), 1_000 + u64::from(*k) * MS5, q);
+                for f in fields {
+                    match *f {
+                        Field::Seq(x) => s.seq = x,
+                        Field::Stamp(x) => s.stamp_ns = x,
+                        Field::Layout(x) => s.layout_hash = x,
+                        Field::Nq(x) => s.nq = x,
+                        Field::Flags(x) => s.flags = x,
+                        Field::Q(c, b) => s.q[usize::from(c) % msg::MAX_NQ] = f64::from_bits(b),
+                        Field::Nudge(c, d) => s.q[usize::from(c) % q.len()] += d,
+                        Field::V(c, b) => s.v[usize::from(c) % msg::MAX_NQ] = f64::from_bits(b),
+                    }
+                }
+                (u128::from(*p), s)
+            }
+        }
+    }
+
+    /// The wire decoder fuzzed: arbitrary samples (every field, nq, flags,
+    /// stamps; arbitrary bytes) from up to three publishers never panic,
+    /// each is accepted or rejected and counted, an accepted one is a valid
+    /// configuration in range, and a hypothesis can always be asked for.
+    #[test]
+    fn arbitrary_samples_are_accepted_or_rejected_never_a_panic() {
+        use proptest::test_runner::{Config, TestRunner};
+        let robot = Robot::hrp2();
+        let model = robot.model.clone();
+        let ranges: Vec<_> = (0..model.nq)
+            .map(|c| revctl::limits::coordinate_limit(&model, c))
+            .collect();
+        let cases: u32 = std::env::var("REVCTL_FUZZ_CASES")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(2_000);
+        let t0 = std::time::Instant::now();
+        let accepted_total = std::cell::Cell::new(0usize);
+        let mut runner = TestRunner::new(Config {
+            cases,
+            failure_persistence: None,
+            ..Config::default()
+        });
+        let strategy = proptest::collection::vec(wire(), 1..40);
+        runner
+            .run(&strategy, |samples| {
+                let (mut i, q) = ingest();
+                for (n, w) in samples.iter().enumerate() {
+                    let (publisher, s) = decode(&i, &q, w);
+                    match i.push(publisher, &s) {
+                        Verdict::Accepted { .. } => {
+                            accepted_total.set(accepted_total.get() + 1);
+                            let p = s.positions();
+                            assert_eq!(p.len(), model.nq);
+                            assert_eq!(s.layout_hash, i.layout_hash());
+                            revctl::model::check_configuration(&model, p).unwrap();
+                            assert!(p.iter().zip(&ranges).all(|(x, r)| r.contains(*x)));
+                        }
+                        Verdict::Rejected(_) => {}
+                    }
+                    let c = i.counters();
+                    assert_eq!(c.accepted + c.rejected_total(), n as u64 + 1);
+                }
+                if let Some(h) = i.hypothesis(1) {
+                    assert!(h.active().len() <= msg::MAX_ACTIVE);
+                }
+                Ok(())
+            })
+            .unwrap_or_else(|e| panic!("wire decoder: {e}"));
+        eprintln!(
+            "fuzz wire decoder: {cases} cases ({} samples accepted) in {:.2} s",
+            accepted_total.get(),
+            t0.elapsed().as_secs_f64()
+        );
+        assert!(accepted_total.get() > 0);
+    }
+
     #[test]
     fn gaps_are_drops_and_restarts_are_sessions() {
         let (mut i, q) = ingest();

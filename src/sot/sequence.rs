@@ -739,8 +739,8 @@ pub fn simulate_sequence(
                 e0[a].copy_from_slice(&errs[a]);
             }
             let size = norm(&errs[a]);
-            // Written so that a NaN error is kept.
-            if !(size <= max_errors[a].0) {
+            // A NaN error is kept.
+            if size > max_errors[a].0 || size.is_nan() {
                 max_errors[a] = (size, t);
             }
             let since = (step - added_step[a]) as f64 * dt;

@@ -216,8 +216,8 @@ pub fn simulate(
                 e0[k].copy_from_slice(&errs[k]);
             }
             let size = norm(&errs[k]);
-            // Written so that a NaN error is kept.
-            if !(size <= max_errors[k].0) {
+            // A NaN error is kept.
+            if size > max_errors[k].0 || size.is_nan() {
                 max_errors[k] = (size, t);
             }
             behaviours[k].desired_rate(t, &errs[k], &e0[k], &mut rates[k]);
