@@ -323,8 +323,7 @@ const ROBOTS: &[&str] = &[HRP2_TOML];
 
 #[test]
 fn robot_reader() {
-    // The URDF is parsed again in every case: fewer cases.
-    fuzz("robot", cases(CASES / 5), mutated(ROBOTS), |text| {
+    fuzz("robot", cases(CASES), mutated(ROBOTS), |text| {
         if Robot::parse_toml(&text).is_err() {
             return false;
         }

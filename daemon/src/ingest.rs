@@ -394,7 +394,7 @@ mod tests {
         let cases: u32 = std::env::var("REVCTL_FUZZ_CASES")
             .ok()
             .and_then(|s| s.parse().ok())
-            .unwrap_or(2_000);
+            .unwrap_or(5_000);
         let t0 = std::time::Instant::now();
         let accepted_total = std::cell::Cell::new(0usize);
         let mut runner = TestRunner::new(Config {
