@@ -145,7 +145,17 @@ fn bad_recordings_name_line_and_column() {
         .unwrap()
         .trajectory(&robot.model)
         .unwrap_err();
-    assert!(matches!(e, RecordingError::Sample { line: 9, .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            RecordingError::Cell {
+                line: 9,
+                column: 13,
+                ..
+            }
+        ),
+        "{e}"
+    );
     // fewer samples than the smoother needs
     let short = Trajectory {
         times: traj.times[..5].to_vec(),

@@ -6,13 +6,17 @@ mod command;
 mod load;
 mod motion;
 mod plot;
+mod usage;
 
 use std::process::ExitCode;
 
 use clap::Parser;
 
 fn main() -> ExitCode {
-    let args = cli::Cli::parse();
+    let args = match cli::Cli::try_parse() {
+        Ok(a) => a,
+        Err(e) => return usage::error(&e, "revctl"),
+    };
     match command::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -22,6 +26,12 @@ fn main() -> ExitCode {
                     .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
             }) {
                 return ExitCode::SUCCESS;
+            }
+            // Publishing to nobody: said, exit code 1 (as `revctl status`
+            // with no daemon).
+            if let Some(n) = e.downcast_ref::<command::NoSubscriber>() {
+                eprintln!("revctl: {n}");
+                return ExitCode::from(1);
             }
             eprintln!(
                 "revctl: error: {}",

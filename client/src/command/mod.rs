@@ -13,6 +13,7 @@ mod transport;
 mod watch;
 
 use anyhow::Result;
+pub use publish::NoSubscriber;
 
 use crate::cli::{Cli, Command};
 
