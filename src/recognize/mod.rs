@@ -127,7 +127,7 @@ impl Settings {
 pub const EDGE_GAIN: f64 = 4.0;
 
 /// Default of [`Settings::max_lag`] (s).
-pub const MAX_LAG: f64 = 0.3;
+pub const MAX_LAG: f64 = 0.15;
 
 /// Why recognition could not run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

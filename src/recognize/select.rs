@@ -212,6 +212,22 @@ impl Tests {
             + self.settings.confidence * self.noise.deviation(level.free, free_dims)
     }
 
+    /// Whether the motion left without a task (`without`) is no more than
+    /// noise: below the stop bound, or above the motion left with it
+    /// (`with`) by no more than the noise in the directions it removes.
+    fn unnecessary(&self, with: &LevelStats, without: &LevelStats) -> bool {
+        if without.energy <= self.bound(without) {
+            return true;
+        }
+        if std::env::var_os("REVCTL_NOREL").is_some() || self.settings.epsilon.is_some() {
+            return false;
+        }
+        let extra = without.energy - with.energy;
+        let trace = (without.free - with.free).max(0.0);
+        let dims = (with.rank - without.rank).max(1.0);
+        extra <= self.noise.expected(trace) + self.settings.confidence * self.noise.deviation(trace, dims)
+    }
+
     /// The candidate's score, or `None` if it is not eligible.
     fn score(&self, c: &CandidateStats, dim: usize, level: &LevelStats) -> Option<f64> {
         if !(c.projected > 0.0) || c.projected <= self.settings.skip_ratio * c.isotropic {
@@ -223,6 +239,15 @@ impl Tests {
         let signal = c.projected - noise_d;
         if signal <= self.settings.confidence * self.noise.deviation(c.projected_trace, span) {
             return None;
+        }
+        // more than its share of the motion left, were that motion isotropic
+        // (noise, and what noisy Jacobians leak into every direction)
+        if std::env::var_os("REVCTL_SHARE").is_some() && level.free > 0.0 {
+            let share = level.energy * c.projected_trace / level.free;
+            let spread = (2.0 * self.noise.correlation / (self.noise.samples * span)).sqrt();
+            if c.projected <= share * (1.0 + self.settings.confidence * spread) {
+                return None;
+            }
         }
         let params = 2.0 * m + 1.0;
         let noise_r = self.noise.fit_expected(c.residual_trace, params, m);
@@ -329,6 +354,9 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
     let mut pruned = Vec::new();
     if converged {
         loop {
+            let Some(base) = evidence.subset(&kept) else {
+                break;
+            };
             let mut best: Option<(usize, Option<usize>, (usize, f64))> = None;
             for i in 0..kept.len() {
                 let options: Vec<Option<usize>> = std::iter::once(None)
@@ -354,7 +382,7 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
                     };
                     let removed = evidence.dims()[kept[i]] - sub.map_or(0, |t| evidence.dims()[t]);
                     let key = (removed, -l.energy);
-                    if l.energy <= tests.bound(&l) && best.is_none_or(|b| key > b.2) {
+                    if tests.unnecessary(&base, &l) && best.is_none_or(|b| key > b.2) {
                         best = Some((i, sub, key));
                     }
                 }
