@@ -503,6 +503,8 @@ mod tests {
             samples: 101,
             switched: false,
             held: false,
+            lag: 0.0,
+            noise_sigma: 0.0,
         };
         let m = Hypothesis::encode(&h, 9, 2_000_000_000, 1_000_000_000);
         assert_eq!(m.active(), &[3, 1]);

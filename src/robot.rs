@@ -130,8 +130,9 @@ impl Robot {
     /// A robot from its description TOML and the texts of the URDF and (if
     /// the TOML names one) the SRDF. Postures: the SRDF's `group_state`s
     /// first (joints the model lacks are skipped, as Pinocchio does; the
-    /// free-flyer `root_joint` takes `x y z qx qy qz qw`), then the TOML's,
-    /// which replace an SRDF posture of the same name. The TOML's
+    /// free-flyer `root_joint` takes `x y z qx qy qz qw`), then the TOML's:
+    /// a TOML posture named like an SRDF one amends it (its joints and root
+    /// replace the SRDF's values), any other starts from the neutral one. The TOML's
     /// `[frames.NAME]` are added to the model as operational frames.
     pub fn from_description(
         toml_text: &str,
@@ -157,7 +158,9 @@ impl Robot {
                 posture: name.clone(),
                 problem,
             };
-            let mut q = crate::model::neutral(&model);
+            let mut q = postures
+                .remove(name)
+                .unwrap_or_else(|| crate::model::neutral(&model));
             if let Some(root) = &p.root {
                 if !model.has_free_flyer() {
                     return Err(bad(

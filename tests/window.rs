@@ -156,9 +156,12 @@ fn refused_samples_leave_the_stream_working() {
 fn prepared_samples_give_the_same_hypotheses() {
     let robot = Robot::hrp2();
     let sim = reach_and_release(&robot);
-    for smooth in [0.0, 0.02] {
+    for smooth in [None, Some(0.02)] {
         let settings = StreamSettings {
-            smooth,
+            recognize: revctl::recognize::Settings {
+                smooth,
+                ..StreamSettings::default().recognize
+            },
             ..StreamSettings::default()
         };
         let new = || {
@@ -181,7 +184,7 @@ fn prepared_samples_give_the_same_hypotheses() {
             }
             let a = plain.push(t, q).unwrap();
             let b = ahead.push(t, q).unwrap();
-            assert_eq!(a, b, "smooth {smooth}: sample {k} at {t} s");
+            assert_eq!(a, b, "smooth {smooth:?}: sample {k} at {t} s");
             if let Some(h) = &a {
                 hypotheses += 1;
                 held += h.held as usize;
@@ -193,7 +196,7 @@ fn prepared_samples_give_the_same_hypotheses() {
             }
         }
         eprintln!(
-            "smooth {smooth}: {hypotheses} hypotheses, {held} held, {switched} after a switch"
+            "smooth {smooth:?}: {hypotheses} hypotheses, {held} held, {switched} after a switch"
         );
         assert!(hypotheses > 100 && held > 0 && switched > 0);
         assert_eq!(plain.switches(), ahead.switches());

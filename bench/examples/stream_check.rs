@@ -15,7 +15,10 @@ fn main() {
             f.robot.model.clone(),
             pool,
             StreamSettings {
-                smooth,
+                recognize: revctl::recognize::Settings {
+                    smooth: (smooth > 0.0).then_some(smooth),
+                    ..StreamSettings::default().recognize
+                },
                 ..StreamSettings::default()
             },
         );

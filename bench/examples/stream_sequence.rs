@@ -33,7 +33,10 @@ fn main() {
         robot.model.clone(),
         pool2,
         StreamSettings {
-            smooth,
+            recognize: revctl::recognize::Settings {
+                smooth: (smooth > 0.0).then_some(smooth),
+                ..StreamSettings::default().recognize
+            },
             ..StreamSettings::default()
         },
     );
@@ -48,6 +51,20 @@ fn main() {
             names.sort();
             if h.switched {
                 println!("  window restarted at t={:.3}", h.stamp);
+            }
+            if std::env::var("TIMELINE")
+                .ok()
+                .and_then(|v| v.parse::<f64>().ok())
+                .is_some_and(|a| {
+                    h.stamp >= a
+                        && h.stamp < a + 0.6
+                        && ((h.stamp * 1000.0).round() as i64) % 10 == 0
+                })
+            {
+                println!(
+                    "  t={:.3} win=({:.3},{:.3}) n={} h={} sigma={:.2e} held={} E0={:.3e} Ef={:.3e} {:?}",
+                    h.stamp, h.window.0, h.window.1, h.samples, s.half_width(), h.noise_sigma, h.held, h.norm_initial, h.norm_final, names
+                );
             }
             hyps.push((h.stamp, names));
         }

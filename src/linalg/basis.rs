@@ -35,7 +35,6 @@ pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
-
 /// Eq. (4): appends to `basis` (rank × n, orthonormal) the directions of
 /// `A = J Pᴬ`'s row space, `J` = `rows` (m × n, row-major), whose singular
 /// values are above `threshold` (`vₖ = Aᵀ wₖ / σₖ` from the eigenvectors

@@ -2,7 +2,6 @@
 //! chain (`A Aᵀ` of one task's projected rows, at most 6 × 6) by cyclic
 //! Jacobi rotations, on fixed-size stack arrays (no allocation).
 
-
 /// Largest task dimension (three linear coordinates and an orientation).
 pub const MAX_DIM: usize = 6;
 

@@ -19,8 +19,7 @@
 //!   `êᵢ = Jᵢ q̇`, eq. 9, [`super::select`]) are made once per task, on the
 //!   grid moments of [`super::fit_moments`], the same moments the stream
 //!   keeps over its window.
-//! - Subsets (the minimal explanation) are projected afresh on at most
-//!   [`SUBSET_SAMPLES`] evenly spaced samples.
+//! - Subsets (the minimal explanation) are projected afresh, the same way.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -29,9 +28,6 @@ use super::noise::NoiseModel;
 use super::select::{CandidateStats, Evidence, LevelStats};
 use super::velocity::Output;
 use crate::linalg::{PinvSettings, Projector};
-
-/// Samples used for a subset's motion: at most about this many, evenly spaced.
-pub const SUBSET_SAMPLES: usize = 100;
 
 /// A recording as the selection reads it.
 #[derive(Debug, Clone, Copy)]
@@ -97,7 +93,13 @@ impl<'a> BatchEvidence<'a> {
         let n = motion.increments.first().map_or(0, |v| v.len());
         let k = dims.len();
         let jnorm: Vec<Vec<f64>> = (0..k)
-            .map(|i| motion.jacobians.iter().map(|s| s[i].norm_squared()).collect())
+            .map(|i| {
+                motion
+                    .jacobians
+                    .iter()
+                    .map(|s| s[i].norm_squared())
+                    .collect()
+            })
             .collect();
         let grid = rates();
         let t0 = motion.times.first().copied().unwrap_or(0.0);
@@ -290,33 +292,40 @@ impl Evidence for BatchEvidence<'_> {
     fn subset(&mut self, tasks: &[usize]) -> Option<LevelStats> {
         let m = self.motion;
         let n = self.joints();
-        let outputs = m.outputs.len();
-        let stride = outputs.div_ceil(SUBSET_SAMPLES).max(1);
-        let (mut energy, mut free, mut rank, mut used) = (0.0, 0.0, 0.0, 0usize);
-        let projector = |s: usize| {
-            let mut p = Projector::new(n);
-            for &t in tasks {
-                p.add(&m.jacobians[s][t], self.pinv);
-            }
-            p
-        };
+        // every sample's projector of the subset, its increment projected
+        let projectors: Vec<Projector> = m
+            .jacobians
+            .iter()
+            .map(|jac| {
+                let mut p = Projector::new(n);
+                for &t in tasks {
+                    p.add(&jac[t], self.pinv);
+                }
+                p
+            })
+            .collect();
+        let projected: Vec<DVector<f64>> = m
+            .increments
+            .iter()
+            .enumerate()
+            .map(|(j, u)| projectors[j].project(u))
+            .collect();
+        let (mut energy, mut free, mut rank) = (0.0, 0.0, 0.0);
         let mut r = DVector::zeros(n);
-        for (o, &w) in m.outputs.iter().zip(&self.weights).step_by(stride) {
+        for (o, &w) in m.outputs.iter().zip(&self.weights) {
             r.fill(0.0);
             for (c, j) in o.kernel.iter().zip(o.first..) {
-                r.axpy(*c, &projector(j).project(&m.increments[j]), 1.0);
+                r.axpy(*c, &projected[j], 1.0);
             }
-            let p = projector(o.sample);
+            let p = &projectors[o.sample];
             energy += r.norm_squared();
             free += w * (n - p.rank()) as f64;
             rank += p.rank() as f64;
-            used += 1;
         }
-        let scale = outputs as f64 / used.max(1) as f64 * m.dt;
         Some(LevelStats {
-            energy: energy * scale,
-            free: free * scale,
-            rank: rank / used.max(1) as f64,
+            energy: energy * m.dt,
+            free: free * m.dt,
+            rank: rank / m.outputs.len().max(1) as f64,
         })
     }
 }

@@ -110,14 +110,7 @@ impl Settings {
     pub fn half_width(&self, sigma: f64, dt: f64) -> usize {
         match self.smooth {
             Some(w) => ((w / dt / 2.0).round() as usize).max(1),
-            None => noise::half_width(
-                sigma,
-                dt,
-                std::env::var("REVCTL_MAXLAG")
-                    .ok()
-                    .and_then(|v| v.parse().ok())
-                    .unwrap_or(self.max_lag),
-            ),
+            None => noise::half_width(sigma, dt, self.max_lag),
         }
     }
 }
@@ -230,14 +223,18 @@ pub struct Recognition {
     pub times: Vec<f64>,
 }
 
-
 /// The joint-angle noise of a trajectory's joints (not the free-flyer):
 /// [`NoiseHistogram::sigma`] of every third difference.
 pub fn estimate_noise(q: &[Vec<f64>], first: usize) -> f64 {
     let mut h = NoiseHistogram::default();
     for w in q.windows(4) {
         h.update_third_differences(
-            [&w[0][first..], &w[1][first..], &w[2][first..], &w[3][first..]],
+            [
+                &w[0][first..],
+                &w[1][first..],
+                &w[2][first..],
+                &w[3][first..],
+            ],
             1.0,
         );
     }
@@ -346,7 +343,8 @@ pub fn recognize(
     let mut gaze_points = Vec::new();
     for (i, t) in pool.tasks.iter().enumerate() {
         if t.kind == "gaze" && !t.point_known {
-            let used: Vec<samples::Sample> = outputs.iter().map(|o| smp[o.sample].clone()).collect();
+            let used: Vec<samples::Sample> =
+                outputs.iter().map(|o| smp[o.sample].clone()).collect();
             let p = estimate_gaze_point(&used, i, &qdot, &tau, dt);
             for s in smp.iter_mut() {
                 let (r, c, jc) = s.cameras[i].as_ref().expect("camera kept");

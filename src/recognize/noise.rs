@@ -234,11 +234,7 @@ impl NoiseHistogram {
 
     /// The third differences of joint `j` at the sample after `q0`:
     /// `q3 − 3 q2 + 3 q1 − q0`, one per coordinate, added or removed.
-    pub fn update_third_differences(
-        &mut self,
-        q: [&[f64]; 4],
-        sign: f64,
-    ) {
+    pub fn update_third_differences(&mut self, q: [&[f64]; 4], sign: f64) {
         for (((a, b), c), d) in q[0].iter().zip(q[1]).zip(q[2]).zip(q[3]) {
             self.update(d - 3.0 * c + 3.0 * b - a, sign);
         }
@@ -414,7 +410,9 @@ mod tests {
                 .map(|k| {
                     let t = k as f64 * 0.005;
                     (0..20)
-                        .map(|j| 0.3 * (-(2.0 + j as f64 * 0.1) * t).exp() + normal.sample(&mut rng))
+                        .map(|j| {
+                            0.3 * (-(2.0 + j as f64 * 0.1) * t).exp() + normal.sample(&mut rng)
+                        })
                         .collect()
                 })
                 .collect();
@@ -434,7 +432,11 @@ mod tests {
 
     #[test]
     fn trimming_share_is_that_of_a_gaussian() {
-        assert!((trimmed_share(0.01) - 0.9247).abs() < 1e-3, "{}", trimmed_share(0.01));
+        assert!(
+            (trimmed_share(0.01) - 0.9247).abs() < 1e-3,
+            "{}",
+            trimmed_share(0.01)
+        );
         assert!((trimmed_share(1e-9) - 1.0).abs() < 1e-6);
     }
 
@@ -472,7 +474,13 @@ mod tests {
             let x: Vec<f64> = (0..n + 10).map(|_| normal.sample(&mut rng)).collect();
             let s: f64 = x
                 .windows(11)
-                .map(|w| w.iter().zip(&f.weights).map(|(a, b)| a * b).sum::<f64>().powi(2))
+                .map(|w| {
+                    w.iter()
+                        .zip(&f.weights)
+                        .map(|(a, b)| a * b)
+                        .sum::<f64>()
+                        .powi(2)
+                })
                 .sum();
             sums.push(s);
         }
@@ -488,7 +496,11 @@ mod tests {
         let expected = model.expected(n as f64);
         assert!((mean / expected - 1.0).abs() < 0.05, "{mean} vs {expected}");
         let dev = model.deviation(n as f64, 1.0);
-        assert!((var.sqrt() / dev - 1.0).abs() < 0.2, "{} vs {dev}", var.sqrt());
+        assert!(
+            (var.sqrt() / dev - 1.0).abs() < 0.2,
+            "{} vs {dev}",
+            var.sqrt()
+        );
     }
 
     #[test]

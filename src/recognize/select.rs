@@ -219,18 +219,23 @@ impl Tests {
         if without.energy <= self.bound(without) {
             return true;
         }
-        if std::env::var_os("REVCTL_NOREL").is_some() || self.settings.epsilon.is_some() {
+        if self.settings.epsilon.is_some() {
             return false;
         }
         let extra = without.energy - with.energy;
         let trace = (without.free - with.free).max(0.0);
         let dims = (with.rank - without.rank).max(1.0);
-        extra <= self.noise.expected(trace) + self.settings.confidence * self.noise.deviation(trace, dims)
+        extra
+            <= self.noise.expected(trace)
+                + self.settings.confidence * self.noise.deviation(trace, dims)
     }
 
     /// The candidate's score, or `None` if it is not eligible.
     fn score(&self, c: &CandidateStats, dim: usize, level: &LevelStats) -> Option<f64> {
-        if !(c.projected > 0.0) || c.projected <= self.settings.skip_ratio * c.isotropic {
+        if c.projected.is_nan()
+            || c.projected <= 0.0
+            || c.projected <= self.settings.skip_ratio * c.isotropic
+        {
             return None;
         }
         let m = dim as f64;
@@ -240,22 +245,10 @@ impl Tests {
         if signal <= self.settings.confidence * self.noise.deviation(c.projected_trace, span) {
             return None;
         }
-        // more than its share of the motion left, were that motion isotropic
-        // (noise, and what noisy Jacobians leak into every direction)
-        if std::env::var_os("REVCTL_SHARE").is_some() && level.free > 0.0 {
-            let share = level.energy * c.projected_trace / level.free;
-            let spread = (2.0 * self.noise.correlation / (self.noise.samples * span)).sqrt();
-            if c.projected <= share * (1.0 + self.settings.confidence * spread) {
-                return None;
-            }
-        }
         let params = 2.0 * m + 1.0;
         let noise_r = self.noise.fit_expected(c.residual_trace, params, m);
         let sd_r = self.noise.fit_deviation(c.residual_trace, m);
         let misfit = (c.residual - noise_r).max(0.0) + self.settings.score_confidence * sd_r;
-        if std::env::var_os("REVCTL_DEBUG").is_some() {
-            eprintln!("    dim {m} D {:.3e} muD {:.3e} sdD {:.3e} R {:.3e} muR {:.3e} sdR {:.3e} score {:.3e}", c.projected, noise_d, self.noise.deviation(c.projected_trace, span), c.residual, noise_r, sd_r, misfit / signal);
-        }
         Some(misfit / signal)
     }
 }
@@ -267,14 +260,6 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
     let noise = evidence.noise();
     let mut prefix: Vec<usize> = Vec::with_capacity(k);
     let first = evidence.level(&prefix)?;
-    let mut settings = *settings;
-    if let Some(z) = std::env::var("REVCTL_ZS").ok().and_then(|v| v.parse().ok()) {
-        settings.score_confidence = z;
-    }
-    if let Some(z) = std::env::var("REVCTL_Z").ok().and_then(|v| v.parse().ok()) {
-        settings.confidence = z;
-    }
-    let settings = &settings;
     let tests = Tests {
         noise,
         settings: *settings,
@@ -286,9 +271,6 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
     let mut iterations: Vec<Iteration> = Vec::new();
     let mut stats = Vec::with_capacity(k);
     while prefix.len() < k && level.energy > tests.bound(&level) {
-        if std::env::var_os("REVCTL_DEBUG").is_some() {
-            eprintln!("level {:?}: E {:.4e} bound {:.4e} (floor {:.3e} noise {:.3e} sd {:.3e}) rank {:.2}", prefix, level.energy, tests.bound(&level), tests.floor, tests.noise.expected(level.free), tests.noise.deviation(level.free, (tests.joints - level.rank).max(1.0)), level.rank);
-        }
         evidence.candidates(&prefix, &mut stats);
         let candidates: Vec<Candidate> = (0..k)
             .map(|task| Candidate {
@@ -353,10 +335,7 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
     let mut kept = prefix.clone();
     let mut pruned = Vec::new();
     if converged {
-        loop {
-            let Some(base) = evidence.subset(&kept) else {
-                break;
-            };
+        while let Some(base) = evidence.subset(&kept) {
             let mut best: Option<(usize, Option<usize>, (usize, f64))> = None;
             for i in 0..kept.len() {
                 let options: Vec<Option<usize>> = std::iter::once(None)

@@ -94,7 +94,10 @@ pub fn increments(q: &[Vec<f64>], first: usize, dt: f64) -> Vec<DVector<f64>> {
         .map(|w| {
             DVector::from_iterator(
                 w[0].len() - first,
-                w[1][first..].iter().zip(&w[0][first..]).map(|(b, a)| (b - a) / dt),
+                w[1][first..]
+                    .iter()
+                    .zip(&w[0][first..])
+                    .map(|(b, a)| (b - a) / dt),
             )
         })
         .collect()

@@ -10,6 +10,7 @@ mod simulate;
 mod stack;
 
 pub use crate::linalg::{pseudo_inverse, PinvSettings};
+pub use crate::task::place_free_flyer;
 pub use physical::{
     check_joint_limits, check_sequence, check_simulation, JointLimit, Unphysical, HELD_TOLERANCE,
 };
@@ -23,6 +24,5 @@ pub use sequence::{
     is_sequence, resolve_sequence_targets, simulate_sequence, Phase, Sequence, SequenceError,
     SequenceSimulation, TaskSpan,
 };
-pub use crate::task::place_free_flyer;
 pub use simulate::{feature_at, simulate, SimError, Simulation};
 pub use stack::{solve_stack, Level, LevelReport};

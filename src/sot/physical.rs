@@ -15,6 +15,11 @@ use crate::model::Model;
 /// that is not in conflict is of that order.
 pub const HELD_TOLERANCE: f64 = 1e-3;
 
+/// How far (rad or m) a coordinate may pass a limit it sits on: a joint
+/// resting at its limit (a closed gripper) drifts by integration round-off,
+/// far below any encoder's resolution (2π/2¹⁶ ≈ 1e-4 rad).
+pub const LIMIT_TOLERANCE: f64 = 1e-6;
+
 /// A joint out of its limits.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("joint '{joint}' at {value:.4} leaves its limits [{lower:.4}, {upper:.4}] (by {:.1e}) at t = {time:.3} s", (lower - value).max(value - upper))]
@@ -55,13 +60,13 @@ pub enum Unphysical {
 }
 
 /// Every joint coordinate (the free-flyer excepted) of every sample within
-/// the model's limits (NaN fails too); the first violation otherwise.
+/// the model's limits, up to [`LIMIT_TOLERANCE`] (NaN fails too); the first violation otherwise.
 pub fn check_joint_limits(model: &Model, times: &[f64], q: &[Vec<f64>]) -> Result<(), JointLimit> {
     let first = if model.has_free_flyer() { 7 } else { 0 };
     for (qk, &time) in q.iter().zip(times) {
         for (c, &value) in qk.iter().enumerate().skip(first) {
             let (lower, upper) = (model.lower_limit[c], model.upper_limit[c]);
-            if !(lower..=upper).contains(&value) {
+            if !(lower - LIMIT_TOLERANCE..=upper + LIMIT_TOLERANCE).contains(&value) {
                 return Err(JointLimit {
                     joint: model.coordinate_names[c].clone(),
                     value,

@@ -31,16 +31,16 @@
 use nalgebra::DMatrix;
 use serde::Deserialize;
 
-use crate::linalg::PinvSettings;
 use super::resolve::{resolve_targets, ReadScenario};
 use super::scenario::{
     check_gain, check_timing, Entry, Scenario, ScenarioError, TargetTable, TargetToml,
 };
 use super::simulate::{resolve, SimError};
-use crate::task::place_free_flyer;
 use super::stack::{solve_stack, Level, LevelReport};
+use crate::linalg::PinvSettings;
 use crate::model::{forward_kinematics, Data, Model, Se3};
 use crate::robot::Robot;
+use crate::task::place_free_flyer;
 use crate::task::{Behaviour, Evaluator, Feature, Gaze, Pool, TaskFunction};
 
 /// A sequence that cannot be used, naming the phase and the field.

@@ -4,11 +4,11 @@
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
-use crate::linalg::PinvSettings;
-use crate::task::place_free_flyer;
 use super::scenario::{LinearSpec, RotationSpec, Scenario, Target};
 use super::stack::{solve_stack, Level, LevelReport};
+use crate::linalg::PinvSettings;
 use crate::model::{forward_kinematics, Data, Model, ModelError, Se3};
+use crate::task::place_free_flyer;
 use crate::task::{Behaviour, Evaluator, Feature, Gaze, Pool, TaskFunction};
 
 /// Why a simulation could not run.

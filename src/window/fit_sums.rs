@@ -14,8 +14,8 @@
 
 use std::collections::VecDeque;
 
-pub use crate::recognize::fit_moments::{rates, FitSums, GRID};
 use crate::recognize::fit_moments::decay;
+pub use crate::recognize::fit_moments::{rates, FitSums, GRID};
 
 /// One block of consecutive samples: every task's moments, `φ` from the
 /// block's first sample.
@@ -170,13 +170,6 @@ impl FitWindow {
             self.middle_valid = false;
         }
         self.total_valid = false;
-    }
-
-    /// Every task's best fit over the window: (residual, rate).
-    pub fn best(&mut self, out: &mut Vec<(f64, f64)>) {
-        out.clear();
-        self.merged();
-        out.extend(self.total.iter().map(|f| f.best(&self.rates)));
     }
 
     /// Does ahead what the next [`FitWindow::push`] would otherwise do
