@@ -125,31 +125,41 @@ fn controller_faster_than_the_daemon_counts_drops_and_keeps_going() {
         t.replace("subscriber_buffer = 256", "subscriber_buffer = 4")
     });
     let mut daemon = env.daemon_up("revctld.log");
-    let mut controller = env.controller("2b", &["--rate", "0"]);
-    assert!(controller
-        .wait_for(Duration::from_secs(60))
-        .expect("ends")
-        .success());
     // Samples overwritten before the daemon's first one are not seen as
-    // gaps; every later loss is: received + dropped ≤ 601, the rest dropped.
+    // gaps; every later loss is: received + dropped ≤ 601 per run. A daemon
+    // not scheduled until the controller is done sees only the buffer's last
+    // samples, no gap: that run shows nothing, and the controller runs again
+    // (a new session each time).
     let seen =
         |s: &serde_json::Value| s["accepted"].as_u64().unwrap() + s["dropped"].as_u64().unwrap();
-    let mut s = env.status().expect("status");
-    loop {
-        std::thread::sleep(Duration::from_millis(200));
-        let next = env.status().expect("status");
-        if seen(&next) == seen(&s) {
-            break;
+    let mut runs = 0u64;
+    let s = loop {
+        runs += 1;
+        let mut controller = env.controller("2b", &["--rate", "0"]);
+        assert!(controller
+            .wait_for(Duration::from_secs(60))
+            .expect("ends")
+            .success());
+        let mut s = env.status().expect("status");
+        loop {
+            std::thread::sleep(Duration::from_millis(200));
+            let next = env.status().expect("status");
+            if seen(&next) == seen(&s) {
+                break;
+            }
+            s = next;
         }
-        s = next;
-    }
-    assert!(seen(&s) <= 601, "{s}");
-    assert!(s["dropped"].as_u64() > Some(0), "{s}");
-    assert!(
-        s["accepted"].as_u64() >= Some(4),
-        "at least a buffer's worth: {s}"
-    );
-    assert_eq!(s["rejected"]["total"], 0, "{s}");
+        assert!(seen(&s) <= 601 * runs, "{s}");
+        assert!(
+            s["accepted"].as_u64() >= Some(4 * runs),
+            "at least a buffer's worth per run: {s}"
+        );
+        assert_eq!(s["rejected"]["total"], 0, "{s}");
+        if s["dropped"].as_u64() > Some(0) || runs == 5 {
+            break s;
+        }
+    };
+    assert!(s["dropped"].as_u64() > Some(0), "in {runs} runs: {s}");
     // Still serving: a normal run afterwards is fully accepted.
     let mut again = env.controller("1a", &[]);
     assert!(again
@@ -157,7 +167,7 @@ fn controller_faster_than_the_daemon_counts_drops_and_keeps_going() {
         .expect("ends")
         .success());
     env.status_until(Duration::from_secs(5), "second run accepted", |x| {
-        x["sessions"] == 2 && x["accepted"].as_u64() > s["accepted"].as_u64()
+        x["sessions"].as_u64() == Some(runs + 1) && x["accepted"].as_u64() > s["accepted"].as_u64()
     });
     assert!(daemon.alive(), "{}", daemon.log_text());
 }

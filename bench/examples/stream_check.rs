@@ -44,6 +44,12 @@ fn main() {
                         h.stamp, names, h.residues, h.norm_initial, h.norm_final, h.norms_after
                     );
                 }
+                if h.switched {
+                    println!(
+                        "  {name}: switched at {:.3}, window {:?}",
+                        h.stamp, h.window
+                    );
+                }
                 last.push(names == want);
             }
             worst = worst.max(t0.elapsed().as_secs_f64());

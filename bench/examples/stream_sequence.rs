@@ -37,6 +37,15 @@ fn main() {
                 smooth: (smooth > 0.0).then_some(smooth),
                 ..StreamSettings::default().recognize
             },
+            detect_switches: std::env::var_os("NOSW").is_none(),
+            rebuild_budget: std::env::var("BUDGET")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(StreamSettings::default().rebuild_budget),
+            hysteresis: std::env::var("HYST")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(StreamSettings::default().hysteresis),
             ..StreamSettings::default()
         },
     );

@@ -365,6 +365,14 @@ impl NoiseModel {
         self.expected(trace) * (2.0 * self.correlation / (self.samples * dims.max(1.0))).sqrt()
     }
 
+    /// The energy that noise alone exceeds with the one-sided normal tail
+    /// probability of `z` (z = 5: 3·10⁻⁷), for the energy of
+    /// [`NoiseModel::expected`] and [`NoiseModel::deviation`]: a scaled χ²
+    /// of matching mean and variance, [`chi_square_upper`].
+    pub fn upper(&self, trace: f64, dims: f64, z: f64) -> f64 {
+        chi_square_upper(self.expected(trace), self.deviation(trace, dims), z)
+    }
+
     /// Expected residual of a fit with `params` parameters to `dims`
     /// coordinates `A δq` of the joint-angle noise δq alone, for
     /// `trace = ∫ tr(A Aᵀ) dt`: the fit takes `params` of the
@@ -380,11 +388,48 @@ impl NoiseModel {
     }
 }
 
+/// The upper quantile of a scaled χ² of mean `mean` and standard
+/// deviation `sd` (ν = 2 mean²/sd² degrees of freedom) at the normal
+/// deviate `z`, by Wilson and Hilferty's cube-root approximation:
+/// `mean · (1 − 2/(9ν) + z √(2/(9ν)))³`. Sums of few squared noise values
+/// (short windows, smoothed and so correlated samples) have a long right
+/// tail that `mean + z sd` misses: tested at every sample, a test must hold
+/// its false-alarm rate there.
+pub fn chi_square_upper(mean: f64, sd: f64, z: f64) -> f64 {
+    if !(mean > 0.0) || !(sd > 0.0) {
+        return mean.max(0.0);
+    }
+    let nu = 2.0 * mean * mean / (sd * sd);
+    let a = 2.0 / (9.0 * nu);
+    mean * (1.0 - a + z * a.sqrt()).max(0.0).powi(3)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
+
+    #[test]
+    fn the_chi_square_upper_quantile_matches_tables() {
+        // χ²(ν) has mean ν and sd √(2ν); upper quantiles (qchisq) at the
+        // normal deviates of p = 0.05, 0.01, 1e-4
+        for (nu, z, table) in [
+            (1.0, 1.6449, 3.841),
+            (10.0, 2.3263, 23.209),
+            (36.0, 3.7190, 76.365),
+        ] {
+            let q = chi_square_upper(nu, (2.0 * nu).sqrt(), z);
+            assert!((q - table).abs() / table < 0.03, "nu {nu}: {q} vs {table}");
+            // the normal approximation is short of it
+            assert!(nu + z * (2.0 * nu).sqrt() < table);
+        }
+        // with many degrees of freedom it tends to mean + z sd, plus the
+        // skewness term (z² − 1)·2/3 of the Cornish–Fisher expansion
+        let q = chi_square_upper(1e6, 2e6f64.sqrt(), 3.0);
+        let cornish_fisher = 1e6 + 3.0 * 2e6f64.sqrt() + (9.0 - 1.0) * 2.0 / 3.0;
+        assert!((q - cornish_fisher).abs() < 0.5, "{q} vs {cornish_fisher}");
+    }
 
     #[test]
     fn the_bins_are_monotone_and_eight_per_octave() {

@@ -95,7 +95,8 @@ pub trait Evidence {
     /// returned by [`Evidence::level`]), into `out` (pool order).
     fn candidates(&mut self, prefix: &[usize], out: &mut Vec<CandidateStats>);
     /// The motion with `tasks` projected out, in that order (for the
-    /// minimal explanation); `None` if not available.
+    /// minimal explanation); `None` if not available yet (the selection
+    /// then gives `None`: a stream holds its previous hypothesis).
     fn subset(&mut self, tasks: &[usize]) -> Option<LevelStats>;
     /// A selection order to prefer within [`SelectSettings::hysteresis`]
     /// (the stream's cached one; none for a batch).
@@ -335,8 +336,11 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
     let mut kept = prefix.clone();
     let mut pruned = Vec::new();
     if converged {
-        while let Some(base) = evidence.subset(&kept) {
+        loop {
+            // evidence that cannot give a subset's motion yet decides nothing
+            let base = evidence.subset(&kept)?;
             let mut best: Option<(usize, Option<usize>, (usize, f64))> = None;
+            let mut missing = false;
             for i in 0..kept.len() {
                 let options: Vec<Option<usize>> = std::iter::once(None)
                     .chain(
@@ -356,7 +360,9 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
                     if trial.is_empty() {
                         continue;
                     }
+                    // asked for all, so that a stream makes them together
                     let Some(l) = evidence.subset(&trial) else {
+                        missing = true;
                         continue;
                     };
                     let removed = evidence.dims()[kept[i]] - sub.map_or(0, |t| evidence.dims()[t]);
@@ -365,6 +371,9 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
                         best = Some((i, sub, key));
                     }
                 }
+            }
+            if missing {
+                return None;
             }
             match best {
                 Some((i, sub, _)) => {

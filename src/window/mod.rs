@@ -46,6 +46,7 @@ use std::collections::VecDeque;
 use crate::linalg::basis::{self, axpy, dot};
 use crate::model::se3::Se3;
 use crate::model::{Data, Model, ModelError};
+use crate::recognize::noise::chi_square_upper;
 use crate::recognize::noise::{Filter, NoiseHistogram, NoiseModel, DEGREE};
 use crate::recognize::samples::fit_signal;
 use crate::recognize::select::{select, CandidateStats, Evidence, LevelStats, SelectSettings};
@@ -268,7 +269,7 @@ struct Subset {
 const EAGER_OUTPUTS: usize = 64;
 
 /// Subsets kept at most; one not asked for in this many hypotheses goes.
-const SUBSETS: usize = 16;
+const SUBSETS: usize = 24;
 const SUBSET_IDLE: usize = 50;
 
 /// The streaming recogniser.
@@ -861,7 +862,19 @@ impl Stream {
             Some(s) => s,
             None => {
                 if self.subsets.len() >= SUBSETS {
-                    return None;
+                    // the least recently asked for gives way, unless every
+                    // one is asked for in this hop
+                    let (lru, idle) = self
+                        .subsets
+                        .iter()
+                        .enumerate()
+                        .map(|(i, s)| (i, s.idle))
+                        .max_by_key(|&(_, idle)| idle)
+                        .expect("subsets");
+                    if idle == 0 {
+                        return None;
+                    }
+                    self.subsets.swap_remove(lru);
                 }
                 self.subsets.push(Subset {
                     tasks: tasks.to_vec(),
@@ -1117,10 +1130,11 @@ impl Stream {
         self.h.max(3)
     }
 
-    /// Whether the velocity jumped within the newest block: the third
-    /// difference of three consecutive block means of the increments
-    /// (`(q₃ₘ − 3q₂ₘ + 3qₘ − q₀)/(m dt)` per joint) above its noise
-    /// (`20 σ² / (m dt)²` per joint, [`Stream::noise_sigma`]) and above
+    /// Whether the velocity jumped within the newest blocks: the third
+    /// difference of four consecutive block means of `m` joint-angle
+    /// samples (`(B₃ − 3B₂ + 3B₁ − B₀)/(m dt)` per joint; zero on any
+    /// quadratic motion) above what the noise gives (`20 σ² / (m (m dt)²)`
+    /// per joint, [`Stream::noise_sigma`], at [`SWITCH_CONFIDENCE`]) and above
     /// [`JUMP`] of the motion's own speed (the curvature of a fast motion).
     fn jumped(&self) -> bool {
         if self.h == 0 {
@@ -1130,31 +1144,35 @@ impl Stream {
         let Some(newest) = self.newest() else {
             return false;
         };
-        if newest < self.raw_base + 3 * m || newest < self.segment + 3 * m {
+        if newest + 1 < self.raw_base + 4 * m || newest + 1 < self.segment + 4 * m {
             return false;
         }
         let dt = self.period();
         let f = self.first;
-        let q = |j: usize| &self.raw(j).q[f..];
-        let (a, b, c, d) = (
-            q(newest - 3 * m),
-            q(newest - 2 * m),
-            q(newest - m),
-            q(newest),
-        );
+        let start = newest + 1 - 4 * m;
+        let joints = self.raw(start).q.len() - f;
+        let mut means = [0.0f64; 4];
         let md = m as f64 * dt;
         let (mut t, mut speed) = (0.0, 0.0);
-        for j in 0..a.len() {
-            let x = (d[j] - 3.0 * c[j] + 3.0 * b[j] - a[j]) / md;
+        for j in 0..joints {
+            for (b, mean) in means.iter_mut().enumerate() {
+                let first = start + b * m;
+                *mean = (first..first + m)
+                    .map(|k| self.raw(k).q[f + j])
+                    .sum::<f64>()
+                    / m as f64;
+            }
+            let [a, b, c, d] = means;
+            let x = (d - 3.0 * c + 3.0 * b - a) / md;
             t += x * x;
-            let v = ((d[j] - c[j]) / md).abs().max(((c[j] - b[j]) / md).abs());
+            let v = ((d - c) / md).abs().max(((c - b) / md).abs());
             speed += v * v;
         }
-        let n = a.len() as f64;
+        let n = joints as f64;
         let sigma = self.noise.sigma();
-        let noise = 20.0 * n * sigma * sigma / (md * md);
-        let z = self.settings.recognize.confidence;
-        t > noise * (1.0 + z * (2.0 / n).sqrt()) + JUMP * JUMP * speed
+        let noise = 20.0 * n * sigma * sigma / (m as f64 * md * md);
+        t > chi_square_upper(noise, noise * (2.0 / n).sqrt(), SWITCH_CONFIDENCE)
+            + JUMP * JUMP * speed
     }
 
     /// A task switch at raw sample `at`: the window restarts there, and the
@@ -1320,10 +1338,11 @@ impl Stream {
             return self.hold();
         }
         let stamp = self.last_t?;
+        // a sub-task that replaced its task (Grab for Screw) has that task's score
+        let contains = &self.contains;
         let score = |t: usize| {
-            sel.iterations
-                .iter()
-                .find(|it| it.task == t)
+            let own = sel.iterations.iter().find(|it| it.task == t);
+            own.or_else(|| sel.iterations.iter().find(|it| contains[it.task][t]))
                 .map_or(f64::NAN, |it| it.score)
         };
         let rate = |t: usize| fits[t].1;
@@ -1375,8 +1394,7 @@ impl Stream {
             ..*noise
         };
         let floor = self.settings.recognize.epsilon_relative * energy * recent as f64 / nw as f64;
-        let z = self.settings.recognize.confidence;
-        if e > floor + tail.expected(free) + z * tail.deviation(free, dims) {
+        if e > floor + tail.upper(free, dims, SWITCH_CONFIDENCE) {
             let at = self.outs[nw - recent].raw;
             self.switch_at(at);
         }
@@ -1451,6 +1469,11 @@ impl Evidence for Caches<'_> {
 /// highest rate since it (re)started holds the previous hypothesis: the
 /// robot has converged, the evidence left is mostly noise.
 const STILL: f64 = 0.1;
+
+/// The normal deviate of the switch tests' false-alarm probability
+/// ([`chi_square_upper`]): 3·10⁻⁷ per test, tested at every sample, noise
+/// alone restarts the window about once an hour at 1 kHz.
+const SWITCH_CONFIDENCE: f64 = 5.0;
 
 /// A velocity jump between blocks of increments counts as a task switch
 /// above this fraction of the motion's speed (an exponential motion's
