@@ -4,6 +4,7 @@
 //! See DESIGN.md for the data flow and the mapping onto the paper.
 #![warn(missing_docs)]
 
+pub mod bag;
 pub mod config;
 pub mod description;
 pub mod limits;
