@@ -252,6 +252,8 @@ pub const NOISE: Limit = Limit::new("a noise standard deviation", "rad", 0.0, 0.
 
 /// A scenario's (or sequence's) duration.
 pub const DURATION: Limit = Limit::above("a duration", "s", 0.0, 1000.0);
+/// How long `revctl record` records (a day at most).
+pub const RECORD_DURATION: Limit = Limit::above("a recording duration", "s", 0.0, 86_400.0);
 /// A control period.
 pub const DT: Limit = Limit::new("a control period", "s", 1e-4, 0.1);
 /// Control steps of a simulation (memory grows with them).

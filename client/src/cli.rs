@@ -67,7 +67,8 @@ pub enum Command {
     /// Print a robot model's sizes, coordinates, mass, and at a configuration
     /// the frame placements and Jacobians, CoM and CoM Jacobian.
     Model(ModelArgs),
-    /// Run a scenario's stack of tasks and write the joint trajectory (recording format).
+    /// Run a scenario's stack of tasks and write the joint trajectory
+    /// (recording format, or a ROS 2 bag for an `.mcap` file).
     Simulate(SimulateArgs),
     /// Reverse control on a recorded motion: which tasks of the pool are active.
     Analyze(AnalyzeArgs),
@@ -78,9 +79,12 @@ pub enum Command {
     Watch(WatchArgs),
     /// Live: ask the daemon for its state (exit code 1 if none answers within 1 s).
     Status(StatusArgs),
-    /// Live: publish a recorded motion into the daemon at its recorded
-    /// timing, as a controller would (coordinates matched by name).
+    /// Live: publish a recorded motion (CSV or ROS 2 bag) into the daemon at
+    /// its recorded timing, as a controller would (coordinates matched by name).
     Replay(ReplayArgs),
+    /// Live: record what the daemon sees and says into a ROS 2 bag (MCAP):
+    /// the joint states it receives, its hypotheses, its robot and pool.
+    Record(RecordArgs),
     /// Live: start revctld and the example controller over the shipped
     /// scenarios (1a..5b, cycling), and show the live view.
     Demo(DemoArgs),
@@ -112,17 +116,55 @@ pub struct StatusArgs {
     pub config: Option<PathBuf>,
 }
 
+/// Where a ROS 2 bag's motion is (docs/mcap.md).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct BagArgs {
+    /// Bag (.mcap): the sensor_msgs/msg/JointState topic [default: /joint_states].
+    #[arg(long, value_name = "TOPIC")]
+    pub topic: Option<String>,
+    /// Bag (.mcap): the free-flyer's pose topic (geometry_msgs/msg/PoseStamped
+    /// or nav_msgs/msg/Odometry); without it the free-flyer is placed so
+    /// that the pool's first contact stays where it is in the robot's posture.
+    #[arg(long, value_name = "TOPIC")]
+    pub base_topic: Option<String>,
+}
+
 #[derive(Debug, clap::Args)]
 pub struct ReplayArgs {
-    /// Recording (CSV, recording format): every coordinate of the daemon's
-    /// robot must be a column; other columns are not sent.
+    /// Recording (CSV, recording format) or ROS 2 bag (.mcap): every
+    /// coordinate of the daemon's robot must be a column (a joint of the
+    /// bag's joint states); other columns are not sent.
     pub file: PathBuf,
+    #[command(flatten)]
+    pub bag: BagArgs,
+    /// Bag without --base-topic: the daemon's robot, to place the free-flyer
+    /// (a URDF or robot TOML; default: the shipped humanoid).
+    #[arg(long)]
+    pub robot: Option<PathBuf>,
+    /// Bag without --base-topic: the pool whose first contact holds the free-flyer.
+    #[arg(long)]
+    pub pool: Option<PathBuf>,
     /// Playback speed: 2 plays twice as fast (the stamps are the real send times).
     #[arg(long, value_name = "X", default_value_t = 1.0)]
     pub speed: f64,
     /// Repeat forever (the sequence number continues; 0.5 s pause between runs).
     #[arg(long = "loop")]
     pub repeat: bool,
+    /// No summary on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Daemon configuration (service names; default: REVCTL_CONFIG, else the built-in one).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct RecordArgs {
+    /// The bag to write (.mcap; replaced if it exists).
+    pub file: PathBuf,
+    /// Stop after S seconds (default: at Ctrl-C / SIGTERM).
+    #[arg(long, value_name = "S", value_parser = Within(limits::RECORD_DURATION))]
+    pub duration: Option<f64>,
     /// No summary on stderr.
     #[arg(long, short)]
     pub quiet: bool,
@@ -212,8 +254,10 @@ pub struct EvaluateArgs {
 
 #[derive(Debug, clap::Args)]
 pub struct AnalyzeArgs {
-    /// Recording (CSV, recording format).
+    /// Recording (CSV, recording format) or ROS 2 bag (.mcap, docs/mcap.md).
     pub file: PathBuf,
+    #[command(flatten)]
+    pub bag: BagArgs,
     /// Task pool TOML (default: the shipped humanoid pool).
     #[arg(long)]
     pub pool: Option<PathBuf>,
@@ -242,7 +286,7 @@ pub struct SimulateArgs {
     /// Scenario TOML (config/scenarios/); with --publish, several run one after the other.
     #[arg(long, required = true)]
     pub scenario: Vec<PathBuf>,
-    /// Output CSV (default: stdout).
+    /// Output file: CSV, or a ROS 2 bag if it ends in `.mcap` (default: CSV on stdout).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Duration in seconds (default: the scenario's).

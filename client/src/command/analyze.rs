@@ -6,7 +6,6 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use revctl::recognize::{recognize, Settings};
-use revctl::recording::Recording;
 use serde_json::json;
 
 use crate::cli::AnalyzeArgs;
@@ -32,10 +31,8 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
     let model = &robot.model;
     let pool = load::pool(args.pool.as_deref(), model)?;
     let file = format!("file {}", args.file.display());
-    let text = load::read_text(&args.file)?;
-    let rec = Recording::parse(&text).with_context(|| file.clone())?;
-    let traj = rec.trajectory(model).with_context(|| file.clone())?;
-    let reference = rec.reference(&pool).with_context(|| file.clone())?;
+    let loaded = crate::motion::load(&args.file, &args.bag, &robot, &pool)?;
+    let (traj, reference) = (loaded.trajectory, loaded.reference);
     let mut settings = Settings {
         epsilon: args.epsilon,
         smooth: args.smooth,
@@ -88,9 +85,13 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
             "samples": r.samples,
             "gaze_points": r.gaze_points.iter().map(|(n, p)| json!({"task": n, "point": [p.x, p.y, p.z]})).collect::<Vec<_>>(),
             "steps": steps,
+            "bag": loaded.bag.as_ref().map(crate::motion::report_json),
         });
         writeln!(w, "{}", serde_json::to_string(&out)?)?;
         return Ok(());
+    }
+    for line in loaded.bag.iter().flat_map(crate::motion::describe) {
+        writeln!(w, "{}: {line}", args.file.display())?;
     }
     writeln!(
         w,

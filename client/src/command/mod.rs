@@ -5,6 +5,7 @@ mod demo;
 mod evaluate;
 mod model;
 mod publish;
+mod record;
 mod replay;
 mod simulate;
 mod status;
@@ -27,6 +28,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Watch(args) => watch::run(args),
         Command::Status(args) => status::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Record(args) => record::run(args),
         Command::Demo(args) => demo::run(args),
         Command::Inject(args) => publish::inject(args),
     }

@@ -30,7 +30,11 @@ pub fn run(args: ReplayArgs) -> Result<()> {
         args.speed
     );
     let (cfg, _) = transport::load_config(args.config.as_deref())?;
-    let mut source = motion::open(&args.file)?;
+    let mut source = motion::open(&args.file, &args.bag, || {
+        let robot = crate::load::robot(args.robot.as_deref(), false)?;
+        let pool = crate::load::pool(args.pool.as_deref(), &robot.model)?;
+        Ok((robot, pool))
+    })?;
     let ports = ControllerPorts::open(&cfg, "revctl-replay")?;
     let d = transport::query_description(&ports.node, &cfg, DESCRIBE_TIMEOUT)?.with_context(|| {
         format!(
@@ -40,6 +44,14 @@ pub fn run(args: ReplayArgs) -> Result<()> {
         )
     })?;
     let layout = d.coordinates();
+    if let Some(hash) = source.layout_hash().filter(|h| *h != d.layout_hash) {
+        anyhow::bail!(
+            "{}: the daemon's robot '{}' (layout hash {:#018x}) is not the robot the bag was read for (layout hash {hash:#018x}): give the daemon's robot with --robot",
+            source.origin(),
+            d.robot_name(),
+            d.layout_hash
+        );
+    }
     let mapping = Mapping::new(&layout, source.coordinates()).map_err(|missing| {
         anyhow::anyhow!(
             "{}: {} of the {} coordinates of the daemon's robot '{}' are missing: {}",

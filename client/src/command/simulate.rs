@@ -1,5 +1,7 @@
 //! `revctl simulate`: runs a scenario's stack of tasks and writes the
-//! trajectory in the recording format.
+//! trajectory in the recording format, or as a ROS 2 bag when `--out`
+//! ends in `.mcap` (joint states, the free-flyer's pose, the recording's
+//! metadata: docs/mcap.md).
 
 use std::io::Write;
 use std::path::Path;
@@ -212,17 +214,19 @@ pub fn run(args: SimulateArgs) -> Result<()> {
             ),
         ));
     }
-    let text = write_recording(
-        &meta,
-        model,
-        &sim.times,
-        &q,
-        args.velocities.then_some(sim.qdot.as_slice()),
-    );
+    let qdot = args.velocities.then_some(sim.qdot.as_slice());
     match &args.out {
-        Some(p) => std::fs::write(p, text)
+        Some(p) if crate::motion::is_bag(p) => {
+            let bytes = revctl::bag::write_trajectory(&meta, model, &sim.times, &q, qdot)
+                .with_context(|| format!("file {}", p.display()))?;
+            std::fs::write(p, bytes)
+                .with_context(|| format!("file {}: cannot write", p.display()))?
+        }
+        Some(p) => std::fs::write(p, write_recording(&meta, model, &sim.times, &q, qdot))
             .with_context(|| format!("file {}: cannot write", p.display()))?,
-        None => std::io::stdout().lock().write_all(text.as_bytes())?,
+        None => std::io::stdout()
+            .lock()
+            .write_all(write_recording(&meta, model, &sim.times, &q, qdot).as_bytes())?,
     }
     if !args.quiet {
         let mut err = std::io::stderr().lock();

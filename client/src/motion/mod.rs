@@ -1,15 +1,25 @@
 //! Where `revctl replay` takes its motion from: a source of named joint
-//! coordinates over time. One source today, the CSV recording format
-//! (`recording.rs`); a ROS 2 bag (MCAP, `sensor_msgs/msg/JointState`) is
-//! meant to be the second: implement [`MotionSource`] for it in a file of
-//! its own and add its extension to [`open`]. The replay matches the
+//! coordinates over time. Two sources: the CSV recording format
+//! (`recording.rs`) and ROS 2 bags (MCAP, `sensor_msgs/msg/JointState`,
+//! `bag.rs`), told apart by the extension ([`open`]). The replay matches the
 //! source's coordinates to the daemon's layout by name ([`Mapping`]).
+//!
+//! [`load`] reads either whole for the batch commands (`analyze`): the
+//! trajectory on the robot's coordinates and the reference stack.
 
+mod bag;
 mod recording;
 
 use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
+use revctl::recording::{Recording, Trajectory};
+use revctl::robot::Robot;
+use revctl::task::Pool;
+
+pub use bag::{describe, report_json, BagInfo};
+
+use crate::cli::BagArgs;
 
 /// A recorded motion, read sample by sample.
 pub trait MotionSource {
@@ -24,18 +34,79 @@ pub trait MotionSource {
     fn next_sample(&mut self) -> Result<Option<(f64, &[f64])>>;
     /// Back to the first sample (`--loop`).
     fn rewind(&mut self) -> Result<()>;
+    /// The layout hash of the robot model the values were computed with, if
+    /// one was needed (a bag's free-flyer): the daemon's robot must be it.
+    fn layout_hash(&self) -> Option<u64> {
+        None
+    }
 }
 
-/// Opens a motion file by its extension: `.mcap` is refused for now,
-/// anything else is read as a recording (CSV).
-pub fn open(path: &Path) -> Result<Box<dyn MotionSource>> {
-    match path.extension().and_then(|e| e.to_str()) {
-        Some("mcap") => anyhow::bail!(
-            "file {}: ROS 2 bags (MCAP) are not a replay source yet; convert to the recording format (CSV)",
+/// Whether a motion file is a ROS 2 bag (its extension is `.mcap`).
+pub fn is_bag(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
+}
+
+/// Refuses the bag flags for a file that is no bag.
+fn check_bag_flags(path: &Path, args: &BagArgs) -> Result<()> {
+    if !is_bag(path) && (args.topic.is_some() || args.base_topic.is_some()) {
+        anyhow::bail!(
+            "file {}: --topic and --base-topic apply to ROS 2 bags (.mcap) only",
             path.display()
-        ),
-        _ => Ok(Box::new(recording::Recorded::open(path)?)),
+        );
     }
+    Ok(())
+}
+
+/// Opens a motion file by its extension: `.mcap` is a ROS 2 bag, read for
+/// the coordinates of the robot that `robot` loads (called only for a bag:
+/// the free-flyer may have to be placed), anything else a recording (CSV).
+pub fn open(
+    path: &Path,
+    args: &BagArgs,
+    robot: impl FnOnce() -> Result<(Robot, Pool)>,
+) -> Result<Box<dyn MotionSource>> {
+    check_bag_flags(path, args)?;
+    if is_bag(path) {
+        let (robot, pool) = robot()?;
+        Ok(Box::new(bag::Bagged::open(path, args, &robot, &pool)?))
+    } else {
+        Ok(Box::new(recording::Recorded::open(path)?))
+    }
+}
+
+/// A motion file read whole for the batch commands.
+pub struct Loaded {
+    /// The trajectory on the robot's coordinates (uniform period).
+    pub trajectory: Trajectory,
+    /// The reference stack (a recording's `# stack:`, a bag's metadata).
+    pub reference: Option<Vec<String>>,
+    /// For a bag: what reading it did.
+    pub bag: Option<BagInfo>,
+}
+
+/// Reads a motion file (by its extension, as [`open`]) as a trajectory of
+/// `robot` with the reference stack checked against `pool`.
+pub fn load(path: &Path, args: &BagArgs, robot: &Robot, pool: &Pool) -> Result<Loaded> {
+    check_bag_flags(path, args)?;
+    if is_bag(path) {
+        let (trajectory, reference, info) = bag::load(path, args, robot, pool)?;
+        return Ok(Loaded {
+            trajectory,
+            reference,
+            bag: Some(info),
+        });
+    }
+    let file = format!("file {}", path.display());
+    let text = crate::load::read_text(path)?;
+    let rec = Recording::parse(&text).with_context(|| file.clone())?;
+    let trajectory = rec.trajectory(&robot.model).with_context(|| file.clone())?;
+    let reference = rec.reference(pool).with_context(|| file.clone())?;
+    Ok(Loaded {
+        trajectory,
+        reference,
+        bag: None,
+    })
 }
 
 /// Which source value fills each coordinate of the daemon's layout.
