@@ -1,6 +1,8 @@
-//! `revctl replay FILE`: publishes a recorded motion into the daemon as a
-//! controller would. The coordinates are matched by name to the daemon's
-//! layout (from its description service), each sample is sent at its
+//! `revctl replay FILE`: publishes a recorded motion (a recording, or a ROS
+//! 2 bag: `motion/`) into the daemon as a controller would. The coordinates
+//! are matched by name to the daemon's layout (from its description
+//! service; a bag is read for the robot of `--robot`, which must be the
+//! daemon's, to place its free-flyer), each sample is sent at its
 //! recorded time (scaled by `--speed`) and stamped with CLOCK_MONOTONIC at
 //! the moment it is sent: the stamps carry the replay's real timing, its
 //! wake-up lateness included, as a live robot's would.
@@ -63,6 +65,11 @@ pub fn run(args: ReplayArgs) -> Result<()> {
         )
     })?;
     let mut err = std::io::stderr().lock();
+    if !args.quiet {
+        for note in source.notes() {
+            writeln!(err, "{}: {note}", source.origin())?;
+        }
+    }
     if !args.quiet && !mapping.ignored.is_empty() {
         writeln!(
             err,

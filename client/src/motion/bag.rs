@@ -121,7 +121,8 @@ pub fn describe(loaded: &BagInfo) -> Vec<String> {
             "resampled by linear interpolation onto a uniform {:.3} ms grid ({n} samples)",
             t.period * 1e3
         ),
-        None => "uniform, samples used as they are".to_owned(),
+        None if t.is_uniform() => "uniform, samples used as they are".to_owned(),
+        None => "samples kept at their stamps (not resampled)".to_owned(),
     };
     lines.push(format!(
         "ROS 2 bag, topic {}: {} messages, {stamps}; period {:.3} ms, jitter max {:.1} % rms {:.1} % of the period{gaps}: {grid}",
@@ -223,6 +224,7 @@ pub fn report_json(loaded: &BagInfo) -> serde_json::Value {
 /// its recorded stamp.
 pub struct Bagged {
     origin: String,
+    notes: Vec<String>,
     coordinates: Vec<String>,
     times: Vec<f64>,
     q: Vec<Vec<f64>>,
@@ -233,9 +235,14 @@ pub struct Bagged {
 impl Bagged {
     /// Reads a bag for the replay of `robot`'s coordinates.
     pub fn open(path: &Path, args: &BagArgs, robot: &Robot, pool: &Pool) -> Result<Bagged> {
-        let (_, m) = motion(path, args, robot, pool, false)?;
+        let (bag, m) = motion(path, args, robot, pool, false)?;
+        let notes = describe(&BagInfo {
+            report: m.report,
+            pose_topics: bag.pose_topics(),
+        });
         Ok(Bagged {
             origin: format!("file {}", path.display()),
+            notes,
             coordinates: robot.model.coordinate_names.clone(),
             times: m.trajectory.times,
             q: m.trajectory.q,
@@ -270,5 +277,9 @@ impl MotionSource for Bagged {
 
     fn layout_hash(&self) -> Option<u64> {
         Some(self.layout_hash)
+    }
+
+    fn notes(&self) -> &[String] {
+        &self.notes
     }
 }

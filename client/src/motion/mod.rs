@@ -39,6 +39,11 @@ pub trait MotionSource {
     fn layout_hash(&self) -> Option<u64> {
         None
     }
+    /// What reading it did, for a person (a bag's timing, free-flyer,
+    /// ignored joints).
+    fn notes(&self) -> &[String] {
+        &[]
+    }
 }
 
 /// Whether a motion file is a ROS 2 bag (its extension is `.mcap`).
