@@ -180,6 +180,26 @@ pub enum BagError {
         /// `header.stamp` or `the log time`.
         clock: &'static str,
     },
+    /// The stamps span more than a recording's times may.
+    #[error("the stamps of topic '{topic}' span {seconds:e} s, more than {} s", crate::limits::TIME.max)]
+    Span {
+        /// The topic.
+        topic: String,
+        /// Their span.
+        seconds: f64,
+    },
+    /// More of the uniform grid would be invented than was recorded.
+    #[error("topic '{topic}': {messages} messages, but gaps (the longest {longest:.3} s) would leave {missing} periods of the uniform grid without one: analyse the bag's parts apart")]
+    Gaps {
+        /// The topic.
+        topic: String,
+        /// Messages read.
+        messages: usize,
+        /// Empty slots of the grid.
+        missing: usize,
+        /// The longest step (s).
+        longest: f64,
+    },
     /// A base pose without a header stamp while the joint states have theirs.
     #[error("message {index} of base topic '{topic}' has no header.stamp, while the joint states are stamped: both must share a time base")]
     BaseUnstamped {
@@ -285,5 +305,135 @@ impl Bag {
             .collect();
         v.dedup();
         v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::Robot;
+    use crate::task::Pool;
+
+    /// A motion of the shipped humanoid: half-sitting, joints swinging.
+    fn motion(robot: &Robot, n: usize) -> (Vec<f64>, Vec<Vec<f64>>) {
+        let q0 = robot.posture("half_sitting").unwrap().to_vec();
+        let times: Vec<f64> = (0..n).map(|k| k as f64 * 0.004).collect();
+        let q = times
+            .iter()
+            .map(|&t| {
+                let mut q = q0.clone();
+                for (j, x) in q.iter_mut().enumerate().skip(7) {
+                    *x += 0.05 * (t * j as f64).sin();
+                }
+                q
+            })
+            .collect();
+        (times, q)
+    }
+
+    #[test]
+    fn a_written_trajectory_reads_back_with_its_values_and_metadata() {
+        let robot = Robot::hrp2();
+        let model = &robot.model;
+        let pool = Pool::humanoid(model).unwrap();
+        let (times, q) = motion(&robot, 50);
+        let meta = vec![("stack".to_owned(), "com, twofeet".to_owned())];
+        let bytes = write_trajectory(&meta, model, &times, &q, None).unwrap();
+        let start = robot.posture("half_sitting").unwrap();
+        for base in [None, Some(BASE_POSE_TOPIC.to_owned())] {
+            let topics = Topics {
+                base: base.clone(),
+                ..Topics::default()
+            };
+            let bag = Bag::parse(&bytes, &topics).unwrap();
+            assert_eq!(bag.reference(&pool).unwrap().unwrap(), ["com", "twofeet"]);
+            assert_eq!(bag.pose_topics(), [BASE_POSE_TOPIC]);
+            let m = bag
+                .motion(
+                    model,
+                    &pool,
+                    Start {
+                        name: "p",
+                        q: start,
+                    },
+                    true,
+                )
+                .unwrap();
+            assert_eq!(m.report.stamps, StampSource::Header);
+            assert_eq!(m.report.resampled, None);
+            assert_eq!(m.trajectory.q.len(), 50);
+            let contact = pool.contacts[0].contact.frame;
+            let mut data = crate::model::Data::new(model);
+            let anchor = crate::model::forward_kinematics(model, &mut data, start)
+                .unwrap()
+                .frame_placement(contact);
+            for (a, b) in m.trajectory.q.iter().zip(&q) {
+                assert_eq!(a[7..], b[7..], "joints bit for bit");
+                if base.is_some() {
+                    assert_eq!(a[..7], b[..7], "the base topic's free-flyer");
+                } else {
+                    // placed: the contact stays where the posture has it
+                    let c = crate::model::forward_kinematics(model, &mut data, a)
+                        .unwrap()
+                        .frame_placement(contact);
+                    let d = (c.translation - anchor.translation).norm()
+                        + (c.rotation - anchor.rotation).norm();
+                    assert!(d < 1e-12, "contact moved by {d}");
+                }
+            }
+            let placed = matches!(m.report.free_flyer, FreeFlyer::Placed { .. });
+            assert_eq!(placed, base.is_none());
+        }
+        let other = Topics {
+            joint_states: "/other".into(),
+            base: None,
+        };
+        let e = Bag::parse(&bytes, &other).unwrap_err();
+        assert!(
+            matches!(&e, BagError::NoTopic { topic, topics, .. } if topic == "/other" && topics.contains("/joint_states (sensor_msgs/msg/JointState)")),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_robot_joint_missing_from_the_messages_is_named() {
+        let robot = Robot::hrp2();
+        let model = &robot.model;
+        let pool = Pool::humanoid(model).unwrap();
+        let (times, q) = motion(&robot, 10);
+        let mut w = BagWriter::new(
+            std::io::Cursor::new(Vec::new()),
+            &model.coordinate_names[8..],
+            false,
+        )
+        .unwrap();
+        for (t, qk) in times.iter().zip(&q) {
+            w.joint_state(0, (t * 1e9) as i64 + 1, &qk[8..], &[])
+                .unwrap();
+        }
+        let bytes = w.finish().unwrap().into_inner();
+        let bag = Bag::parse(&bytes, &Topics::default()).unwrap();
+        let start = robot.posture("half_sitting").unwrap();
+        let e = bag
+            .motion(
+                model,
+                &pool,
+                Start {
+                    name: "p",
+                    q: start,
+                },
+                true,
+            )
+            .unwrap_err();
+        assert_eq!(
+            e,
+            BagError::MissingJoints {
+                topic: JOINT_STATES_TOPIC.into(),
+                index: 1,
+                robot: "hrp2".into(),
+                of: model.nq - 7,
+                missing: vec![model.coordinate_names[7].clone()],
+            }
+        );
     }
 }

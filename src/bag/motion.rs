@@ -229,7 +229,7 @@ impl Bag {
         order.sort_by_key(|&i| ns[i]);
         let min_step = (limits::SAMPLE_STEP.min * 1e9).round() as i64;
         for w in order.windows(2) {
-            let step = ns[w[1]] - ns[w[0]];
+            let step = ns[w[1]].saturating_sub(ns[w[0]]);
             if step < min_step {
                 return Err(BagError::Stamps {
                     topic: topic.clone(),
@@ -243,12 +243,27 @@ impl Bag {
         let origin_ns = ns[order[0]];
         let times: Vec<f64> = order
             .iter()
-            .map(|&i| (ns[i] - origin_ns) as f64 * 1e-9)
+            .map(|&i| (ns[i] as i128 - origin_ns as i128) as f64 * 1e-9)
             .collect();
+        let span = times[n - 1];
+        if !limits::TIME.contains(span) {
+            return Err(BagError::Span {
+                topic: topic.clone(),
+                seconds: span,
+            });
+        }
         let mut q: Vec<Vec<f64>> = order.iter().map(|&i| std::mem::take(&mut q[i])).collect();
         let mut v: Option<Vec<Vec<f64>>> =
             v.map(|mut v| order.iter().map(|&i| std::mem::take(&mut v[i])).collect());
         let timing = resample::timing(&times);
+        if resample && timing.missing > n {
+            return Err(BagError::Gaps {
+                topic: topic.clone(),
+                messages: n,
+                missing: timing.missing,
+                longest: timing.longest_step,
+            });
+        }
 
         // the free-flyer from the base topic
         let mut ff = FreeFlyer::None;
@@ -370,7 +385,8 @@ fn base_poses(
     for p in poses {
         let ns = match stamps {
             StampSource::Header => {
-                if p.stamp.is_zero() {
+                // as for the joint states: zero is time 0 on the first only
+                if p.stamp.is_zero() && p.index > 1 {
                     return Err(BagError::BaseUnstamped {
                         topic: topic.to_owned(),
                         index: p.index,
@@ -399,7 +415,11 @@ fn base_poses(
                 norm,
             });
         }
-        at.push(((ns - origin_ns) as f64 * 1e-9, p.pose, p.index));
+        at.push((
+            (ns as i128 - origin_ns as i128) as f64 * 1e-9,
+            p.pose,
+            p.index,
+        ));
     }
     at.sort_by(|a, b| a.0.total_cmp(&b.0));
     at.dedup_by(|b, a| b.0 == a.0);
@@ -440,6 +460,12 @@ fn base_poses(
 
 /// The pose a fraction `w` of the way from `a` to `b`.
 fn interpolate_pose(a: &[f64; 7], b: &[f64; 7], w: f64) -> [f64; 7] {
+    if w == 0.0 {
+        return *a;
+    }
+    if w == 1.0 {
+        return *b;
+    }
     let mut out = [0.0; 7];
     for k in 0..3 {
         out[k] = a[k] + w * (b[k] - a[k]);
