@@ -7,7 +7,9 @@
 //!   the highest sustained rate;
 //! - `compare-pinocchio`: revctl's per-configuration kinematics time against
 //!   Pinocchio's, both measured in the same run;
-//! - `analyze-throughput`: samples per second of the batch recogniser.
+//! - `analyze-throughput`: samples per second of the batch recogniser;
+//! - `analyze-formats`: `revctl analyze` on a ROS 2 bag against the same
+//!   motion as a recording (CSV).
 
 mod command;
 
@@ -51,6 +53,10 @@ enum Cmd {
     /// Samples per second of the batch recogniser (`revctl analyze`'s engine)
     /// on a 3 s, 200 Hz paper motion with the 9-task pool, one thread.
     AnalyzeThroughput(ThroughputArgs),
+    /// `revctl analyze` on the same motions as a recording (CSV) and as a
+    /// ROS 2 bag (MCAP): the time of each, and of the reading alone; exit
+    /// code 1 if the bag takes more than `--limit` times the CSV.
+    AnalyzeFormats(command::formats::FormatsArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -115,6 +121,7 @@ fn main() -> ExitCode {
     let res = match cli.command {
         Cmd::ComparePinocchio(args) => compare_pinocchio(&args),
         Cmd::AnalyzeThroughput(args) => analyze_throughput(&args),
+        Cmd::AnalyzeFormats(args) => command::formats::run(&args),
         Cmd::Latency(args) => command::latency::run(&args),
         Cmd::Sweep(args) => command::sweep::run(&args),
         Cmd::Echo(args) => revctl_bench::live::echo::run(&args.config, &args.service),

@@ -1,6 +1,7 @@
 //! The harness' verbs: `latency`, `sweep` (one file each), the hidden
 //! `echo`, and what they share: finding revctld, the CPUs, JSON output.
 
+pub mod formats;
 pub mod latency;
 pub mod sweep;
 
