@@ -1,6 +1,8 @@
-//! `revctl replay FILE`: publishes a recorded motion into the daemon as a
-//! controller would. The coordinates are matched by name to the daemon's
-//! layout (from its description service), each sample is sent at its
+//! `revctl replay FILE`: publishes a recorded motion (a recording, or a ROS
+//! 2 bag: `motion/`) into the daemon as a controller would. The coordinates
+//! are matched by name to the daemon's layout (from its description
+//! service; a bag is read for the robot of `--robot`, which must be the
+//! daemon's, to place its free-flyer), each sample is sent at its
 //! recorded time (scaled by `--speed`) and stamped with CLOCK_MONOTONIC at
 //! the moment it is sent: the stamps carry the replay's real timing, its
 //! wake-up lateness included, as a live robot's would.
@@ -30,7 +32,11 @@ pub fn run(args: ReplayArgs) -> Result<()> {
         args.speed
     );
     let (cfg, _) = transport::load_config(args.config.as_deref())?;
-    let mut source = motion::open(&args.file)?;
+    let mut source = motion::open(&args.file, &args.bag, || {
+        let robot = crate::load::robot(args.robot.as_deref(), false)?;
+        let pool = crate::load::pool(args.pool.as_deref(), &robot.model)?;
+        Ok((robot, pool))
+    })?;
     let ports = ControllerPorts::open(&cfg, "revctl-replay")?;
     let d = transport::query_description(&ports.node, &cfg, DESCRIBE_TIMEOUT)?.with_context(|| {
         format!(
@@ -40,6 +46,14 @@ pub fn run(args: ReplayArgs) -> Result<()> {
         )
     })?;
     let layout = d.coordinates();
+    if let Some(hash) = source.layout_hash().filter(|h| *h != d.layout_hash) {
+        anyhow::bail!(
+            "{}: the daemon's robot '{}' (layout hash {:#018x}) is not the robot the bag was read for (layout hash {hash:#018x}): give the daemon's robot with --robot",
+            source.origin(),
+            d.robot_name(),
+            d.layout_hash
+        );
+    }
     let mapping = Mapping::new(&layout, source.coordinates()).map_err(|missing| {
         anyhow::anyhow!(
             "{}: {} of the {} coordinates of the daemon's robot '{}' are missing: {}",
@@ -51,6 +65,11 @@ pub fn run(args: ReplayArgs) -> Result<()> {
         )
     })?;
     let mut err = std::io::stderr().lock();
+    if !args.quiet {
+        for note in source.notes() {
+            writeln!(err, "{}: {note}", source.origin())?;
+        }
+    }
     if !args.quiet && !mapping.ignored.is_empty() {
         writeln!(
             err,
