@@ -396,7 +396,7 @@ impl NoiseModel {
 /// tail that `mean + z sd` misses: tested at every sample, a test must hold
 /// its false-alarm rate there.
 pub fn chi_square_upper(mean: f64, sd: f64, z: f64) -> f64 {
-    if !(mean > 0.0) || !(sd > 0.0) {
+    if mean.is_nan() || sd.is_nan() || mean <= 0.0 || sd <= 0.0 {
         return mean.max(0.0);
     }
     let nu = 2.0 * mean * mean / (sd * sd);
