@@ -202,3 +202,104 @@ fn prepared_samples_give_the_same_hypotheses() {
         assert_eq!(plain.switches(), ahead.switches());
     }
 }
+
+/// The "one core" check: the stream's hypothesis over a window
+/// (one selection at its end, no switch test) and `analyze`'s result on the
+/// same samples give the same detected set, and fitted gains within
+/// [`GAIN_AGREEMENT`], on the nine paper motions at 1 mrad. The stream's
+/// window ends its smoothing lag before the newest sample and its first
+/// outputs wait for the noise estimate, so the two see nearly, not
+/// exactly, the same outputs.
+#[test]
+fn the_stream_and_analyze_agree_on_the_same_window() {
+    use revctl::recognize::{recognize, Settings};
+    use revctl::recording::Trajectory;
+    const GAIN_AGREEMENT: f64 = 0.2;
+    let robot = Robot::hrp2();
+    let pool = Pool::humanoid(&robot.model).unwrap();
+    let (mut same, mut total, mut worst_gain) = (0, 0, 0.0f64);
+    for name in ["1a", "2a", "2b", "3a", "3b", "4a", "4b", "5a", "5b"] {
+        let text = std::fs::read_to_string(dir().join(format!("{name}.toml"))).unwrap();
+        let mut sc = Scenario::from_toml(&text, &pool).unwrap();
+        let mut read = |p: &str| std::fs::read_to_string(dir().join(p)).map_err(|e| e.to_string());
+        resolve_targets(&robot, &pool, &mut sc, &mut read).unwrap();
+        let sim = simulate(
+            &robot.model,
+            &pool,
+            &sc,
+            robot.posture(&sc.posture).unwrap(),
+            sc.duration,
+            PinvSettings::default(),
+        )
+        .unwrap();
+        // a held task (no motion) has no gain to fit
+        let moving: Vec<&str> = sc
+            .stack
+            .iter()
+            .filter(|e| e.target != revctl::sot::Target::Hold)
+            .map(|e| e.name.as_str())
+            .collect();
+        for seed in [1, 2] {
+            let mut q = sim.q.clone();
+            revctl::noise::add_joint_noise(&mut q, 7, 1e-3, seed);
+            // the first 1.5 s: the stream's window holds all of it
+            let n = sim.times.iter().filter(|&&t| t <= 1.5 + 1e-9).count();
+            let traj = Trajectory {
+                times: sim.times[..n].to_vec(),
+                q: q[..n].to_vec(),
+                qdot: None,
+            };
+            let batch = recognize(&robot.model, &pool, &traj, &Settings::default()).unwrap();
+            let mut s = Stream::new(
+                robot.model.clone(),
+                Pool::humanoid(&robot.model).unwrap(),
+                StreamSettings {
+                    window: 2.0,
+                    hop: usize::MAX,
+                    detect_switches: false,
+                    ..StreamSettings::default()
+                },
+            );
+            for (t, qk) in traj.times.iter().zip(&traj.q) {
+                s.push(*t, qk).unwrap();
+            }
+            let h = s.hypothesis().expect("a hypothesis");
+            assert!(
+                !h.held,
+                "{name} seed {seed}: a selection, not a held hypothesis"
+            );
+            let mut want = batch.detected.clone();
+            want.sort();
+            let got = names(&s, &h.active);
+            total += 1;
+            if got == want {
+                same += 1;
+                for (&task, &gain) in h.active.iter().zip(&h.gains) {
+                    let tname = &s.pool().tasks[task].name;
+                    if !moving.contains(&tname.as_str()) {
+                        continue;
+                    }
+                    if let Some(step) = batch.steps.iter().find(|st| &st.task == tname) {
+                        let rel = (gain - step.rate).abs() / step.rate.abs().max(1e-9);
+                        worst_gain = worst_gain.max(rel);
+                        assert!(
+                            rel <= GAIN_AGREEMENT,
+                            "{name} seed {seed}: {tname} gain {gain:.3} live, {:.3} batch",
+                            step.rate
+                        );
+                    }
+                }
+            } else {
+                eprintln!("{name} seed {seed}: live {got:?}, analyze {want:?}");
+            }
+        }
+    }
+    eprintln!(
+        "same detected set {same}/{total}, worst gain difference {:.1} %",
+        100.0 * worst_gain
+    );
+    assert_eq!(
+        same, total,
+        "same detected set on {same} of {total} windows"
+    );
+}
