@@ -238,8 +238,8 @@ struct Scratch {
     z: Vec<f64>,
 }
 
-/// A raw sample as a subset sees it: basis, rank, and its projected
-/// increment once known.
+/// A raw sample as a subset sees it: basis (dropped once the increment is
+/// projected), rank, and its projected increment once known.
 type SubsetRaw = (Vec<f64>, usize, Option<Vec<f64>>);
 
 /// A subset of the pool's tasks whose motion left the minimal explanation
@@ -269,7 +269,7 @@ struct Subset {
 const EAGER_OUTPUTS: usize = 64;
 
 /// Subsets kept at most; one not asked for in this many hypotheses goes.
-const SUBSETS: usize = 24;
+const SUBSETS: usize = 96;
 const SUBSET_IDLE: usize = 50;
 
 /// The streaming recogniser.
@@ -786,6 +786,8 @@ impl Stream {
                     axpy(-c, b, &mut v);
                 }
                 *p = Some(v);
+                // the projected increment is all the outputs need
+                *basis = Vec::new();
             }
         }
     }
@@ -833,7 +835,13 @@ impl Stream {
         let Some(newest) = self.newest() else {
             return 0;
         };
-        for abs in (self.raw_base..=newest).rev() {
+        // the raw samples the window's outputs (and the next ones) use
+        let first = self
+            .outs
+            .front()
+            .map_or(self.segment, |o| o.first)
+            .max(self.raw_base);
+        for abs in (first..=newest).rev() {
             if !within(spent) {
                 return spent;
             }
