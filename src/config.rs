@@ -7,6 +7,8 @@
 
 use serde::Deserialize;
 
+use crate::window::StreamSettings;
+
 /// The shipped `config/daemon.toml`, embedded: the default configuration.
 pub const DEFAULT_DAEMON_TOML: &str = include_str!("../config/daemon.toml");
 
@@ -102,6 +104,111 @@ pub struct WindowConfig {
     pub seconds: f64,
     /// A hypothesis every `hop` samples.
     pub hop: usize,
+    /// The differentiator's smoothing: chosen from the noise estimated
+    /// online (`"auto"`, the default), or a fixed Savitzky–Golay width (s).
+    #[serde(default)]
+    pub smoothing: Smoothing,
+    /// A fixed stop threshold on `∫‖Pq̇‖²dt` (rad²/s, the paper's ε);
+    /// absent: the noise-aware stop test.
+    #[serde(default)]
+    pub epsilon: Option<f64>,
+}
+
+impl Default for WindowConfig {
+    fn default() -> Self {
+        DaemonConfig::default().window
+    }
+}
+
+impl WindowConfig {
+    /// The streaming recogniser's settings for this window: what `revctld`
+    /// runs, and `revctl analyze --live` with it. The hop is the configured
+    /// one (the daemon, which decides itself when a hypothesis is due,
+    /// replaces it).
+    pub fn stream_settings(&self) -> StreamSettings {
+        let mut s = StreamSettings {
+            window: self.seconds,
+            hop: self.hop,
+            ..StreamSettings::default()
+        };
+        s.recognize.smooth = self.smoothing.seconds();
+        s.recognize.epsilon = self.epsilon;
+        s
+    }
+}
+
+/// `window.smoothing`: `"auto"` or a width in seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Smoothing {
+    /// Chosen from the estimated noise (the batch's rule, within the live
+    /// recogniser's largest lag).
+    #[default]
+    Auto,
+    /// A fixed Savitzky–Golay window (s); 0: central differences.
+    Seconds(f64),
+}
+
+impl Smoothing {
+    /// The fixed width, if any (`Settings::smooth`).
+    pub fn seconds(self) -> Option<f64> {
+        match self {
+            Smoothing::Auto => None,
+            Smoothing::Seconds(s) => Some(s),
+        }
+    }
+}
+
+impl std::str::FromStr for Smoothing {
+    type Err = String;
+
+    /// `auto` or a width in seconds, checked against [`crate::limits::SMOOTH`].
+    fn from_str(s: &str) -> Result<Smoothing, String> {
+        let s = s.trim();
+        if s == "auto" {
+            return Ok(Smoothing::Auto);
+        }
+        let x: f64 = s.parse().map_err(|_| {
+            format!(
+                "'{s}' is neither \"auto\" nor a number ({})",
+                crate::limits::SMOOTH
+            )
+        })?;
+        crate::limits::SMOOTH
+            .check(x)
+            .map(Smoothing::Seconds)
+            .map_err(|e| e.to_string())
+    }
+}
+
+impl<'de> Deserialize<'de> for Smoothing {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Smoothing, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = Smoothing;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("\"auto\" or a smoothing width in seconds")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Smoothing, E> {
+                if v == "auto" {
+                    Ok(Smoothing::Auto)
+                } else {
+                    Err(E::custom(format!(
+                        "'{v}' is not \"auto\" (give \"auto\" or a width in seconds)"
+                    )))
+                }
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Smoothing, E> {
+                Ok(Smoothing::Seconds(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Smoothing, E> {
+                Ok(Smoothing::Seconds(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Smoothing, E> {
+                Ok(Smoothing::Seconds(v as f64))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// `[robot]`: the robot and task pool the daemon serves. Absent: the
@@ -160,6 +267,16 @@ impl DaemonConfig {
         }
         if let Err(e) = limits::HOP.check_usize(self.window.hop) {
             return bad("window.hop", e.to_string());
+        }
+        if let Some(w) = self.window.smoothing.seconds() {
+            if let Err(e) = limits::SMOOTH.check(w) {
+                return bad("window.smoothing", e.to_string());
+            }
+        }
+        if let Some(eps) = self.window.epsilon {
+            if let Err(e) = limits::EPSILON.check(eps) {
+                return bad("window.epsilon", e.to_string());
+            }
         }
         // Shared memory is sized from these up front: bounded, so that a
         // typo cannot take gigabytes (or leave a huge sparse file behind).
@@ -334,6 +451,83 @@ mod tests {
             assert!(e.starts_with(&format!("key '{key}'")), "{e}");
             assert!(e.contains("outside") || e.contains("finite"), "{e}");
         }
+    }
+
+    #[test]
+    fn smoothing_and_epsilon_are_optional_parsed_and_bounded() {
+        let c = DaemonConfig::default();
+        assert_eq!(c.window.smoothing, Smoothing::Auto);
+        assert_eq!(c.window.epsilon, None);
+        let s = c.window.stream_settings();
+        assert_eq!(s.recognize.smooth, None);
+        assert_eq!(s.recognize.epsilon, None);
+        assert_eq!(s.window, 1.0);
+        assert_eq!(s.hop, 1);
+        // Without the keys (a configuration written before them): the defaults.
+        let old: String = DEFAULT_DAEMON_TOML
+            .lines()
+            .filter(|l| !l.starts_with("smoothing") && !l.starts_with("epsilon"))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let c = DaemonConfig::from_toml(&old).unwrap();
+        assert_eq!(c.window.smoothing, Smoothing::Auto);
+        assert_eq!(c.window.epsilon, None);
+        let with =
+            |extra: &str| DEFAULT_DAEMON_TOML.replace("hop = 1\n", &format!("hop = 1\n{extra}\n"));
+        let text = with("epsilon = 0.07").replace("smoothing = \"auto\"", "smoothing = 0.04");
+        let c = DaemonConfig::from_toml(&text).unwrap();
+        assert_eq!(c.window.smoothing, Smoothing::Seconds(0.04));
+        let s = c.window.stream_settings();
+        assert_eq!(s.recognize.smooth, Some(0.04));
+        assert_eq!(s.recognize.epsilon, Some(0.07));
+        let c =
+            DaemonConfig::from_toml(&text.replace("smoothing = 0.04", "smoothing = 0")).unwrap();
+        assert_eq!(c.window.smoothing, Smoothing::Seconds(0.0));
+        for (text, key) in [
+            (
+                text.replace("smoothing = 0.04", "smoothing = 11.0"),
+                "window.smoothing",
+            ),
+            (
+                text.replace("smoothing = 0.04", "smoothing = -1"),
+                "window.smoothing",
+            ),
+            (
+                text.replace("smoothing = 0.04", "smoothing = nan"),
+                "window.smoothing",
+            ),
+            (
+                text.replace("smoothing = 0.04", "smoothing = \"fast\""),
+                "window.smoothing",
+            ),
+            (
+                text.replace("smoothing = 0.04", "smoothing = true"),
+                "window.smoothing",
+            ),
+            (
+                text.replace("epsilon = 0.07", "epsilon = -0.5"),
+                "window.epsilon",
+            ),
+            (
+                text.replace("epsilon = 0.07", "epsilon = 1e9"),
+                "window.epsilon",
+            ),
+            (
+                text.replace("epsilon = 0.07", "epsilon = \"auto\""),
+                "window.epsilon",
+            ),
+        ] {
+            let e = DaemonConfig::from_toml(&text).unwrap_err().to_string();
+            assert!(e.contains(&format!("key '{key}'")), "{e}");
+            assert!(!e.contains('\n'), "{e}");
+        }
+        assert_eq!("auto".parse::<Smoothing>(), Ok(Smoothing::Auto));
+        assert_eq!("0.05".parse::<Smoothing>(), Ok(Smoothing::Seconds(0.05)));
+        assert!("inf"
+            .parse::<Smoothing>()
+            .unwrap_err()
+            .contains("[0, 10] s"));
+        assert!("x".parse::<Smoothing>().unwrap_err().contains("auto"));
     }
 
     #[test]

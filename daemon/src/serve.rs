@@ -72,10 +72,11 @@ pub fn run(cfg: DaemonConfig, origin: &str, served: Served) -> Result<()> {
     } = served;
     // The daemon decides when to run the selection (every hop, or at the
     // newest sample when it falls behind): the stream's own hop is unused.
+    // The window's settings (`WindowConfig::stream_settings`, shared with
+    // `revctl analyze --live`), the hop replaced.
     let settings = StreamSettings {
-        window: cfg.window.seconds,
         hop: usize::MAX,
-        ..StreamSettings::default()
+        ..cfg.window.stream_settings()
     };
     let robot_name = robot.model.name.clone();
     let (nq, n_tasks) = (robot.model.nq, pool.tasks.len());
@@ -129,6 +130,8 @@ pub fn run(cfg: DaemonConfig, origin: &str, served: Served) -> Result<()> {
         wake = ?cfg.wake,
         window_s = cfg.window.seconds,
         hop = cfg.window.hop,
+        smoothing = ?cfg.window.smoothing,
+        epsilon = ?cfg.window.epsilon,
         layout_hash = format_args!("{:#018x}", ingest.layout_hash()),
         pool_hash = format_args!("{:#018x}", ingest.pool_hash()),
         "revctld up"
