@@ -17,4 +17,5 @@ pub mod robot;
 pub mod sot;
 pub mod srdf;
 pub mod task;
+pub mod timeline;
 pub mod window;
