@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use clap::builder::TypedValueParser;
 use clap::{Parser, Subcommand};
+use revctl::config::Smoothing;
 use revctl::limits::{self, Count, Limit};
 
 /// A real flag value checked against a [`Limit`].
@@ -50,6 +51,26 @@ impl TypedValueParser for CountIn {
         let count = self.0;
         clap::value_parser!(u64)
             .try_map(move |x| count.check(x))
+            .parse_ref(cmd, arg, value)
+    }
+}
+
+/// A smoothing flag value: `auto` or a width in seconds checked against
+/// [`limits::SMOOTH`].
+#[derive(Debug, Clone, Copy)]
+pub struct SmoothIn;
+
+impl TypedValueParser for SmoothIn {
+    type Value = Smoothing;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<Smoothing, clap::Error> {
+        clap::builder::StringValueParser::new()
+            .try_map(|s| s.parse::<Smoothing>())
             .parse_ref(cmd, arg, value)
     }
 }
@@ -223,18 +244,26 @@ pub struct AnalyzeArgs {
     /// Absolute stop threshold on ∫|Pq̇|²dt (default: relative, raised by the estimated noise).
     #[arg(long, value_name = "E", value_parser = Within(limits::EPSILON))]
     pub epsilon: Option<f64>,
-    /// Savitzky-Golay smoothing window in seconds (default: from the estimated noise; 0: central differences).
-    #[arg(long, value_name = "S", value_parser = Within(limits::SMOOTH))]
-    pub smooth: Option<f64>,
+    /// Savitzky-Golay smoothing window in seconds, or auto (default: from the estimated noise, with --live the configuration's; 0: central differences).
+    #[arg(long, value_name = "S", value_parser = SmoothIn)]
+    pub smooth: Option<Smoothing>,
     /// Ignore the recording's velocity columns: differentiate positions.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "live")]
     pub no_velocities: bool,
-    /// One JSON object (layout in README.md).
+    /// One JSON object (layout in README.md); with --live, one per hypothesis per line.
     #[arg(long)]
     pub json: bool,
     /// Write SVG figures into DIR.
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", conflicts_with = "live")]
     pub plot: Option<PathBuf>,
+    /// Run the streaming recogniser over the recording as revctld would
+    /// (its [window] settings), printing the hypothesis timeline.
+    #[arg(long)]
+    pub live: bool,
+    /// With --live: the daemon configuration whose [window] (and [robot],
+    /// unless --robot or --pool) to use (default: the built-in one).
+    #[arg(long, value_name = "FILE", requires = "live")]
+    pub config: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]

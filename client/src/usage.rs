@@ -16,9 +16,25 @@ pub fn error(e: &clap::Error, name: &str) -> ExitCode {
         e.exit();
     }
     let text = e.render().to_string();
-    let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
+    let mut lines = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .peekable();
     let first = lines.next().unwrap_or("invalid arguments");
     let first = first.strip_prefix("error:").unwrap_or(first).trim();
+    // "the following required arguments were not provided:" lists them
+    // on the next lines.
+    let mut first = first.to_owned();
+    if first.ends_with(':') {
+        let mut listed = Vec::new();
+        while let Some(l) = lines.next_if(|l| l.starts_with('-') || l.starts_with('<')) {
+            listed.push(l);
+        }
+        if !listed.is_empty() {
+            first = format!("{} {}", first, listed.join(", "));
+        }
+    }
     let tips: Vec<&str> = lines.filter(|l| l.starts_with("tip:")).collect();
     let tips = if tips.is_empty() {
         String::new()

@@ -28,6 +28,9 @@ fn spinner(samples: usize) -> Option<indicatif::ProgressBar> {
 }
 
 pub fn run(args: AnalyzeArgs) -> Result<()> {
+    if args.live {
+        return live(args);
+    }
     let robot = load::robot(args.robot.as_deref(), false)?;
     let model = &robot.model;
     let pool = load::pool(args.pool.as_deref(), model)?;
@@ -38,7 +41,7 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
     let reference = rec.reference(&pool).with_context(|| file.clone())?;
     let mut settings = Settings {
         epsilon: args.epsilon,
-        smooth: args.smooth,
+        smooth: args.smooth.and_then(|s| s.seconds()),
         ..Settings::default()
     };
     if args.no_velocities {
@@ -170,6 +173,177 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
             } else {
                 "MISMATCH: detected != reference"
             }
+        )?;
+    }
+    Ok(())
+}
+
+/// `analyze --live`: the streaming recogniser over the recording, as
+/// `revctld` with the configuration's `[window]` would run it.
+fn live(args: AnalyzeArgs) -> Result<()> {
+    let (cfg, origin) = match &args.config {
+        Some(p) => super::transport::load_config(Some(p))?,
+        None => (
+            revctl::config::DaemonConfig::default(),
+            "built-in config/daemon.toml".to_owned(),
+        ),
+    };
+    // The configuration's robot and pool, as the daemon serves them, unless
+    // the command line names its own.
+    let (robot, pool) = if cfg.robot.is_some() && args.robot.is_none() && args.pool.is_none() {
+        let served = load::served(&cfg, args.config.as_deref())?;
+        (served.robot, served.pool)
+    } else {
+        let robot = load::robot(args.robot.as_deref(), false)?;
+        let pool = load::pool(args.pool.as_deref(), &robot.model)?;
+        (robot, pool)
+    };
+    let model = &robot.model;
+    let file = format!("file {}", args.file.display());
+    let text = load::read_text(&args.file)?;
+    let rec = Recording::parse(&text).with_context(|| file.clone())?;
+    let traj = rec.trajectory(model).with_context(|| file.clone())?;
+    let mut settings = cfg.window.stream_settings();
+    if let Some(s) = args.smooth {
+        settings.recognize.smooth = s.seconds();
+    }
+    if let Some(e) = args.epsilon {
+        settings.recognize.epsilon = Some(e);
+    }
+    let tasks: Vec<String> = pool.tasks.iter().map(|t| t.name.clone()).collect();
+    let phases = match rec.meta("phases") {
+        Some(p) => Some(
+            revctl::timeline::parse_phases(p)
+                .map_err(|e| anyhow::anyhow!("{file}: metadata 'phases': {e}"))?,
+        ),
+        None => None,
+    };
+    let spinner = spinner(traj.q.len());
+    let hyps = super::live::stream(model, pool, settings, &traj.times, &traj.q);
+    if let Some(pb) = spinner {
+        pb.finish_and_clear();
+    }
+    let hyps = hyps.map_err(|r| {
+        let at = rec
+            .lines
+            .get(r.index)
+            .map_or(format!("sample {}", r.index + 1), |l| format!("line {l}"));
+        anyhow::anyhow!("{file}, {at} (t = {} s): {}", r.t, r.error)
+    })?;
+    let stdout = std::io::stdout();
+    let mut w = stdout.lock();
+    if args.json {
+        for h in &hyps {
+            let names = super::live::names(h, &tasks);
+            let per = |v: &[f64]| {
+                names
+                    .iter()
+                    .zip(v)
+                    .map(|(n, x)| (n.clone(), json!(x)))
+                    .collect::<serde_json::Map<_, _>>()
+            };
+            let line = json!({
+                "t": h.stamp,
+                "window": [h.window.0, h.window.1],
+                "active": names,
+                "held": h.held,
+                "switched": h.switched,
+                "lag": h.lag,
+                "noise_sigma": h.noise_sigma,
+                "gains": per(&h.gains),
+                "residues": per(&h.residues),
+                "samples": h.samples,
+                "norm_initial": h.norm_initial,
+                "norm_final": h.norm_final,
+            });
+            writeln!(w, "{line}")?;
+        }
+        return Ok(());
+    }
+    let smoothing = match settings.recognize.smooth {
+        None => "auto".to_owned(),
+        Some(s) => format!("{s} s"),
+    };
+    let epsilon = match settings.recognize.epsilon {
+        None => "noise test".to_owned(),
+        Some(e) => format!("{e} rad²/s"),
+    };
+    writeln!(
+        w,
+        "{}: {} samples streamed as revctld would ({origin}: window {} s, hop {}, smoothing {smoothing}, epsilon {epsilon})",
+        args.file.display(),
+        traj.times.len(),
+        settings.window,
+        settings.hop,
+    )?;
+    let mut changes = 0usize;
+    let mut previous: Option<Vec<usize>> = None;
+    for h in &hyps {
+        let mut set = h.active.clone();
+        set.sort_unstable();
+        if previous.as_ref() != Some(&set) {
+            if previous.is_some() {
+                changes += 1;
+            }
+            let names = super::live::names(h, &tasks);
+            writeln!(
+                w,
+                "t {:>8.3} s  window [{:.3}, {:.3}] s  {}{}",
+                h.stamp,
+                h.window.0,
+                h.window.1,
+                if names.is_empty() {
+                    "(none)".to_owned()
+                } else {
+                    names.join(", ")
+                },
+                if h.switched { "  (after a switch)" } else { "" }
+            )?;
+            previous = Some(set);
+        }
+    }
+    let held = hyps.iter().filter(|h| h.held).count();
+    let switched = hyps.iter().filter(|h| h.switched).count();
+    let mut lags: Vec<f64> = hyps.iter().map(|h| h.lag).collect();
+    lags.sort_by(f64::total_cmp);
+    let lag = if lags.is_empty() {
+        "no lag".to_owned()
+    } else {
+        format!(
+            "lag p50 {:.1} ms, max {:.1} ms",
+            1e3 * lags[(lags.len() - 1) / 2],
+            1e3 * lags[lags.len() - 1]
+        )
+    };
+    writeln!(
+        w,
+        "{} hypotheses ({held} held, {switched} after a switch), {changes} changes of the active set, noise sigma {:.2e} rad, {lag}",
+        hyps.len(),
+        hyps.last().map_or(0.0, |h| h.noise_sigma),
+    )?;
+    if let Some(phases) = phases {
+        let grace = 0.15;
+        let timeline: Vec<(f64, std::collections::BTreeSet<String>)> = hyps
+            .iter()
+            .map(|h| (h.stamp, super::live::names(h, &tasks).into_iter().collect()))
+            .collect();
+        let end = traj.times.last().copied().unwrap_or(0.0) + 1e-9;
+        let scores = revctl::timeline::score(&phases, &timeline, end, grace);
+        let s = revctl::timeline::summary(&scores);
+        let delays: Vec<String> = scores
+            .iter()
+            .map(|p| {
+                p.delay
+                    .map_or("never".to_owned(), |d| format!("{:.0} ms", 1e3 * d))
+            })
+            .collect();
+        writeln!(
+            w,
+            "against the recording's phases: {:.1}% right from {:.0} ms after each switch, delay per phase {}, flicker at most {}",
+            100.0 * s.share,
+            1e3 * grace,
+            delays.join(" / "),
+            s.flicker
         )?;
     }
     Ok(())
