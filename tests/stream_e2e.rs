@@ -47,6 +47,11 @@ fn scenario_2b_at_200_hz_ends_on_2bs_stack() {
         let w = h["window"].as_array().unwrap();
         assert!(w[0].as_u64() <= w[1].as_u64() && w[1].as_u64() <= h["stamp_ns"].as_u64());
         assert!(h["latency_us"].as_f64().unwrap() >= 0.0);
+        // The smoothing lag, from the wire's stamps.
+        let lag = (h["stamp_ns"].as_u64().unwrap() - w[1].as_u64().unwrap()) as f64 * 1e-9;
+        let shown = h["lag"].as_f64().unwrap();
+        assert!((shown - lag).abs() < 1e-12, "lag {shown} vs {lag}: {h}");
+        assert!((0.0..0.2).contains(&shown), "{h}");
     }
     assert!(daemon.alive());
     assert!(daemon.terminate().success(), "{}", daemon.log_text());

@@ -114,9 +114,16 @@ impl Names {
     }
 }
 
+/// The smoothing lag of a hypothesis (s): how far the motion it describes
+/// (its window's end) lies before its newest sample.
+pub fn lag_s(h: &Hypothesis) -> f64 {
+    (h.stamp_ns as i128 - h.window_end_ns as i128) as f64 * 1e-9
+}
+
 /// One hypothesis as a JSON object (the `revctl watch --json` line).
 pub fn hypothesis_json(h: &Hypothesis, names: &Names, latency_us: f64) -> serde_json::Value {
     serde_json::json!({
+        "lag": lag_s(h),
         "seq": h.seq,
         "stamp_ns": h.stamp_ns,
         "window": [h.window_start_ns, h.window_end_ns],
@@ -203,6 +210,8 @@ struct View {
     latest: Option<Hypothesis>,
     history: VecDeque<(Instant, u64)>,
     latency_us: VecDeque<f64>,
+    /// Smoothing lags (µs), as the latencies.
+    lag_us: VecDeque<f64>,
     status: Option<(Instant, Status)>,
     received: u64,
 }
@@ -225,8 +234,10 @@ impl View {
         }
         if self.latency_us.len() == 200 {
             self.latency_us.pop_front();
+            self.lag_us.pop_front();
         }
         self.latency_us.push_back(latency_us);
+        self.lag_us.push_back(lag_s(&h) * 1e6);
         self.latest = Some(h);
         self.received += 1;
     }
@@ -255,6 +266,7 @@ fn tui_loop(
         latest: None,
         history: VecDeque::new(),
         latency_us: VecDeque::new(),
+        lag_us: VecDeque::new(),
         status: None,
         received: 0,
     };
@@ -464,12 +476,21 @@ fn draw_latency(f: &mut Frame, area: Rect, v: &View, status: Option<&Status>) {
         .title(" Latency (sample stamp → here) ");
     let inner = block.inner(area);
     f.render_widget(block, area);
-    let [text, spark] = Layout::vertical([Constraint::Length(3), Constraint::Min(1)]).areas(inner);
-    let mut lines = vec![Line::from(format!(
-        " received   p50 {}  p99 {}",
-        us(quantile(&v.latency_us, 0.5)),
-        us(quantile(&v.latency_us, 0.99))
-    ))];
+    let [text, spark] = Layout::vertical([Constraint::Length(4), Constraint::Min(1)]).areas(inner);
+    let mut lines = vec![
+        Line::from(format!(
+            " received   p50 {}  p99 {}",
+            us(quantile(&v.latency_us, 0.5)),
+            us(quantile(&v.latency_us, 0.99))
+        )),
+        // The smoothing lag: the motion described ends this long before
+        // the newest sample, on top of the processing latency.
+        Line::from(format!(
+            " + lag      p50 {}  p99 {}  (window end → newest sample)",
+            us(quantile(&v.lag_us, 0.5)),
+            us(quantile(&v.lag_us, 0.99))
+        )),
+    ];
     if let Some(s) = status {
         lines.push(Line::from(format!(
             " published  p50 {}  p99 {}",
