@@ -198,8 +198,10 @@ pub struct InjectArgs {
 }
 
 #[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("randomness").args(["random", "random_sequences"]).multiple(true)))]
 pub struct EvaluateArgs {
-    /// Directory of scenario TOMLs (every `*.toml` whose name has no `seq`).
+    /// Directory of scenario TOMLs (every `*.toml` whose name has no `seq`;
+    /// with --live, every `seq*.toml`).
     #[arg(long, value_name = "DIR", default_value = "config/scenarios")]
     pub scenarios: PathBuf,
     /// Joint-angle noise levels σ (rad), one column each.
@@ -209,25 +211,45 @@ pub struct EvaluateArgs {
     #[arg(long, value_name = "N", default_value_t = 20, value_parser = CountIn(limits::SEEDS))]
     pub seeds: u64,
     /// Instead of the scenario files: N random compatible stacks of the shipped pool.
-    #[arg(long, value_name = "N", value_parser = CountIn(limits::RANDOM_CASES))]
+    #[arg(long, value_name = "N", value_parser = CountIn(limits::RANDOM_CASES), conflicts_with = "live")]
     pub random: Option<u64>,
-    /// Seed of the random stacks.
-    #[arg(long, value_name = "S", default_value_t = 1, requires = "random")]
+    /// Seed of the random stacks (or sequences).
+    #[arg(long, value_name = "S", default_value_t = 1, requires = "randomness")]
     pub seed: u64,
+    /// Stream sequences (stacks that change over time) through the live
+    /// recogniser as revctld would, and score its hypothesis timeline.
+    #[arg(long)]
+    pub live: bool,
+    /// With --live: also N random sequences of the shipped pool (phases
+    /// that add and release tasks).
+    #[arg(long, value_name = "N", value_parser = CountIn(limits::RANDOM_CASES), requires = "live")]
+    pub random_sequences: Option<u64>,
+    /// With --live: encoder resolutions (bits per turn), one condition each (noise-free).
+    #[arg(long, value_name = "BITS", num_args = 1.., value_parser = CountIn(limits::QUANTIZE_BITS), requires = "live")]
+    pub quantize: Vec<u64>,
+    /// With --live: control period of the sequences, instead of theirs (1 kHz: 0.001).
+    #[arg(long, value_name = "S", value_parser = Within(limits::DT), requires = "live")]
+    pub dt: Option<f64>,
+    /// With --live: also recognise with the pool's gaze scene points removed (estimated by the recogniser).
+    #[arg(long, requires = "live")]
+    pub gaze_unknown: bool,
+    /// With --live: the daemon configuration whose [window] to use (default: the built-in one).
+    #[arg(long, value_name = "FILE", requires = "live")]
+    pub config: Option<PathBuf>,
     /// One JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
     /// Absolute stop threshold on ∫|Pq̇|²dt (default: relative, raised by the estimated noise).
     #[arg(long, value_name = "E", value_parser = Within(limits::EPSILON))]
     pub epsilon: Option<f64>,
-    /// Savitzky-Golay smoothing window in seconds (default: from the estimated noise).
-    #[arg(long, value_name = "S", value_parser = Within(limits::SMOOTH))]
-    pub smooth: Option<f64>,
+    /// Savitzky-Golay smoothing window in seconds, or auto (default: from the estimated noise).
+    #[arg(long, value_name = "S", value_parser = SmoothIn)]
+    pub smooth: Option<Smoothing>,
     /// Worker threads (default: the available cores).
     #[arg(long, value_name = "N", value_parser = CountIn(limits::JOBS))]
     pub jobs: Option<u64>,
     /// Write every failing run as a recording DIR/<case>-sigma<σ>-seed<s>.csv.
-    #[arg(long, value_name = "DIR", hide = true)]
+    #[arg(long, value_name = "DIR", hide = true, conflicts_with = "live")]
     pub dump_failures: Option<PathBuf>,
 }
 

@@ -3,6 +3,7 @@
 
 mod physical;
 pub mod random;
+pub mod random_sequence;
 mod resolve;
 mod scenario;
 mod sequence;
@@ -15,6 +16,7 @@ pub use physical::{
     check_joint_limits, check_sequence, check_simulation, JointLimit, Unphysical, HELD_TOLERANCE,
 };
 pub use random::{random_case, random_cases, RandomCase, RandomError, Rejection};
+pub use random_sequence::{random_sequence, RandomSequence};
 pub use resolve::{resolve_targets, ReadScenario};
 pub use scenario::{
     check_gain, check_timing, Entry, LinearSpec, RotationSpec, Scenario, ScenarioError, Target,

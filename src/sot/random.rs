@@ -170,6 +170,16 @@ pub enum RandomError {
     /// The robot lacks the start posture.
     #[error(transparent)]
     Robot(#[from] RobotError),
+    /// Every draw of a random sequence was rejected.
+    #[error("{name}: no acceptable sequence in {attempts} draws (last rejection: {last})")]
+    SequenceExhausted {
+        /// The sequence's name.
+        name: String,
+        /// Draws made.
+        attempts: usize,
+        /// Why the last one was rejected.
+        last: Rejection,
+    },
     /// Every draw was rejected.
     #[error("random-{case}: no acceptable stack in {attempts} draws (last rejection: {last})")]
     Exhausted {
@@ -230,7 +240,7 @@ fn hand_offset(rng: &mut ChaCha8Rng, side: f64) -> Vector3<f64> {
     d.normalize() * uniform(rng, HAND_OFFSET)
 }
 
-fn gain(rng: &mut ChaCha8Rng) -> f64 {
+pub(crate) fn gain(rng: &mut ChaCha8Rng) -> f64 {
     let lo = GAIN_RANGE.0.max(SETTLING / DURATION);
     uniform(rng, (lo, GAIN_RANGE.1))
 }
@@ -247,11 +257,86 @@ fn side_of(name: &str) -> Option<&'static str> {
 
 /// Whether `name` can join `chosen`: one of grab/screw per hand, not both
 /// Gaze and Head.
-fn compatible(chosen: &[&str], name: &str) -> bool {
+pub(crate) fn compatible(chosen: &[&str], name: &str) -> bool {
     chosen.iter().all(|c| {
         let same_hand = side_of(c).is_some() && side_of(c) == side_of(name);
         let gaze_head = matches!((*c, name), ("gaze", "head") | ("head", "gaze"));
         !same_hand && !gaze_head
+    })
+}
+
+/// Draws the entry of pool task `name` (one of [`EXTRA_TASKS`]): its gain,
+/// then its target (and a Gaze point when the pool has none), as
+/// [`draw_stack`] does; with `allow_hold` false a Head or Chest entry is
+/// always turned (no draw of whether it is held).
+pub(crate) fn draw_entry(
+    rng: &mut ChaCha8Rng,
+    pool: &Pool,
+    base: &[f64],
+    n: &str,
+    allow_hold: bool,
+) -> Result<Entry, RandomError> {
+    let task = pool
+        .index(n)
+        .ok_or_else(|| RandomError::MissingTask(n.into()))?;
+    let g = gain(rng);
+    let (target, point) = match n {
+        "left_grab" | "right_grab" => {
+            let side = if n.starts_with("left") { 1.0 } else { -1.0 };
+            (
+                Target::Spec {
+                    linear: Some(LinearSpec::Offset(hand_offset(rng, side))),
+                    rotation: None,
+                },
+                None,
+            )
+        }
+        "left_screw" | "right_screw" => {
+            let side = if n.starts_with("left") { 1.0 } else { -1.0 };
+            let linear = Some(LinearSpec::Offset(hand_offset(rng, side)));
+            let rotation = Some(rotation(rng, SCREW_ROTATION));
+            (Target::Spec { linear, rotation }, None)
+        }
+        "head" | "chest" => {
+            let target = if allow_hold && rng.random_bool(HOLD_PROBABILITY) {
+                Target::Hold
+            } else {
+                Target::Spec {
+                    linear: None,
+                    rotation: Some(rotation(rng, HEAD_ROTATION)),
+                }
+            };
+            (target, None)
+        }
+        "gaze" => {
+            let point = if pool.tasks[task].point_known {
+                None
+            } else {
+                let d = uniform(rng, GAZE_DISTANCE);
+                let yaw = uniform(rng, (-0.5, 0.5));
+                let z = uniform(rng, (0.3, 1.3));
+                Some(Vector3::new(
+                    base[0] + d * yaw.cos(),
+                    base[1] + d * yaw.sin(),
+                    z,
+                ))
+            };
+            (
+                Target::Spec {
+                    linear: Some(LinearSpec::Absolute(Vector3::zeros())),
+                    rotation: None,
+                },
+                point,
+            )
+        }
+        _ => unreachable!("EXTRA_TASKS covers every name"),
+    };
+    Ok(Entry {
+        task,
+        name: n.into(),
+        gain: g,
+        target,
+        point,
     })
 }
 
@@ -294,66 +379,7 @@ pub fn draw_stack(
         }
     }
     for n in chosen {
-        let task = index(n)?;
-        let g = gain(rng);
-        let (target, point) = match n {
-            "left_grab" | "right_grab" => {
-                let side = if n.starts_with("left") { 1.0 } else { -1.0 };
-                (
-                    Target::Spec {
-                        linear: Some(LinearSpec::Offset(hand_offset(rng, side))),
-                        rotation: None,
-                    },
-                    None,
-                )
-            }
-            "left_screw" | "right_screw" => {
-                let side = if n.starts_with("left") { 1.0 } else { -1.0 };
-                let linear = Some(LinearSpec::Offset(hand_offset(rng, side)));
-                let rotation = Some(rotation(rng, SCREW_ROTATION));
-                (Target::Spec { linear, rotation }, None)
-            }
-            "head" | "chest" => {
-                let target = if rng.random_bool(HOLD_PROBABILITY) {
-                    Target::Hold
-                } else {
-                    Target::Spec {
-                        linear: None,
-                        rotation: Some(rotation(rng, HEAD_ROTATION)),
-                    }
-                };
-                (target, None)
-            }
-            "gaze" => {
-                let point = if pool.tasks[task].point_known {
-                    None
-                } else {
-                    let d = uniform(rng, GAZE_DISTANCE);
-                    let yaw = uniform(rng, (-0.5, 0.5));
-                    let z = uniform(rng, (0.3, 1.3));
-                    Some(Vector3::new(
-                        base[0] + d * yaw.cos(),
-                        base[1] + d * yaw.sin(),
-                        z,
-                    ))
-                };
-                (
-                    Target::Spec {
-                        linear: Some(LinearSpec::Absolute(Vector3::zeros())),
-                        rotation: None,
-                    },
-                    point,
-                )
-            }
-            _ => unreachable!("EXTRA_TASKS covers every name"),
-        };
-        stack.push(Entry {
-            task,
-            name: n.into(),
-            gain: g,
-            target,
-            point,
-        });
+        stack.push(draw_entry(rng, pool, base, n, true)?);
     }
     Ok(Scenario {
         name: name.into(),

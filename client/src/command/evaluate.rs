@@ -67,7 +67,7 @@ struct Outcome {
 }
 
 /// Runs `f(0..n)` over `threads` workers; results in index order.
-fn parallel<T: Send>(n: usize, threads: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+pub(super) fn parallel<T: Send>(n: usize, threads: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
     let next = AtomicUsize::new(0);
     let out: Mutex<Vec<Option<T>>> = Mutex::new((0..n).map(|_| None).collect());
     std::thread::scope(|s| {
@@ -192,6 +192,9 @@ fn describe_target(e: &revctl::sot::Entry) -> Value {
 }
 
 pub fn run(args: EvaluateArgs) -> Result<()> {
+    if args.live {
+        return super::evaluate_live::run(args);
+    }
     let started = Instant::now();
     let mut levels: Vec<f64> = Vec::new();
     for &s in &args.noise {
@@ -317,7 +320,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
     }
     let settings = Settings {
         epsilon: args.epsilon,
-        smooth: args.smooth,
+        smooth: args.smooth.and_then(|s| s.seconds()),
         ..Settings::default()
     };
     let recognition_started = Instant::now();

@@ -3,6 +3,7 @@
 mod analyze;
 mod demo;
 mod evaluate;
+mod evaluate_live;
 mod live;
 mod model;
 mod publish;
