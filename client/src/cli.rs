@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use clap::builder::TypedValueParser;
 use clap::{Parser, Subcommand};
+use revctl::config::Smoothing;
 use revctl::limits::{self, Count, Limit};
 
 /// A real flag value checked against a [`Limit`].
@@ -50,6 +51,26 @@ impl TypedValueParser for CountIn {
         let count = self.0;
         clap::value_parser!(u64)
             .try_map(move |x| count.check(x))
+            .parse_ref(cmd, arg, value)
+    }
+}
+
+/// A smoothing flag value: `auto` or a width in seconds checked against
+/// [`limits::SMOOTH`].
+#[derive(Debug, Clone, Copy)]
+pub struct SmoothIn;
+
+impl TypedValueParser for SmoothIn {
+    type Value = Smoothing;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<Smoothing, clap::Error> {
+        clap::builder::StringValueParser::new()
+            .try_map(|s| s.parse::<Smoothing>())
             .parse_ref(cmd, arg, value)
     }
 }
@@ -219,8 +240,10 @@ pub struct InjectArgs {
 }
 
 #[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("randomness").args(["random", "random_sequences"]).multiple(true)))]
 pub struct EvaluateArgs {
-    /// Directory of scenario TOMLs (every `*.toml` whose name has no `seq`).
+    /// Directory of scenario TOMLs (every `*.toml` whose name has no `seq`;
+    /// with --live, every `seq*.toml`).
     #[arg(long, value_name = "DIR", default_value = "config/scenarios")]
     pub scenarios: PathBuf,
     /// Joint-angle noise levels σ (rad), one column each.
@@ -230,25 +253,45 @@ pub struct EvaluateArgs {
     #[arg(long, value_name = "N", default_value_t = 20, value_parser = CountIn(limits::SEEDS))]
     pub seeds: u64,
     /// Instead of the scenario files: N random compatible stacks of the shipped pool.
-    #[arg(long, value_name = "N", value_parser = CountIn(limits::RANDOM_CASES))]
+    #[arg(long, value_name = "N", value_parser = CountIn(limits::RANDOM_CASES), conflicts_with = "live")]
     pub random: Option<u64>,
-    /// Seed of the random stacks.
-    #[arg(long, value_name = "S", default_value_t = 1, requires = "random")]
+    /// Seed of the random stacks (or sequences).
+    #[arg(long, value_name = "S", default_value_t = 1, requires = "randomness")]
     pub seed: u64,
+    /// Stream sequences (stacks that change over time) through the live
+    /// recogniser as revctld would, and score its hypothesis timeline.
+    #[arg(long)]
+    pub live: bool,
+    /// With --live: also N random sequences of the shipped pool (phases
+    /// that add and release tasks).
+    #[arg(long, value_name = "N", value_parser = CountIn(limits::RANDOM_CASES), requires = "live")]
+    pub random_sequences: Option<u64>,
+    /// With --live: encoder resolutions (bits per turn), one condition each (noise-free).
+    #[arg(long, value_name = "BITS", num_args = 1.., value_parser = CountIn(limits::QUANTIZE_BITS), requires = "live")]
+    pub quantize: Vec<u64>,
+    /// With --live: control period of the sequences, instead of theirs (1 kHz: 0.001).
+    #[arg(long, value_name = "S", value_parser = Within(limits::DT), requires = "live")]
+    pub dt: Option<f64>,
+    /// With --live: also recognise with the pool's gaze scene points removed (estimated by the recogniser).
+    #[arg(long, requires = "live")]
+    pub gaze_unknown: bool,
+    /// With --live: the daemon configuration whose [window] to use (default: the built-in one).
+    #[arg(long, value_name = "FILE", requires = "live")]
+    pub config: Option<PathBuf>,
     /// One JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
     /// Absolute stop threshold on ∫|Pq̇|²dt (default: relative, raised by the estimated noise).
     #[arg(long, value_name = "E", value_parser = Within(limits::EPSILON))]
     pub epsilon: Option<f64>,
-    /// Savitzky-Golay smoothing window in seconds (default: from the estimated noise).
-    #[arg(long, value_name = "S", value_parser = Within(limits::SMOOTH))]
-    pub smooth: Option<f64>,
+    /// Savitzky-Golay smoothing window in seconds, or auto (default: from the estimated noise).
+    #[arg(long, value_name = "S", value_parser = SmoothIn)]
+    pub smooth: Option<Smoothing>,
     /// Worker threads (default: the available cores).
     #[arg(long, value_name = "N", value_parser = CountIn(limits::JOBS))]
     pub jobs: Option<u64>,
     /// Write every failing run as a recording DIR/<case>-sigma<σ>-seed<s>.csv.
-    #[arg(long, value_name = "DIR", hide = true)]
+    #[arg(long, value_name = "DIR", hide = true, conflicts_with = "live")]
     pub dump_failures: Option<PathBuf>,
 }
 
@@ -267,18 +310,26 @@ pub struct AnalyzeArgs {
     /// Absolute stop threshold on ∫|Pq̇|²dt (default: relative, raised by the estimated noise).
     #[arg(long, value_name = "E", value_parser = Within(limits::EPSILON))]
     pub epsilon: Option<f64>,
-    /// Savitzky-Golay smoothing window in seconds (default: from the estimated noise; 0: central differences).
-    #[arg(long, value_name = "S", value_parser = Within(limits::SMOOTH))]
-    pub smooth: Option<f64>,
+    /// Savitzky-Golay smoothing window in seconds, or auto (default: from the estimated noise, with --live the configuration's; 0: central differences).
+    #[arg(long, value_name = "S", value_parser = SmoothIn)]
+    pub smooth: Option<Smoothing>,
     /// Ignore the recording's velocity columns: differentiate positions.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "live")]
     pub no_velocities: bool,
-    /// One JSON object (layout in README.md).
+    /// One JSON object (layout in README.md); with --live, one per hypothesis per line.
     #[arg(long)]
     pub json: bool,
     /// Write SVG figures into DIR.
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", conflicts_with = "live")]
     pub plot: Option<PathBuf>,
+    /// Run the streaming recogniser over the recording as revctld would
+    /// (its [window] settings), printing the hypothesis timeline.
+    #[arg(long)]
+    pub live: bool,
+    /// With --live: the daemon configuration whose [window] (and [robot],
+    /// unless --robot or --pool) to use (default: the built-in one).
+    #[arg(long, value_name = "FILE", requires = "live")]
+    pub config: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]

@@ -3,6 +3,8 @@
 mod analyze;
 mod demo;
 mod evaluate;
+mod evaluate_live;
+mod live;
 mod model;
 mod publish;
 mod record;
