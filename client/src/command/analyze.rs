@@ -6,6 +6,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use revctl::recognize::{recognize, Settings};
+use revctl::recording::Recording;
 use serde_json::json;
 
 use crate::cli::AnalyzeArgs;
@@ -201,9 +202,19 @@ fn live(args: AnalyzeArgs) -> Result<()> {
     };
     let model = &robot.model;
     let file = format!("file {}", args.file.display());
-    let text = load::read_text(&args.file)?;
-    let rec = Recording::parse(&text).with_context(|| file.clone())?;
-    let traj = rec.trajectory(model).with_context(|| file.clone())?;
+    // a bag through the motion sources; a recording keeps its lines (for
+    // errors) and its phases (for the score)
+    let (traj, rec) = if crate::motion::is_bag(&args.file) {
+        let loaded = crate::motion::load(&args.file, &args.bag, &robot, &pool)?;
+        (loaded.trajectory, None)
+    } else {
+        let text = load::read_text(&args.file)?;
+        let rec = Recording::parse(&text).with_context(|| file.clone())?;
+        (
+            rec.trajectory(model).with_context(|| file.clone())?,
+            Some(rec),
+        )
+    };
     let mut settings = cfg.window.stream_settings();
     if let Some(s) = args.smooth {
         settings.recognize.smooth = s.seconds();
@@ -212,7 +223,7 @@ fn live(args: AnalyzeArgs) -> Result<()> {
         settings.recognize.epsilon = Some(e);
     }
     let tasks: Vec<String> = pool.tasks.iter().map(|t| t.name.clone()).collect();
-    let phases = match rec.meta("phases") {
+    let phases = match rec.as_ref().and_then(|r| r.meta("phases")) {
         Some(p) => Some(
             revctl::timeline::parse_phases(p)
                 .map_err(|e| anyhow::anyhow!("{file}: metadata 'phases': {e}"))?,
@@ -226,8 +237,8 @@ fn live(args: AnalyzeArgs) -> Result<()> {
     }
     let hyps = hyps.map_err(|r| {
         let at = rec
-            .lines
-            .get(r.index)
+            .as_ref()
+            .and_then(|rec| rec.lines.get(r.index))
             .map_or(format!("sample {}", r.index + 1), |l| format!("line {l}"));
         anyhow::anyhow!("{file}, {at} (t = {} s): {}", r.t, r.error)
     })?;
