@@ -6,8 +6,12 @@
 
 pub mod config;
 pub mod description;
+#[cfg(feature = "ipc")]
+pub mod ipc;
 pub mod limits;
 pub mod linalg;
+#[cfg(feature = "cli")]
+pub mod load;
 pub mod model;
 pub mod msg;
 pub mod noise;
@@ -17,4 +21,6 @@ pub mod robot;
 pub mod sot;
 pub mod srdf;
 pub mod task;
+#[cfg(feature = "cli")]
+pub mod usage;
 pub mod window;

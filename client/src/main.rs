@@ -3,14 +3,13 @@
 
 mod cli;
 mod command;
-mod load;
 mod motion;
 mod plot;
-mod usage;
 
 use std::process::ExitCode;
 
 use clap::Parser;
+use revctl::usage;
 
 fn main() -> ExitCode {
     let args = match cli::Cli::try_parse() {

@@ -4,19 +4,15 @@
 //! configuration and logging here; the loop in `serve.rs`.
 
 mod ingest;
-#[path = "../../client/src/load.rs"]
-mod load;
 mod serve;
 mod stats;
-mod transport;
-#[path = "../../client/src/usage.rs"]
-mod usage;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Parser;
 use revctl::config::LogLevel;
+use revctl::{ipc, load, usage};
 
 /// revctld: live task recognition over iceoryx2 (stop with Ctrl-C or SIGTERM).
 #[derive(Debug, Parser)]
@@ -36,12 +32,12 @@ fn main() -> ExitCode {
         Ok(a) => a,
         Err(e) => return usage::error(&e, "revctld"),
     };
-    transport::init_iceoryx_log();
-    let (cfg, origin) = match transport::load_config(args.config.as_deref()) {
+    ipc::init_iceoryx_log();
+    let (cfg, origin) = match ipc::load_config(args.config.as_deref()) {
         Ok(c) => c,
         Err(e) => return fail(&e),
     };
-    let config_file = transport::config_file(args.config.as_deref());
+    let config_file = ipc::config_file(args.config.as_deref());
     let served = match load::served(&cfg, config_file.as_deref()) {
         Ok(s) => s,
         Err(e) => return fail(&e),

@@ -15,11 +15,11 @@ use revctl::window::{Stream, StreamSettings};
 use tracing::{debug, info, trace, warn};
 
 use crate::ingest::{Ingest, Reject, Verdict};
-use crate::load::Served;
 use crate::stats::{Rate, Recent};
-use crate::transport::{
+use revctl::ipc::{
     self, Ctx, DescriptionServer, HypothesisPublisher, JointStateSubscriber, StatusServer, Svc,
 };
+use revctl::load::Served;
 
 /// Longest sleep of the event loop: status requests and late joiners are
 /// served at least this often.
@@ -81,37 +81,37 @@ pub fn run(cfg: DaemonConfig, origin: &str, served: Served) -> Result<()> {
     let (nq, n_tasks) = (robot.model.nq, pool.tasks.len());
     let ingest = Ingest::new(Stream::new(robot.model, pool, settings));
 
-    let (node, cleaned) = transport::node("revctld")?;
+    let (node, cleaned) = ipc::node("revctld")?;
     if cleaned > 0 {
         info!(
             cleaned,
             "removed the stale resources of dead iceoryx2 nodes"
         );
     }
-    let _claim = transport::claim_daemon(&node, &cfg)?;
+    let _claim = ipc::claim_daemon(&node, &cfg)?;
     let s = &cfg.services;
-    let subscriber: JointStateSubscriber = transport::joint_state_service(&node, &cfg)?
+    let subscriber: JointStateSubscriber = ipc::joint_state_service(&node, &cfg)?
         .subscriber_builder()
         .buffer_size(cfg.capacities.subscriber_buffer)
         .create()
         .ctx(|| format!("service '{}': creating the subscriber", s.joint_state))?;
-    let listener = transport::event_service(&node, &cfg, &s.joint_state)?
+    let listener = ipc::event_service(&node, &cfg, &s.joint_state)?
         .listener_builder()
         .create()
         .ctx(|| format!("service '{}' (event): creating the listener", s.joint_state))?;
-    let publisher: HypothesisPublisher = transport::hypothesis_service(&node, &cfg)?
+    let publisher: HypothesisPublisher = ipc::hypothesis_service(&node, &cfg)?
         .publisher_builder()
         .create()
         .ctx(|| format!("service '{}': creating the publisher", s.hypothesis))?;
-    let notifier = transport::event_service(&node, &cfg, &s.hypothesis)?
+    let notifier = ipc::event_service(&node, &cfg, &s.hypothesis)?
         .notifier_builder()
         .create()
         .ctx(|| format!("service '{}' (event): creating the notifier", s.hypothesis))?;
-    let server: StatusServer = transport::status_service(&node, &cfg)?
+    let server: StatusServer = ipc::status_service(&node, &cfg)?
         .server_builder()
         .create()
         .ctx(|| format!("service '{}': creating the server", s.status))?;
-    let describer: DescriptionServer = transport::description_service(&node, &cfg)?
+    let describer: DescriptionServer = ipc::description_service(&node, &cfg)?
         .server_builder()
         .create()
         .ctx(|| format!("service '{}': creating the server", s.description))?;
@@ -144,8 +144,8 @@ pub fn run(cfg: DaemonConfig, origin: &str, served: Served) -> Result<()> {
         hop_us: Recent::new(RECENT),
         prepare_us: Recent::new(RECENT),
         rate: Rate::new(201),
-        up_since_ns: transport::now_ns(),
-        up_since_unix_ns: transport::unix_now_ns(),
+        up_since_ns: ipc::now_ns(),
+        up_since_unix_ns: ipc::unix_now_ns(),
         warned: [false; 5],
         warned_layout: None,
         work: Duration::ZERO,
@@ -276,7 +276,7 @@ impl Daemon {
                 Verdict::Accepted { new_session } => {
                     self.rate.push(js.stamp_ns);
                     if self.ingest.due(self.cfg.window.hop)
-                        && transport::now_ns().saturating_sub(js.stamp_ns) < CATCH_UP_NS
+                        && ipc::now_ns().saturating_sub(js.stamp_ns) < CATCH_UP_NS
                     {
                         self.publish(publisher, notifier);
                     }
@@ -348,7 +348,7 @@ impl Daemon {
             warn!(error = %e, service = %self.cfg.services.hypothesis, "cannot publish the hypothesis");
             return;
         }
-        let latency_ns = transport::now_ns().saturating_sub(h.stamp_ns);
+        let latency_ns = ipc::now_ns().saturating_sub(h.stamp_ns);
         if let Err(e) = notifier.notify() {
             warn!(error = ?e, service = %self.cfg.services.hypothesis, "cannot notify");
         }
@@ -361,7 +361,7 @@ impl Daemon {
 
     fn status(&self) -> Status {
         let c = self.ingest.counters();
-        let now = transport::now_ns();
+        let now = ipc::now_ns();
         let mut s = Status {
             up_since_ns: self.up_since_ns,
             up_since_unix_ns: self.up_since_unix_ns,

@@ -75,7 +75,7 @@ impl Spinner {
             tx.send(pin_current_thread(cpu)).ok();
             // As the bench's receiver: read the clock, poll, spin.
             while !flag.load(Ordering::Relaxed) {
-                std::hint::black_box(live::transport::now_ns());
+                std::hint::black_box(revctl::ipc::now_ns());
                 std::hint::spin_loop();
             }
         });
@@ -134,7 +134,7 @@ pub fn run(args: &LatencyArgs) -> Result<()> {
         args.seconds > 0.0 && args.warmup >= 0.0,
         "--seconds must be > 0, --warmup ≥ 0"
     );
-    live::transport::init_iceoryx_log();
+    revctl::ipc::init_iceoryx_log();
     let prov = provenance();
     let defaults = DaemonConfig::default();
     let window = args.window.unwrap_or(defaults.window.seconds);

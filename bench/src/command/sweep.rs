@@ -221,7 +221,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         args.rate > 0.0 && args.motion_seconds > 0.0,
         "--rate and --motion-seconds must be > 0"
     );
-    live::transport::init_iceoryx_log();
+    revctl::ipc::init_iceoryx_log();
     let mut out: Map<String, Value> = provenance();
     let cpus = args.cpus.pair();
     let all = args.what == Sweep::All;

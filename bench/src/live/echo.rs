@@ -12,33 +12,33 @@ use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use revctl::config::Wake;
 
-use super::transport::{self, Ctx, JointStatePublisher, JointStateSubscriber, Svc};
+use revctl::ipc::{self, Ctx, JointStatePublisher, JointStateSubscriber, Svc};
 
 /// Longest sleep of the event loop (as revctld's).
 const TICK: Duration = Duration::from_millis(10);
 
 /// Runs the echo with the daemon configuration at `config`, echoing to `service`.
 pub fn run(config: &Path, service: &str) -> Result<()> {
-    transport::init_iceoryx_log();
-    let (cfg, _) = transport::load_config(Some(config))?;
+    ipc::init_iceoryx_log();
+    let (cfg, _) = ipc::load_config(Some(config))?;
     let mut ecfg = cfg.clone();
     ecfg.services.joint_state = service.to_owned();
-    let (node, _) = transport::node("revctl-bench-echo")?;
+    let (node, _) = ipc::node("revctl-bench-echo")?;
     let s = &cfg.services.joint_state;
-    let subscriber: JointStateSubscriber = transport::joint_state_service(&node, &cfg)?
+    let subscriber: JointStateSubscriber = ipc::joint_state_service(&node, &cfg)?
         .subscriber_builder()
         .buffer_size(cfg.capacities.subscriber_buffer)
         .create()
         .ctx(|| format!("service '{s}': creating the subscriber"))?;
-    let listener = transport::event_service(&node, &cfg, s)?
+    let listener = ipc::event_service(&node, &cfg, s)?
         .listener_builder()
         .create()
         .ctx(|| format!("service '{s}' (event): creating the listener"))?;
-    let publisher: JointStatePublisher = transport::joint_state_service(&node, &ecfg)?
+    let publisher: JointStatePublisher = ipc::joint_state_service(&node, &ecfg)?
         .publisher_builder()
         .create()
         .ctx(|| format!("service '{service}': creating the publisher"))?;
-    let notifier = transport::event_service(&node, &ecfg, service)?
+    let notifier = ipc::event_service(&node, &ecfg, service)?
         .notifier_builder()
         .create()
         .ctx(|| format!("service '{service}' (event): creating the notifier"))?;

@@ -13,13 +13,11 @@
 //! The bench's side is one thread: it publishes when a sample is due and in
 //! between receives (spin: busy-polls; event: waits on the event with a
 //! timeout until the next sample is due). Stamps are CLOCK_MONOTONIC ns,
-//! taken when the sample is made, as the daemon's `transport::now_ns`.
-//! The services are those of `daemon/src/transport.rs`, compiled in here,
-//! so both sides agree on every quality of service.
+//! taken when the sample is made, as the daemon's `ipc::now_ns`.
+//! The services are those of `revctl::ipc`, as revctld opens them, so both
+//! sides agree on every quality of service.
 
 pub mod echo;
-#[path = "../../../daemon/src/transport.rs"]
-pub mod transport;
 
 use std::ffi::OsString;
 use std::os::unix::process::CommandExt;
@@ -43,7 +41,7 @@ use revctl::window::StreamSettings;
 use crate::machine::pin_self_raw;
 use crate::motion::Motion;
 use crate::stats::{Recorder, Summary};
-use transport::{now_ns, ControllerPorts, Ctx, HypothesisPublisher, Svc};
+use revctl::ipc::{self, now_ns, ControllerPorts, Ctx, HypothesisPublisher, Svc};
 
 /// The wake-up mode's name in the configuration.
 pub fn wake_name(w: Wake) -> &'static str {
@@ -598,8 +596,8 @@ pub fn end_to_end(
         crate::machine::pin_current_thread(cpu)?;
     }
     let ports = ControllerPorts::open(cfg, "revctl-bench-controller")?;
-    let js_service = transport::joint_state_service(&ports.node, cfg)?;
-    let h_service = transport::hypothesis_service(&ports.node, cfg)?;
+    let js_service = ipc::joint_state_service(&ports.node, cfg)?;
+    let h_service = ipc::hypothesis_service(&ports.node, cfg)?;
     let mut sender = Sender {
         motion,
         model,
@@ -610,7 +608,7 @@ pub fn end_to_end(
         stamps: Vec::with_capacity(((plan.warmup + plan.seconds + 1.0) * plan.rate) as usize),
     };
     let make_receiver = || -> Result<Receiver<revctl::msg::Hypothesis>> {
-        let w = transport::WatchPorts::open(cfg, "revctl-bench-watch")?;
+        let w = ipc::WatchPorts::open(cfg, "revctl-bench-watch")?;
         Ok(Receiver {
             _node: w.node,
             subscriber: w.subscriber,
@@ -640,7 +638,7 @@ pub fn end_to_end(
         acc.hypothesis(h, *t_recv, &sender.stamps, min_samples, &mut answers);
     }
     // The daemon's own figures over its last hypotheses (the end of the run).
-    let status = transport::query_status(cfg, Duration::from_secs(2)).unwrap_or(None);
+    let status = ipc::query_status(cfg, Duration::from_secs(2)).unwrap_or(None);
     child.stop()?;
     if acc.foreign > 0 {
         bail!(
@@ -860,8 +858,8 @@ pub fn transport_floor(
         crate::machine::pin_current_thread(cpu)?;
     }
     let ports = ControllerPorts::open(cfg, "revctl-bench-controller")?;
-    let js_service = transport::joint_state_service(&ports.node, cfg)?;
-    let echo_service = transport::joint_state_service(&ports.node, &ecfg)?;
+    let js_service = ipc::joint_state_service(&ports.node, cfg)?;
+    let echo_service = ipc::joint_state_service(&ports.node, &ecfg)?;
     let mut sender = Sender {
         motion,
         model,
@@ -873,13 +871,13 @@ pub fn transport_floor(
     };
     let name = session.echo_service.clone();
     let make_receiver = || -> Result<Receiver<JointState>> {
-        let (node, _) = transport::node("revctl-bench-floor")?;
-        let subscriber = transport::joint_state_service(&node, &ecfg)?
+        let (node, _) = ipc::node("revctl-bench-floor")?;
+        let subscriber = ipc::joint_state_service(&node, &ecfg)?
             .subscriber_builder()
             .buffer_size(ecfg.capacities.subscriber_buffer)
             .create()
             .ctx(|| format!("service '{name}': creating the subscriber"))?;
-        let listener = transport::event_service(&node, &ecfg, &name)?
+        let listener = ipc::event_service(&node, &ecfg, &name)?
             .listener_builder()
             .create()
             .ctx(|| format!("service '{name}' (event): creating the listener"))?;
@@ -944,7 +942,7 @@ pub struct StagePublisher {
     _node: Node<Svc>,
     publisher: HypothesisPublisher,
     notifier: iceoryx2::port::notifier::Notifier<Svc>,
-    subscriber: transport::HypothesisSubscriber,
+    subscriber: ipc::HypothesisSubscriber,
     _session: Session,
     layout: u64,
     pool: u64,
@@ -955,18 +953,18 @@ impl StagePublisher {
     pub fn new(model: &Model, pool: &Pool) -> Result<StagePublisher> {
         let session = Session::new("stages", Wake::Spin, 1.0, 1)?;
         let cfg = &session.cfg;
-        let (node, _) = transport::node("revctl-bench-stages")?;
-        let service = transport::hypothesis_service(&node, cfg)?;
+        let (node, _) = ipc::node("revctl-bench-stages")?;
+        let service = ipc::hypothesis_service(&node, cfg)?;
         let publisher = service
             .publisher_builder()
             .create()
             .ctx(|| "creating the stage publisher".into())?;
         let subscriber = service
             .subscriber_builder()
-            .buffer_size(transport::HYPOTHESIS_BUFFER)
+            .buffer_size(ipc::HYPOTHESIS_BUFFER)
             .create()
             .ctx(|| "creating the stage subscriber".into())?;
-        let notifier = transport::event_service(&node, cfg, &cfg.services.hypothesis)?
+        let notifier = ipc::event_service(&node, cfg, &cfg.services.hypothesis)?
             .notifier_builder()
             .create()
             .ctx(|| "creating the stage notifier".into())?;

@@ -10,7 +10,7 @@ use revctl::recording::Recording;
 use serde_json::json;
 
 use crate::cli::AnalyzeArgs;
-use crate::load;
+use revctl::load;
 
 /// Recordings longer than this get a spinner while the engine runs.
 const SPINNER_SAMPLES: usize = 2000;

@@ -11,9 +11,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 
-use super::transport;
 use super::watch::{live, LiveOptions};
 use crate::cli::DemoArgs;
+use revctl::ipc;
 
 /// The paper's motions, in the order the demo plays them.
 const MOTIONS: [&str; 9] = ["1a", "2a", "2b", "3a", "3b", "4a", "4b", "5a", "5b"];
@@ -87,11 +87,11 @@ fn scenario_dir(arg: Option<&Path>) -> Result<PathBuf> {
 /// The scenarios must be for the daemon's robot (else every sample would be
 /// rejected): their layout against the daemon's description.
 fn check_robot(cfg: &revctl::config::DaemonConfig, scenario: &Path) -> Result<()> {
-    let (node, _) = transport::node("revctl-demo")?;
-    let Some(d) = transport::query_description(&node, cfg, Duration::from_secs(2))? else {
+    let (node, _) = ipc::node("revctl-demo")?;
+    let Some(d) = ipc::query_description(&node, cfg, Duration::from_secs(2))? else {
         return Ok(()); // an older daemon: its rejections will show
     };
-    let robot = crate::load::scenario(scenario)?.robot;
+    let robot = revctl::load::scenario(scenario)?.robot;
     anyhow::ensure!(
         revctl::msg::layout_hash(&robot.model) == d.layout_hash,
         "the daemon serves robot '{}', the scenarios in {} are for robot '{}': pass --scenarios with scenarios for '{}' (e.g. config/scenarios/talos or config/scenarios/g1)",
@@ -104,8 +104,8 @@ fn check_robot(cfg: &revctl::config::DaemonConfig, scenario: &Path) -> Result<()
 }
 
 pub fn run(args: DemoArgs) -> Result<()> {
-    transport::init_iceoryx_log();
-    let (cfg, _) = transport::load_config(args.config.as_deref())?;
+    ipc::init_iceoryx_log();
+    let (cfg, _) = ipc::load_config(args.config.as_deref())?;
     let dir = scenario_dir(args.scenarios.as_deref())?;
     let files: Vec<PathBuf> = MOTIONS
         .iter()
@@ -133,7 +133,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
             .stdout(file.try_clone()?)
             .stderr(file);
         if let Some(c) = &args.config {
-            cmd.env(transport::CONFIG_ENV, c);
+            cmd.env(ipc::CONFIG_ENV, c);
         }
         let child = cmd
             .spawn()
@@ -143,7 +143,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
 
     // The daemon: ours, unless one already answers.
     let mut daemon = None;
-    if transport::query_status(&cfg, Duration::from_millis(300))?.is_none() {
+    if ipc::query_status(&cfg, Duration::from_millis(300))?.is_none() {
         anyhow::ensure!(
             daemon_exe.is_file(),
             "{} not found next to {} (build both: cargo build --release)",
@@ -156,7 +156,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
             if let Some(e) = d.exited() {
                 anyhow::bail!(e);
             }
-            if transport::query_status(&cfg, Duration::from_millis(200))?.is_some() {
+            if ipc::query_status(&cfg, Duration::from_millis(200))?.is_some() {
                 break;
             }
             anyhow::ensure!(

@@ -24,7 +24,7 @@ use revctl::task::Pool;
 use serde_json::{json, Map, Value};
 
 use crate::cli::EvaluateArgs;
-use crate::load;
+use revctl::load;
 
 /// A robot and pool that cases share.
 struct Context_ {

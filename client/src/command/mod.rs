@@ -8,8 +8,6 @@ mod publish;
 mod replay;
 mod simulate;
 mod status;
-#[path = "../../../daemon/src/transport.rs"]
-mod transport;
 mod watch;
 
 use anyhow::Result;

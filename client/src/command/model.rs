@@ -9,7 +9,7 @@ use revctl::model::{forward_kinematics, neutral, Data, FrameKind};
 use serde_json::{json, Map, Value};
 
 use crate::cli::ModelArgs;
-use crate::load;
+use revctl::load;
 
 pub fn run(args: ModelArgs) -> Result<()> {
     let robot = load::robot(args.robot.as_deref(), args.fixed_base)?;
@@ -31,7 +31,7 @@ pub fn run(args: ModelArgs) -> Result<()> {
         return Ok(());
     }
     let q = match (&args.q, &args.posture) {
-        (Some(src), _) => load::vector(src)?,
+        (Some(src), _) => vector(src)?,
         (None, Some(p)) => robot.posture(p)?.to_vec(),
         (None, None) => neutral(model),
     };
@@ -118,4 +118,31 @@ pub fn run(args: ModelArgs) -> Result<()> {
 
 fn rows(it: impl Iterator<Item = Vec<f64>>) -> Value {
     Value::Array(it.map(|r| json!(r)).collect())
+}
+
+/// A JSON array of numbers from a file or `-` (stdin).
+pub fn vector(source: &str) -> Result<Vec<f64>> {
+    let (name, text) = if source == "-" {
+        let mut s = String::new();
+        std::io::Read::read_to_string(&mut std::io::stdin(), &mut s)
+            .context("stdin: cannot read")?;
+        ("stdin".to_owned(), s)
+    } else {
+        (
+            format!("file {source}"),
+            load::read_text(std::path::Path::new(source))?,
+        )
+    };
+    let values: Vec<serde_json::Value> =
+        serde_json::from_str(&text).with_context(|| format!("{name}: not a JSON array"))?;
+    values
+        .iter()
+        .enumerate()
+        .map(|(i, v)| match v {
+            serde_json::Value::Number(n) => n.as_f64().context("not representable"),
+            serde_json::Value::String(s) if s.eq_ignore_ascii_case("nan") => Ok(f64::NAN),
+            serde_json::Value::Null => Ok(f64::NAN),
+            _ => anyhow::bail!("{name}: element {i} is not a number ({v})"),
+        })
+        .collect()
 }

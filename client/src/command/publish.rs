@@ -17,8 +17,8 @@ use revctl::msg::{check_capacity, layout_hash, JointState, MAX_NQ};
 use revctl::robot::Robot;
 
 use super::simulate::generate;
-use super::transport::{self, ControllerPorts};
 use crate::cli::{Fault, InjectArgs, SimulateArgs};
+use revctl::ipc::{self, ControllerPorts};
 
 /// Pause between runs of `--loop` and between scenarios.
 const PAUSE: Duration = Duration::from_millis(500);
@@ -59,7 +59,7 @@ struct Motion {
 }
 
 pub fn simulate_and_publish(args: &SimulateArgs) -> Result<()> {
-    transport::init_iceoryx_log();
+    ipc::init_iceoryx_log();
     let mut motions = Vec::new();
     for path in &args.scenario {
         let g = generate(path, args)?;
@@ -72,7 +72,7 @@ pub fn simulate_and_publish(args: &SimulateArgs) -> Result<()> {
             q: g.q,
         });
     }
-    let (cfg, _) = transport::load_config(args.config.as_deref())?;
+    let (cfg, _) = ipc::load_config(args.config.as_deref())?;
     let ports = ControllerPorts::open(&cfg, "revctl-simulate")?;
     let mut seq = 0u64;
     let mut first = true;
@@ -86,12 +86,12 @@ pub fn simulate_and_publish(args: &SimulateArgs) -> Result<()> {
                 return Ok(());
             }
             let rate = args.rate.unwrap_or(1.0 / m.dt);
-            let started = transport::now_ns();
+            let started = ipc::now_ns();
             let Some((sent, received)) = publish_run(&ports, m, rate, &mut seq)? else {
                 return Ok(());
             };
             if !args.quiet {
-                let secs = (transport::now_ns() - started) as f64 * 1e-9;
+                let secs = (ipc::now_ns() - started) as f64 * 1e-9;
                 writeln!(
                     std::io::stderr(),
                     "scenario {}: published {sent} samples in {secs:.2} s ({:.0} Hz) on '{}', {received} of them received",
@@ -123,14 +123,14 @@ fn publish_run(
     rate: f64,
     seq: &mut u64,
 ) -> Result<Option<(usize, usize)>> {
-    let start = transport::now_ns();
+    let start = ipc::now_ns();
     let period_ns = if rate > 0.0 { 1e9 / rate } else { 0.0 };
     let mut last_stamp = 0u64;
     let mut received = 0;
     for (k, q) in m.q.iter().enumerate() {
         let stamp = if rate > 0.0 {
             let due = start + (k as f64 * period_ns).round() as u64;
-            let now = transport::now_ns();
+            let now = ipc::now_ns();
             if due > now && !pause(ports, Duration::from_nanos(due - now)) {
                 return Ok(None);
             }
@@ -139,7 +139,7 @@ fn publish_run(
             if k % 64 == 0 && !pause(ports, Duration::ZERO) {
                 return Ok(None);
             }
-            transport::now_ns().max(last_stamp + 1)
+            ipc::now_ns().max(last_stamp + 1)
         };
         last_stamp = stamp;
         let sample = JointState::new(*seq, stamp, m.layout_hash, q, None).with_context(|| {
@@ -160,8 +160,8 @@ fn publish_run(
 /// `revctl inject`: `good` samples of the half-sitting posture at 200 Hz,
 /// the faulty one, `good` more, from one publisher, sequence continuous.
 pub fn inject(args: InjectArgs) -> Result<()> {
-    transport::init_iceoryx_log();
-    let (cfg, _) = transport::load_config(args.config.as_deref())?;
+    ipc::init_iceoryx_log();
+    let (cfg, _) = ipc::load_config(args.config.as_deref())?;
     let robot = Robot::hrp2();
     let hash = layout_hash(&robot.model);
     let q = robot
@@ -173,7 +173,7 @@ pub fn inject(args: InjectArgs) -> Result<()> {
         return Ok(());
     }
     let period = 5_000_000u64;
-    let start = transport::now_ns();
+    let start = ipc::now_ns();
     let mut seq = 0u64;
     let mut stamp = start;
     let send = |s: JointState| -> Result<()> {

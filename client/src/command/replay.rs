@@ -11,9 +11,9 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use revctl::msg::JointState;
 
-use super::transport::{self, ControllerPorts};
 use crate::cli::ReplayArgs;
 use crate::motion::{self, Mapping};
+use revctl::ipc::{self, ControllerPorts};
 
 /// How long to wait for the daemon's description.
 const DESCRIBE_TIMEOUT: Duration = Duration::from_secs(2);
@@ -23,16 +23,16 @@ const PAUSE: Duration = Duration::from_millis(500);
 const LINGER: Duration = Duration::from_millis(200);
 
 pub fn run(args: ReplayArgs) -> Result<()> {
-    transport::init_iceoryx_log();
+    ipc::init_iceoryx_log();
     anyhow::ensure!(
         args.speed > 0.0 && args.speed.is_finite(),
         "--speed {} is not a positive factor",
         args.speed
     );
-    let (cfg, _) = transport::load_config(args.config.as_deref())?;
+    let (cfg, _) = ipc::load_config(args.config.as_deref())?;
     let mut source = motion::open(&args.file)?;
     let ports = ControllerPorts::open(&cfg, "revctl-replay")?;
-    let d = transport::query_description(&ports.node, &cfg, DESCRIBE_TIMEOUT)?.with_context(|| {
+    let d = ipc::query_description(&ports.node, &cfg, DESCRIBE_TIMEOUT)?.with_context(|| {
         format!(
             "no daemon answers on service '{}' within {} s: the replay needs its layout (is revctld running, with the same --config?)",
             cfg.services.description,
@@ -64,18 +64,18 @@ pub fn run(args: ReplayArgs) -> Result<()> {
     let mut q = Vec::with_capacity(layout.len());
     let mut last_stamp = 0u64;
     loop {
-        let started = transport::now_ns();
+        let started = ipc::now_ns();
         let mut t0 = None;
         let mut sent = 0usize;
         while let Some((t, values)) = source.next_sample()? {
             let t0 = *t0.get_or_insert(t);
             let due = started + ((t - t0) / args.speed * 1e9).round() as u64;
-            let now = transport::now_ns();
+            let now = ipc::now_ns();
             if due > now && ports.node.wait(Duration::from_nanos(due - now)).is_err() {
                 return Ok(()); // SIGINT / SIGTERM
             }
             mapping.apply(values, &mut q);
-            let stamp = transport::now_ns().max(last_stamp + 1);
+            let stamp = ipc::now_ns().max(last_stamp + 1);
             last_stamp = stamp;
             let sample = JointState::new(seq, stamp, d.layout_hash, &q, None)
                 .context("the daemon's layout exceeds the wire's capacity")?;
@@ -84,7 +84,7 @@ pub fn run(args: ReplayArgs) -> Result<()> {
             sent += 1;
         }
         if !args.quiet {
-            let secs = transport::now_ns().saturating_sub(started) as f64 * 1e-9;
+            let secs = ipc::now_ns().saturating_sub(started) as f64 * 1e-9;
             writeln!(
                 err,
                 "{}: replayed {sent} samples in {secs:.2} s ({:.0} Hz) on '{}' (robot {}, {} coordinates)",

@@ -10,7 +10,7 @@ use revctl::recording::write_recording;
 use revctl::sot::{simulate, PinvSettings, Simulation};
 
 use crate::cli::SimulateArgs;
-use crate::load;
+use revctl::load;
 
 /// A simulated scenario: the loaded files, the simulation, and its joint
 /// trajectory with the requested noise.

@@ -7,17 +7,17 @@ use std::time::Duration;
 use anyhow::Result;
 use revctl::msg::Status;
 
-use super::transport;
 use super::watch::Names;
 use crate::cli::StatusArgs;
+use revctl::ipc;
 
 /// How long to wait for the daemon.
 const TIMEOUT: Duration = Duration::from_secs(1);
 
 pub fn run(args: StatusArgs) -> Result<()> {
-    transport::init_iceoryx_log();
-    let (cfg, _) = transport::load_config(args.config.as_deref())?;
-    let Some(s) = transport::query_status(&cfg, TIMEOUT)? else {
+    ipc::init_iceoryx_log();
+    let (cfg, _) = ipc::load_config(args.config.as_deref())?;
+    let Some(s) = ipc::query_status(&cfg, TIMEOUT)? else {
         if args.json {
             println!(
                 "{}",
@@ -31,7 +31,7 @@ pub fn run(args: StatusArgs) -> Result<()> {
         );
         std::process::exit(1);
     };
-    let (node, _) = transport::node("revctl-status")?;
+    let (node, _) = ipc::node("revctl-status")?;
     let mut names = Names::default();
     names.learn(&node, &cfg, s.pool_hash)?;
     let mut out = std::io::stdout().lock();

@@ -23,8 +23,8 @@ use revctl::config::DaemonConfig;
 use revctl::description::Description;
 use revctl::msg::{Hypothesis, Status};
 
-use super::transport::{self, StatusPoller, Svc, WatchPorts};
 use crate::cli::WatchArgs;
+use revctl::ipc::{self, StatusPoller, Svc, WatchPorts};
 
 /// Timeline span of the terminal view.
 const TIMELINE: Duration = Duration::from_secs(10);
@@ -36,8 +36,8 @@ const DESCRIBE_TIMEOUT: Duration = Duration::from_millis(1000);
 const DESCRIBE_RETRY: Duration = Duration::from_secs(1);
 
 pub fn run(args: WatchArgs) -> Result<()> {
-    transport::init_iceoryx_log();
-    let (cfg, _) = transport::load_config(args.config.as_deref())?;
+    ipc::init_iceoryx_log();
+    let (cfg, _) = ipc::load_config(args.config.as_deref())?;
     let opts = LiveOptions {
         json: args.json,
         count: args.count,
@@ -75,7 +75,7 @@ impl Names {
         {
             return Ok(false);
         }
-        if let Some(d) = transport::query_description(node, cfg, DESCRIBE_TIMEOUT)? {
+        if let Some(d) = ipc::query_description(node, cfg, DESCRIBE_TIMEOUT)? {
             self.description = Some(d);
         }
         let known = self.knows(pool_hash);
@@ -179,7 +179,7 @@ fn json_loop(
             return Ok(()); // SIGINT / SIGTERM
         };
         for h in batch {
-            let latency_us = transport::now_ns().saturating_sub(h.stamp_ns) as f64 * 1e-3;
+            let latency_us = ipc::now_ns().saturating_sub(h.stamp_ns) as f64 * 1e-3;
             if !names.learn(&ports.node, cfg, h.pool_hash)? && !warned {
                 warned = true;
                 eprintln!(
@@ -273,7 +273,7 @@ fn tui_loop(
             return Ok(()); // SIGTERM (Ctrl-C arrives as a key in raw mode)
         };
         for h in batch {
-            let latency_us = transport::now_ns().saturating_sub(h.stamp_ns) as f64 * 1e-3;
+            let latency_us = ipc::now_ns().saturating_sub(h.stamp_ns) as f64 * 1e-3;
             names.learn(&ports.node, cfg, h.pool_hash)?;
             view.add(h, latency_us);
         }
@@ -428,7 +428,7 @@ fn draw_tasks(f: &mut Frame, area: Rect, v: &View, names: &Names) {
             ])
         })
         .collect();
-    let age = transport::now_ns().saturating_sub(h.stamp_ns) as f64 * 1e-9;
+    let age = ipc::now_ns().saturating_sub(h.stamp_ns) as f64 * 1e-9;
     let title = format!(
         " window {:.2} s · {} samples · |Pq̇|² {:.1e} → {:.1e}{} ",
         h.window_end_ns.saturating_sub(h.window_start_ns) as f64 * 1e-9,

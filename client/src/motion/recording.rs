@@ -21,7 +21,7 @@ impl Recorded {
     /// Reads and parses a recording.
     pub fn open(path: &Path) -> Result<Recorded> {
         let origin = format!("file {}", path.display());
-        let text = crate::load::read_text(path)?;
+        let text = revctl::load::read_text(path)?;
         let rec = Recording::parse(&text).with_context(|| origin.clone())?;
         anyhow::ensure!(!rec.rows.is_empty(), "{origin}: no samples");
         Ok(Recorded {

@@ -1,20 +1,19 @@
 //! Reading the files the commands take, with the file named in every error;
 //! where a file names another (a robot TOML its URDF and SRDF, a scenario
 //! its robot and pool, `daemon.toml` its `[robot]`), [`resolve`] finds it.
-//! Shared by `revctl` and `revctld` (which includes this file).
-
-#![allow(dead_code)] // each binary uses its own part
+//! Used by `revctl` and `revctld` (behind the `cli` feature: the engine
+//! itself reads no file).
 
 use std::ffi::OsString;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
+use crate::config::DaemonConfig;
+use crate::description::{Description, DescriptionError};
+use crate::model::MAX_URDF_BYTES;
+use crate::robot::Robot;
+use crate::task::Pool;
 use anyhow::{Context, Result};
-use revctl::config::DaemonConfig;
-use revctl::description::{Description, DescriptionError};
-use revctl::model::MAX_URDF_BYTES;
-use revctl::robot::Robot;
-use revctl::task::Pool;
 
 /// Searched first for `package://PKG/...`: directories holding packages
 /// (crawled as rospack does) or packages themselves, `:`-separated.
@@ -192,36 +191,15 @@ pub fn robot_file(path: &Path, fixed_base: bool) -> Result<Robot> {
     }
 }
 
-/// A JSON array of numbers from a file or `-` (stdin).
-pub fn vector(source: &str) -> Result<Vec<f64>> {
-    let (name, text) = if source == "-" {
-        let mut s = String::new();
-        std::io::Read::read_to_string(&mut std::io::stdin(), &mut s)
-            .context("stdin: cannot read")?;
-        ("stdin".to_owned(), s)
-    } else {
-        (format!("file {source}"), read_text(Path::new(source))?)
-    };
-    let values: Vec<serde_json::Value> =
-        serde_json::from_str(&text).with_context(|| format!("{name}: not a JSON array"))?;
-    values
-        .iter()
-        .enumerate()
-        .map(|(i, v)| match v {
-            serde_json::Value::Number(n) => n.as_f64().context("not representable"),
-            serde_json::Value::String(s) if s.eq_ignore_ascii_case("nan") => Ok(f64::NAN),
-            serde_json::Value::Null => Ok(f64::NAN),
-            _ => anyhow::bail!("{name}: element {i} is not a number ({v})"),
-        })
-        .collect()
-}
-
 /// A scenario file with its robot and pool (the scenario's own, relative to
 /// it, or the shipped ones), every `final_of` target resolved.
 pub struct LoadedScenario {
+    /// The scenario's robot.
     pub robot: Robot,
+    /// The scenario's pool.
     pub pool: Pool,
-    pub scenario: revctl::sot::Scenario,
+    /// The scenario, its targets resolved.
+    pub scenario: crate::sot::Scenario,
 }
 
 /// The robot named by a reference relative to `base`, or the shipped one.
@@ -234,7 +212,7 @@ pub fn robot_rel(base: &Path, rel: Option<&str>) -> Result<Robot> {
 
 /// The pool at `path` (a path or a `package://` URI), or the shipped
 /// humanoid pool.
-pub fn pool(path: Option<&Path>, model: &revctl::model::Model) -> Result<Pool> {
+pub fn pool(path: Option<&Path>, model: &crate::model::Model) -> Result<Pool> {
     match path {
         None => Pool::humanoid(model).context("shipped pool"),
         Some(p) => pool_file(&cli_path(p)?, model),
@@ -242,7 +220,7 @@ pub fn pool(path: Option<&Path>, model: &revctl::model::Model) -> Result<Pool> {
 }
 
 /// A pool file checked against a model.
-pub fn pool_file(path: &Path, model: &revctl::model::Model) -> Result<Pool> {
+pub fn pool_file(path: &Path, model: &crate::model::Model) -> Result<Pool> {
     let text = read_text(path)?;
     Pool::from_toml(&text, model).with_context(|| format!("file {}", path.display()))
 }
@@ -251,8 +229,11 @@ pub fn pool_file(path: &Path, model: &revctl::model::Model) -> Result<Pool> {
 /// (the shipped ones without it), with the pool's chosen contact first, and
 /// their description for the wire.
 pub struct Served {
+    /// The robot.
     pub robot: Robot,
+    /// The pool, its chosen contact first.
     pub pool: Pool,
+    /// Robot and pool by name, for the description service.
     pub description: Description,
     /// Where they came from, for the log.
     pub origin: String,
@@ -296,7 +277,7 @@ pub fn served(cfg: &DaemonConfig, config_file: Option<&Path>) -> Result<Served> 
         }
     };
     // A robot too large for the wire would have every sample rejected.
-    revctl::msg::check_capacity(&robot.model).with_context(|| at("robot.model"))?;
+    crate::msg::check_capacity(&robot.model).with_context(|| at("robot.model"))?;
     if let Some(c) = cfg.robot.as_ref().and_then(|r| r.contact.as_deref()) {
         pool.use_contact(c).with_context(|| at("robot.contact"))?;
     }
@@ -350,11 +331,11 @@ pub fn scenario(path: &Path) -> Result<LoadedScenario> {
     let text = read_text(path)?;
     let ctx = || format!("file {}", path.display());
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let (robot_path, pool_path) = revctl::sot::Scenario::header(&text).with_context(ctx)?;
+    let (robot_path, pool_path) = crate::sot::Scenario::header(&text).with_context(ctx)?;
     let (robot, pool) = named_robot_and_pool(path, robot_path.as_deref(), pool_path.as_deref())?;
-    let mut scenario = revctl::sot::Scenario::from_toml(&text, &pool).with_context(ctx)?;
+    let mut scenario = crate::sot::Scenario::from_toml(&text, &pool).with_context(ctx)?;
     let mut read = |rel: &str| read_named(&base, rel);
-    revctl::sot::resolve_targets(&robot, &pool, &mut scenario, &mut read).with_context(ctx)?;
+    crate::sot::resolve_targets(&robot, &pool, &mut scenario, &mut read).with_context(ctx)?;
     Ok(LoadedScenario {
         robot,
         pool,
@@ -364,14 +345,14 @@ pub fn scenario(path: &Path) -> Result<LoadedScenario> {
 
 /// A sequence file (phases adding and removing tasks) with its robot and
 /// pool, every `final_of` target resolved.
-pub fn sequence(path: &Path) -> Result<(Robot, Pool, revctl::sot::Sequence)> {
+pub fn sequence(path: &Path) -> Result<(Robot, Pool, crate::sot::Sequence)> {
     let text = read_text(path)?;
     let ctx = || format!("file {}", path.display());
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let (robot_path, pool_path) = revctl::sot::Sequence::header(&text).with_context(ctx)?;
+    let (robot_path, pool_path) = crate::sot::Sequence::header(&text).with_context(ctx)?;
     let (robot, pool) = named_robot_and_pool(path, robot_path.as_deref(), pool_path.as_deref())?;
-    let mut seq = revctl::sot::Sequence::from_toml(&text, &pool).with_context(ctx)?;
+    let mut seq = crate::sot::Sequence::from_toml(&text, &pool).with_context(ctx)?;
     let mut read = |rel: &str| read_named(&base, rel);
-    revctl::sot::resolve_sequence_targets(&robot, &pool, &mut seq, &mut read).with_context(ctx)?;
+    crate::sot::resolve_sequence_targets(&robot, &pool, &mut seq, &mut read).with_context(ctx)?;
     Ok((robot, pool, seq))
 }
