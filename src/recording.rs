@@ -301,7 +301,7 @@ impl Recording {
                 column: name.clone(),
             })?);
         }
-        let offset = if model.has_free_flyer() { 7 } else { 0 };
+        let offset = model.actuated_idx_q();
         let ranges: Vec<limits::Limit> = (0..model.nq)
             .map(|c| limits::coordinate_limit(model, c))
             .collect();
@@ -374,7 +374,7 @@ pub fn write_recording(
         s.push(',');
         s.push_str(c);
     }
-    let offset = if model.has_free_flyer() { 7 } else { 0 };
+    let offset = model.actuated_idx_q();
     if qdot.is_some() {
         for c in &model.coordinate_names[offset..] {
             let _ = write!(s, ",v.{c}");

@@ -238,7 +238,7 @@ fn check_contact(name: &str) {
 fn check_limits(name: &str) {
     let r = run(name);
     let model = &r.robot.model;
-    let first = if model.has_free_flyer() { 7 } else { 0 };
+    let first = model.actuated_idx_q();
     let mut violations: Vec<String> = Vec::new();
     for j in first..model.nq {
         let (lo, hi) = (model.lower_limit[j], model.upper_limit[j]);
@@ -429,7 +429,7 @@ fn compare(a: &str, b: &str) -> f64 {
         rb.sim.q.len(),
         "{a} and {b} have different sample counts"
     );
-    let first = if model.has_free_flyer() { 7 } else { 0 };
+    let first = model.actuated_idx_q();
     let (qa_end, qb_end) = (ra.sim.q.last().unwrap(), rb.sim.q.last().unwrap());
     let (mut max_joint, mut joint) = (0.0f64, first);
     for j in first..model.nq {

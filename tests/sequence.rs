@@ -260,7 +260,7 @@ fn the_contact_sole_does_not_move() {
 fn no_joint_leaves_its_limits() {
     let r = shipped();
     let model = &r.robot.model;
-    let first = if model.has_free_flyer() { 7 } else { 0 };
+    let first = model.actuated_idx_q();
     let mut violations = Vec::new();
     let mut margin = f64::INFINITY;
     for j in first..model.nq {

@@ -61,7 +61,7 @@ impl Motion {
     ) -> Motion {
         let mut rng = SplitMix64::new(seed);
         let q0: Vec<f64> = q0.map_or_else(|| neutral(model), <[f64]>::to_vec);
-        let first = if model.has_free_flyer() { 7 } else { 0 };
+        let first = model.actuated_idx_q();
         let waves: Vec<[(f64, f64, f64); 3]> = (first..model.nq)
             .map(|_| {
                 std::array::from_fn(|_| {

@@ -261,13 +261,30 @@ impl Model {
         self.coordinate_names.iter().position(|c| c == name)
     }
 
+    /// Index in `q` of the first actuated coordinate: 7 after a free-flyer
+    /// (`x y z qx qy qz qw`), else 0 (Pinocchio's `idx_q` of the first
+    /// joint after the root). The actuated joints are `q[actuated_idx_q()..]`.
+    pub fn actuated_idx_q(&self) -> usize {
+        if self.has_free_flyer() {
+            7
+        } else {
+            0
+        }
+    }
+
+    /// Index in `v` of the first actuated velocity: 6 after a free-flyer,
+    /// else 0 (Pinocchio's `idx_v`).
+    pub fn actuated_idx_v(&self) -> usize {
+        if self.has_free_flyer() {
+            6
+        } else {
+            0
+        }
+    }
+
     /// Number of actuated velocity coordinates (those after the free-flyer).
     pub fn n_actuated(&self) -> usize {
-        if self.has_free_flyer() {
-            self.nv - 6
-        } else {
-            self.nv
-        }
+        self.nv - self.actuated_idx_v()
     }
 
     /// Reads a URDF document and builds its model, optionally with a
@@ -348,5 +365,33 @@ impl Model {
             shapes,
             total_mass,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ARM: &str = r#"<robot name="arm">
+      <link name="base"/><link name="l1"/><link name="l2"/>
+      <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+        <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+      <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+        <axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+    </robot>"#;
+
+    #[test]
+    fn the_actuated_coordinates_follow_the_free_flyer() {
+        let fixed = Model::from_urdf_str(ARM, false).unwrap();
+        assert_eq!((fixed.actuated_idx_q(), fixed.actuated_idx_v()), (0, 0));
+        assert_eq!(fixed.n_actuated(), 2);
+        let floating = Model::from_urdf_str(ARM, true).unwrap();
+        assert_eq!(
+            (floating.actuated_idx_q(), floating.actuated_idx_v()),
+            (7, 6)
+        );
+        assert_eq!(floating.n_actuated(), 2);
+        assert_eq!(floating.nq - floating.actuated_idx_q(), 2);
+        assert_eq!(floating.coordinate_names[floating.actuated_idx_q()], "j1");
     }
 }

@@ -1,6 +1,7 @@
 //! The stack-of-tasks motion generator (paper §III): the prioritised law of
 //! eq. (3) with augmented null-space projectors, scenarios, simulation.
 
+mod control;
 mod physical;
 pub mod random;
 mod resolve;
@@ -10,6 +11,7 @@ mod simulate;
 mod stack;
 
 pub use crate::linalg::{pseudo_inverse, PinvSettings};
+pub use crate::task::place_free_flyer;
 pub use physical::{
     check_joint_limits, check_sequence, check_simulation, JointLimit, Unphysical, HELD_TOLERANCE,
 };
@@ -23,6 +25,5 @@ pub use sequence::{
     is_sequence, resolve_sequence_targets, simulate_sequence, Phase, Sequence, SequenceError,
     SequenceSimulation, TaskSpan,
 };
-pub use crate::task::place_free_flyer;
 pub use simulate::{feature_at, simulate, SimError, Simulation};
 pub use stack::{solve_stack, Level, LevelReport};

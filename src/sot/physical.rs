@@ -57,7 +57,7 @@ pub enum Unphysical {
 /// Every joint coordinate (the free-flyer excepted) of every sample within
 /// the model's limits (NaN fails too); the first violation otherwise.
 pub fn check_joint_limits(model: &Model, times: &[f64], q: &[Vec<f64>]) -> Result<(), JointLimit> {
-    let first = if model.has_free_flyer() { 7 } else { 0 };
+    let first = model.actuated_idx_q();
     for (qk, &time) in q.iter().zip(times) {
         for (c, &value) in qk.iter().enumerate().skip(first) {
             let (lower, upper) = (model.lower_limit[c], model.upper_limit[c]);

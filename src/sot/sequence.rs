@@ -28,20 +28,19 @@
 //! goes to the bottom, so the tasks of the first phase (balance, feet) stay
 //! on top.
 
-use nalgebra::DMatrix;
 use serde::Deserialize;
 
-use crate::linalg::PinvSettings;
+use super::control::{self, Activation, Timeline};
 use super::resolve::{resolve_targets, ReadScenario};
 use super::scenario::{
     check_gain, check_timing, Entry, Scenario, ScenarioError, TargetTable, TargetToml,
 };
-use super::simulate::{resolve, SimError};
-use crate::task::place_free_flyer;
-use super::stack::{solve_stack, Level, LevelReport};
-use crate::model::{forward_kinematics, Data, Model, Se3};
+use super::simulate::SimError;
+use super::stack::LevelReport;
+use crate::linalg::PinvSettings;
+use crate::model::{Model, Se3};
 use crate::robot::Robot;
-use crate::task::{Behaviour, Evaluator, Feature, Gaze, Pool, TaskFunction};
+use crate::task::{Feature, Pool};
 
 /// A sequence that cannot be used, naming the phase and the field.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -379,41 +378,6 @@ pub fn resolve_sequence_targets(
     Ok(())
 }
 
-/// An added task over its life in the sequence.
-struct Activation {
-    entry: Entry,
-    /// Phase that added it (index).
-    phase: usize,
-    /// Phase that removed it, if any.
-    removed: Option<usize>,
-}
-
-/// The checked timeline of a sequence.
-struct Plan {
-    /// Every `add` entry of every phase, in file order.
-    activations: Vec<Activation>,
-    /// Per phase: the first control step it governs, and the active stack
-    /// (indices into `activations`) in priority order.
-    phases: Vec<(usize, Vec<usize>)>,
-}
-
-impl Plan {
-    fn named(&self, dt: f64) -> Vec<(f64, Vec<String>)> {
-        self.phases
-            .iter()
-            .map(|(step, stack)| {
-                (
-                    *step as f64 * dt,
-                    stack
-                        .iter()
-                        .map(|&a| self.activations[a].entry.name.clone())
-                        .collect(),
-                )
-            })
-            .collect()
-    }
-}
-
 /// The control step at which time `at` takes effect: the first sample at or
 /// after it (allowing for rounding of a time on the grid).
 fn step_of(at: f64, dt: f64) -> usize {
@@ -425,7 +389,8 @@ fn step_of(at: f64, dt: f64) -> usize {
     }
 }
 
-fn plan(seq: &Sequence) -> Result<Plan, SequenceError> {
+/// The sequence checked and laid out as the stack over time.
+fn plan(seq: &Sequence) -> Result<Timeline, SequenceError> {
     check_timing(seq.duration, seq.dt)
         .map_err(|(field, problem)| SequenceError::Field { field, problem })?;
     if seq.phases.is_empty() {
@@ -571,7 +536,7 @@ fn plan(seq: &Sequence) -> Result<Plan, SequenceError> {
         }
         phases.push((step, stack.clone()));
     }
-    Ok(Plan {
+    Ok(Timeline {
         activations,
         phases,
     })
@@ -655,122 +620,10 @@ pub fn simulate_sequence(
             )));
         }
     }
-    let free_flyer = model.has_free_flyer();
-    if free_flyer && pool.contacts.is_empty() {
-        return Err(SimError::NoContact);
-    }
     let dt = sequence.dt;
-    let mut data = Data::new(model);
-    let mut q = q0.to_vec();
-    crate::model::normalize(model, &mut q);
-    let contact_placement = if free_flyer {
-        let kin = forward_kinematics(model, &mut data, &q)?;
-        let c = kin.frame_placement(pool.contacts[0].contact.frame);
-        place_free_flyer(model, pool, &mut data, &mut q, &c)?;
-        Some(c)
-    } else {
-        None
-    };
-    let acts = &plan.activations;
-    let mut ev = Evaluator::new(model, pool);
-    let n = ev.n();
-    let added_step: Vec<usize> = acts.iter().map(|a| plan.phases[a.phase].0).collect();
-    let behaviours: Vec<Box<dyn Behaviour>> = acts
-        .iter()
-        .map(|a| pool.tasks[a.entry.task].behaviour.with_gain(a.entry.gain))
-        .collect();
-    let mut errs: Vec<Vec<f64>> = acts
-        .iter()
-        .map(|a| vec![0.0; pool.tasks[a.entry.task].dim])
-        .collect();
-    let mut jacs: Vec<DMatrix<f64>> = acts
-        .iter()
-        .map(|a| DMatrix::zeros(pool.tasks[a.entry.task].dim, n))
-        .collect();
-    let mut rates = errs.clone();
-    let mut e0 = errs.clone();
-    let mut targets: Vec<Option<Feature>> = vec![None; acts.len()];
-    let mut gazes: Vec<Option<Gaze>> = vec![None; pool.tasks.len()];
-    let steps = sequence.steps();
-    let mut max_errors = vec![(0.0, 0.0); acts.len()];
-    let mut out = SequenceSimulation {
-        times: Vec::with_capacity(steps + 1),
-        q: Vec::with_capacity(steps + 1),
-        qdot: Vec::with_capacity(steps + 1),
-        phases: plan.named(dt),
-        phase_steps: plan.phases.iter().map(|(s, _)| *s).collect(),
-        reports: Vec::with_capacity(steps),
-        spans: Vec::with_capacity(acts.len()),
-        contact_placement,
-    };
-    let mut qdot = nalgebra::DVector::zeros(n);
-    let offset = if free_flyer { 7 } else { 0 };
-    let mut next = 0;
-    let mut stack: &[usize] = &[];
-    for step in 0..=steps {
-        let t = step as f64 * dt;
-        if next < plan.phases.len() && plan.phases[next].0 == step {
-            stack = &plan.phases[next].1;
-            next += 1;
-            for &a in stack {
-                let e = &acts[a].entry;
-                gazes[e.task] = e.point.map(|p| Gaze {
-                    camera: pool.tasks[e.task].frames()[0],
-                    point: p,
-                });
-            }
-        }
-        let ov: Vec<Option<&dyn TaskFunction>> = gazes
-            .iter()
-            .map(|g| g.as_ref().map(|g| g as &dyn TaskFunction))
-            .collect();
-        ev.update(model, pool, &q, &ov)?;
-        for &a in stack {
-            let e = &acts[a].entry;
-            let target = match targets[a] {
-                Some(f) => f,
-                None => {
-                    let f = resolve(ev.feature(e.task), &e.target, &e.name)?;
-                    targets[a] = Some(f);
-                    f
-                }
-            };
-            ev.error_jacobian(e.task, &target, &mut errs[a], &mut jacs[a]);
-            if step == added_step[a] {
-                e0[a].copy_from_slice(&errs[a]);
-            }
-            let size = norm(&errs[a]);
-            // A NaN error is kept.
-            if size > max_errors[a].0 || size.is_nan() {
-                max_errors[a] = (size, t);
-            }
-            let since = (step - added_step[a]) as f64 * dt;
-            behaviours[a].desired_rate(since, &errs[a], &e0[a], &mut rates[a]);
-        }
-        out.times.push(t);
-        out.q.push(q.clone());
-        if step == steps {
-            out.qdot.push(qdot.as_slice().to_vec());
-            break;
-        }
-        let levels: Vec<Level<'_>> = stack
-            .iter()
-            .map(|&a| Level {
-                jacobian: &jacs[a],
-                desired: &rates[a],
-            })
-            .collect();
-        let reports = solve_stack(&levels, n, settings, &mut qdot);
-        out.reports.push(reports);
-        out.qdot.push(qdot.as_slice().to_vec());
-        for (i, v) in qdot.iter().enumerate() {
-            q[offset + i] += v * dt;
-        }
-        if let Some(c) = &contact_placement {
-            place_free_flyer(model, pool, &mut data, &mut q, c)?;
-        }
-    }
-    out.spans = acts
+    let r = control::run(model, pool, &plan, dt, sequence.steps(), q0, settings)?;
+    let spans = plan
+        .activations
         .iter()
         .enumerate()
         .map(|(a, act)| TaskSpan {
@@ -778,17 +631,22 @@ pub fn simulate_sequence(
             task: act.entry.task,
             gain: act.entry.gain,
             phase: act.phase,
-            added: added_step[a] as f64 * dt,
+            added: plan.added_step(a) as f64 * dt,
             removed: act.removed.map(|p| plan.phases[p].0 as f64 * dt),
-            target: targets[a].expect("every added task is resolved at its first step"),
-            error_norms: (norm(&e0[a]), norm(&errs[a])),
+            target: r.targets[a],
+            error_norms: r.error_norms[a],
             held: act.entry.target == super::scenario::Target::Hold,
-            max_error: max_errors[a],
+            max_error: r.max_errors[a],
         })
         .collect();
-    Ok(out)
-}
-
-fn norm(x: &[f64]) -> f64 {
-    x.iter().map(|v| v * v).sum::<f64>().sqrt()
+    Ok(SequenceSimulation {
+        times: r.times,
+        q: r.q,
+        qdot: r.qdot,
+        phases: plan.named(dt),
+        phase_steps: plan.phases.iter().map(|(s, _)| *s).collect(),
+        reports: r.reports,
+        spans,
+        contact_placement: r.contact_placement,
+    })
 }

@@ -1,15 +1,15 @@
-//! Runs a scenario: the stack-of-tasks controller of eq. (3) at period `dt`
-//! from a posture, the free-flyer kept by the contact, integrated on the
-//! configuration Lie group.
+//! Runs a scenario: its constant stack through the generator's control
+//! loop (`control.rs`: eq. (3) at period `dt` from a posture, the
+//! free-flyer kept by the contact).
 
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::Vector3;
 
+use super::control::{self, Timeline};
+use super::scenario::Scenario;
+use super::stack::LevelReport;
 use crate::linalg::PinvSettings;
-use crate::task::place_free_flyer;
-use super::scenario::{LinearSpec, RotationSpec, Scenario, Target};
-use super::stack::{solve_stack, Level, LevelReport};
-use crate::model::{forward_kinematics, Data, Model, ModelError, Se3};
-use crate::task::{Behaviour, Evaluator, Feature, Gaze, Pool, TaskFunction};
+use crate::model::{Model, ModelError, Se3};
+use crate::task::{Evaluator, Feature, Gaze, Pool, TaskFunction};
 
 /// Why a simulation could not run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -62,18 +62,6 @@ pub struct Simulation {
     pub contact_placement: Option<Se3>,
 }
 
-/// Gaze functions with the stack's points, as overrides of the pool's.
-fn overrides(pool: &Pool, scenario: &Scenario) -> Vec<Option<Gaze>> {
-    let mut out: Vec<Option<Gaze>> = vec![None; pool.tasks.len()];
-    for e in &scenario.stack {
-        if let Some(p) = e.point {
-            let camera = pool.tasks[e.task].frames()[0];
-            out[e.task] = Some(Gaze { camera, point: p });
-        }
-    }
-    out
-}
-
 /// The feature of pool task `task` at configuration `q` (Gaze with `point` if given).
 pub fn feature_at(
     model: &Model,
@@ -95,28 +83,8 @@ pub fn feature_at(
     Ok(*ev.feature(task))
 }
 
-pub(crate) fn resolve(initial: &Feature, target: &Target, name: &str) -> Result<Feature, SimError> {
-    Ok(match target {
-        Target::Hold => *initial,
-        Target::Fixed(f) => *f,
-        Target::Spec { linear, rotation } => Feature {
-            linear: match linear {
-                None => initial.linear,
-                Some(LinearSpec::Absolute(v)) => *v,
-                Some(LinearSpec::Offset(o)) => initial.linear + o,
-            },
-            linear_dim: initial.linear_dim,
-            rotation: initial.rotation.map(|r| match rotation {
-                None => r,
-                Some(RotationSpec::Absolute(m)) => *m,
-                Some(RotationSpec::Relative(m)) => m * r,
-            }),
-        },
-        Target::FinalOf(_) => return Err(SimError::Unresolved(name.to_owned())),
-    })
-}
-
-/// Runs the scenario from configuration `q0` for `duration` seconds.
+/// Runs the scenario from configuration `q0` for `duration` seconds: its
+/// stack, constant, through the generator's control loop (`control.rs`).
 pub fn simulate(
     model: &Model,
     pool: &Pool,
@@ -127,116 +95,17 @@ pub fn simulate(
 ) -> Result<Simulation, SimError> {
     let steps = super::scenario::check_timing(duration, scenario.dt)
         .map_err(|(field, problem)| SimError::Timing { field, problem })?;
-    let free_flyer = model.has_free_flyer();
-    if free_flyer && pool.contacts.is_empty() {
-        return Err(SimError::NoContact);
-    }
-    let mut data = Data::new(model);
-    let mut q = q0.to_vec();
-    crate::model::normalize(model, &mut q);
-    let contact_placement = if free_flyer {
-        let kin = forward_kinematics(model, &mut data, &q)?;
-        let c = kin.frame_placement(pool.contacts[0].contact.frame);
-        place_free_flyer(model, pool, &mut data, &mut q, &c)?;
-        Some(c)
-    } else {
-        None
-    };
-    let gazes = overrides(pool, scenario);
-    let ov: Vec<Option<&dyn TaskFunction>> = gazes
-        .iter()
-        .map(|g| g.as_ref().map(|g| g as &dyn TaskFunction))
-        .collect();
-    let mut ev = Evaluator::new(model, pool);
-    let n = ev.n();
-    ev.update(model, pool, &q, &ov)?;
-    let targets: Vec<Feature> = scenario
-        .stack
-        .iter()
-        .map(|e| resolve(ev.feature(e.task), &e.target, &e.name))
-        .collect::<Result<_, _>>()?;
-    let behaviours: Vec<Box<dyn Behaviour>> = scenario
-        .stack
-        .iter()
-        .map(|e| pool.tasks[e.task].behaviour.with_gain(e.gain))
-        .collect();
-    let mut errs: Vec<Vec<f64>> = scenario
-        .stack
-        .iter()
-        .map(|e| vec![0.0; pool.tasks[e.task].dim])
-        .collect();
-    let mut jacs: Vec<DMatrix<f64>> = scenario
-        .stack
-        .iter()
-        .map(|e| DMatrix::zeros(pool.tasks[e.task].dim, n))
-        .collect();
-    let mut rates = errs.clone();
-    let mut e0 = errs.clone();
-    let mut max_errors = vec![(0.0, 0.0); scenario.stack.len()];
-    let mut out = Simulation {
-        times: Vec::with_capacity(steps + 1),
-        q: Vec::with_capacity(steps + 1),
-        qdot: Vec::with_capacity(steps + 1),
-        reports: Vec::with_capacity(steps),
-        error_norms: Vec::new(),
-        max_errors: Vec::new(),
-        targets: targets.clone(),
-        final_features: Vec::new(),
-        contact_placement,
-    };
-    let mut qdot = DVector::zeros(n);
-    let offset = if free_flyer { 7 } else { 0 };
-    for step in 0..=steps {
-        let t = step as f64 * scenario.dt;
-        if step > 0 {
-            ev.update(model, pool, &q, &ov)?;
-        }
-        for (k, e) in scenario.stack.iter().enumerate() {
-            ev.error_jacobian(e.task, &targets[k], &mut errs[k], &mut jacs[k]);
-            if step == 0 {
-                e0[k].copy_from_slice(&errs[k]);
-            }
-            let size = norm(&errs[k]);
-            // A NaN error is kept.
-            if size > max_errors[k].0 || size.is_nan() {
-                max_errors[k] = (size, t);
-            }
-            behaviours[k].desired_rate(t, &errs[k], &e0[k], &mut rates[k]);
-        }
-        out.times.push(t);
-        out.q.push(q.clone());
-        if step == steps {
-            out.qdot.push(qdot.as_slice().to_vec());
-            break;
-        }
-        let levels: Vec<Level<'_>> = jacs
-            .iter()
-            .zip(&rates)
-            .map(|(j, r)| Level {
-                jacobian: j,
-                desired: r,
-            })
-            .collect();
-        let reports = solve_stack(&levels, n, settings, &mut qdot);
-        out.reports.push(reports);
-        out.qdot.push(qdot.as_slice().to_vec());
-        for (i, v) in qdot.iter().enumerate() {
-            q[offset + i] += v * scenario.dt;
-        }
-        if let Some(c) = &contact_placement {
-            place_free_flyer(model, pool, &mut data, &mut q, c)?;
-        }
-    }
-    out.error_norms = e0
-        .iter()
-        .zip(&errs)
-        .map(|(a, b)| (norm(a), norm(b)))
-        .collect();
-    out.max_errors = max_errors;
-    out.final_features = scenario.stack.iter().map(|e| *ev.feature(e.task)).collect();
-    Ok(out)
-}
-
-fn norm(x: &[f64]) -> f64 {
-    x.iter().map(|v| v * v).sum::<f64>().sqrt()
+    let timeline = Timeline::constant(&scenario.stack);
+    let r = control::run(model, pool, &timeline, scenario.dt, steps, q0, settings)?;
+    Ok(Simulation {
+        times: r.times,
+        q: r.q,
+        qdot: r.qdot,
+        reports: r.reports,
+        error_norms: r.error_norms,
+        max_errors: r.max_errors,
+        targets: r.targets,
+        final_features: r.final_features,
+        contact_placement: r.contact_placement,
+    })
 }
