@@ -15,11 +15,14 @@ pub mod load;
 pub mod model;
 pub mod msg;
 pub mod noise;
+#[cfg(feature = "cli")]
+pub mod process;
 pub mod recognize;
 pub mod recording;
 pub mod robot;
 pub mod sot;
 pub mod srdf;
+pub mod stats;
 pub mod task;
 #[cfg(feature = "cli")]
 pub mod usage;

@@ -8,7 +8,8 @@ mod stream_support;
 
 use std::time::{Duration, Instant};
 
-use stream_support::{active, now_ns, serial, stack_2b, Env};
+use revctl::ipc::now_ns;
+use stream_support::{active, serial, stack_2b, Env};
 
 #[test]
 #[cfg_attr(

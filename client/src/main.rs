@@ -3,8 +3,11 @@
 
 mod cli;
 mod command;
+mod live_view;
 mod motion;
+mod names;
 mod plot;
+mod simulation;
 
 use std::process::ExitCode;
 

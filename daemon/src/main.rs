@@ -5,7 +5,6 @@
 
 mod ingest;
 mod serve;
-mod stats;
 
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -15,11 +15,11 @@ use revctl::window::{Stream, StreamSettings};
 use tracing::{debug, info, trace, warn};
 
 use crate::ingest::{Ingest, Reject, Verdict};
-use crate::stats::{Rate, Recent};
 use revctl::ipc::{
     self, Ctx, DescriptionServer, HypothesisPublisher, JointStateSubscriber, StatusServer, Svc,
 };
 use revctl::load::Served;
+use revctl::stats::{Rate, Recent};
 
 /// Longest sleep of the event loop: status requests and late joiners are
 /// served at least this often.

@@ -24,17 +24,6 @@ pub fn serial() -> MutexGuard<'static, ()> {
     LOCK.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// CLOCK_MONOTONIC now (ns), the stamps' time base.
-pub fn now_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: a valid timespec.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
-
 /// One test's directory and daemon configuration.
 pub struct Env {
     pub dir: PathBuf,
@@ -252,14 +241,9 @@ impl Proc {
 
     /// SIGTERM, and the exit status (SIGKILL after 5 s).
     pub fn terminate(&mut self) -> ExitStatus {
-        if self.alive() {
-            // SAFETY: signalling our own child.
-            unsafe { libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM) };
-        }
-        self.wait_for(Duration::from_secs(5)).unwrap_or_else(|| {
-            self.child.kill().ok();
-            self.child.wait().unwrap()
-        })
+        revctl::process::terminate(&mut self.child, Duration::from_secs(5))
+            .status()
+            .expect("the child is reaped")
     }
 
     /// SIGKILL: no cleanup at all.

@@ -35,6 +35,7 @@ use iceoryx2::prelude::*;
 use revctl::config::{DaemonConfig, Wake, DEFAULT_DAEMON_TOML};
 use revctl::model::Model;
 use revctl::msg::{layout_hash, pool_hash, JointState};
+use revctl::process::Ended;
 use revctl::task::Pool;
 use revctl::window::StreamSettings;
 
@@ -122,6 +123,9 @@ impl Drop for Session {
     }
 }
 
+/// How long a child has to exit on SIGTERM before SIGKILL.
+const STOP_GRACE: Duration = Duration::from_secs(3);
+
 /// A child process (the daemon or the echo), stopped with SIGTERM on drop.
 #[derive(Debug)]
 pub struct ChildGuard {
@@ -208,25 +212,14 @@ impl ChildGuard {
         }
     }
 
+    /// The child's status if it exited (by itself or on SIGTERM within
+    /// [`STOP_GRACE`]), `None` if it had to be killed.
     fn terminate(&mut self) -> Option<std::process::ExitStatus> {
-        let mut c = self.child.take()?;
-        if let Ok(Some(s)) = c.try_wait() {
-            return Some(s);
+        let mut child = self.child.take()?;
+        match revctl::process::terminate(&mut child, STOP_GRACE) {
+            Ended::Exited(s) => Some(s),
+            Ended::Killed(_) => None,
         }
-        // SAFETY: kill(2) on our own child's pid.
-        unsafe {
-            libc::kill(c.id() as libc::pid_t, libc::SIGTERM);
-        }
-        let t = Instant::now();
-        while t.elapsed() < Duration::from_secs(3) {
-            if let Ok(Some(s)) = c.try_wait() {
-                return Some(s);
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        }
-        c.kill().ok();
-        c.wait().ok();
-        None
     }
 }
 

@@ -11,14 +11,17 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 
-use super::watch::{live, LiveOptions};
 use crate::cli::DemoArgs;
+use crate::live_view::{live, LiveOptions};
 use revctl::ipc;
 
 /// The paper's motions, in the order the demo plays them.
 const MOTIONS: [&str; 9] = ["1a", "2a", "2b", "3a", "3b", "4a", "4b", "5a", "5b"];
 
-/// A child process stopped (SIGTERM, then SIGKILL after 3 s) when dropped.
+/// How long a child has to exit on SIGTERM before SIGKILL.
+const STOP_GRACE: Duration = Duration::from_secs(3);
+
+/// A child process stopped (SIGTERM, then SIGKILL after [`STOP_GRACE`]) when dropped.
 struct Managed {
     name: &'static str,
     child: Child,
@@ -40,21 +43,7 @@ impl Managed {
 
 impl Drop for Managed {
     fn drop(&mut self) {
-        if let Ok(None) = self.child.try_wait() {
-            // SAFETY: signalling our own child by its pid.
-            unsafe {
-                libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM);
-            }
-            let t0 = Instant::now();
-            while t0.elapsed() < Duration::from_secs(3) {
-                if let Ok(Some(_)) = self.child.try_wait() {
-                    return;
-                }
-                std::thread::sleep(Duration::from_millis(20));
-            }
-            self.child.kill().ok();
-        }
-        self.child.wait().ok();
+        revctl::process::terminate(&mut self.child, STOP_GRACE);
     }
 }
 

@@ -24,17 +24,19 @@ use revctl::task::Pool;
 use serde_json::{json, Map, Value};
 
 use crate::cli::EvaluateArgs;
+use crate::simulation::{noise_metadata, scenario_metadata};
 use revctl::load;
 
 /// A robot and pool that cases share.
-struct Context_ {
+struct RobotAndPool {
     robot: Robot,
     pool: Pool,
 }
 
 /// One motion of the set.
 struct Case {
-    context: usize,
+    /// Index of its robot and pool.
+    robot_and_pool: usize,
     scenario: Scenario,
     sim: Simulation,
     /// Random cases: draws made.
@@ -114,49 +116,6 @@ fn sigma_key(sigma: f64) -> String {
     format!("{sigma}")
 }
 
-fn recording_meta(
-    model_name: &str,
-    sc: &Scenario,
-    noise: Option<(f64, u64)>,
-) -> Vec<(String, String)> {
-    let mut meta = vec![
-        ("robot".to_owned(), model_name.to_owned()),
-        ("scenario".to_owned(), sc.name.clone()),
-        (
-            "stack".to_owned(),
-            sc.stack
-                .iter()
-                .map(|e| e.name.clone())
-                .collect::<Vec<_>>()
-                .join(", "),
-        ),
-        (
-            "gains".to_owned(),
-            sc.stack
-                .iter()
-                .map(|e| format!("{}={}", e.name, e.gain))
-                .collect::<Vec<_>>()
-                .join(", "),
-        ),
-        ("dt".to_owned(), sc.dt.to_string()),
-    ];
-    for e in &sc.stack {
-        if let Some(p) = e.point {
-            meta.push((
-                "scene".to_owned(),
-                format!("{}=[{}, {}, {}]", e.name, p.x, p.y, p.z),
-            ));
-        }
-    }
-    if let Some((sigma, seed)) = noise {
-        meta.push((
-            "noise".to_owned(),
-            format!("sigma={sigma} rad, seed={seed}"),
-        ));
-    }
-    meta
-}
-
 /// A stack entry's target, for the report.
 fn describe_target(e: &revctl::sot::Entry) -> Value {
     use revctl::sot::{LinearSpec, RotationSpec, Target};
@@ -214,7 +173,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
     }
 
     // The set: simulated once each.
-    let mut contexts: Vec<Context_> = Vec::new();
+    let mut shared: Vec<RobotAndPool> = Vec::new();
     let mut cases: Vec<Case> = Vec::new();
     let mut rejections: Vec<(String, usize)> = Vec::new();
     let source;
@@ -245,14 +204,14 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
                 }
             }
             cases.push(Case {
-                context: 0,
+                robot_and_pool: 0,
                 scenario: d.scenario,
                 sim: d.simulation,
                 attempts: Some(d.attempts),
             });
         }
         rejections.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
-        contexts.push(Context_ { robot, pool });
+        shared.push(RobotAndPool { robot, pool });
         source = format!("{count} random stacks, seed {}", args.seed);
     } else {
         let files = scenario_files(&args.scenarios)?;
@@ -279,12 +238,12 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         });
         for r in loaded {
             let (l, sim) = r?;
-            contexts.push(Context_ {
+            shared.push(RobotAndPool {
                 robot: l.robot,
                 pool: l.pool,
             });
             cases.push(Case {
-                context: contexts.len() - 1,
+                robot_and_pool: shared.len() - 1,
                 scenario: l.scenario,
                 sim,
                 attempts: None,
@@ -324,12 +283,12 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
     let outcomes: Vec<Outcome> = parallel(jobs.len(), threads, |i| {
         let job = jobs[i];
         let case = &cases[job.case];
-        let ctx = &contexts[case.context];
-        let model = &ctx.robot.model;
+        let shared = &shared[case.robot_and_pool];
+        let model = &shared.robot.model;
         let sigma = levels[job.level];
         let mut q = case.sim.q.clone();
         if let Some(seed) = job.seed {
-            let first = if model.has_free_flyer() { 7 } else { 0 };
+            let first = model.actuated_idx_q();
             revctl::noise::add_joint_noise(&mut q, first, sigma, seed);
         }
         let traj = Trajectory {
@@ -338,7 +297,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
             qdot: None,
         };
         let stack: BTreeSet<String> = case.stack().into_iter().collect();
-        let outcome = match recognize(model, &ctx.pool, &traj, &settings) {
+        let outcome = match recognize(model, &shared.pool, &traj, &settings) {
             Ok(r) => Outcome {
                 exact: r.detected.iter().cloned().collect::<BTreeSet<_>>() == stack,
                 detected: r.detected,
@@ -355,8 +314,8 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
             },
         };
         if let (false, Some(dir)) = (outcome.exact, &args.dump_failures) {
-            let noise = job.seed.map(|s| (sigma, s));
-            let meta = recording_meta(&model.name, &case.scenario, noise);
+            let mut meta = scenario_metadata(&model.name, &case.scenario);
+            meta.extend(job.seed.map(|s| noise_metadata(sigma, s)));
             let text = write_recording(&meta, model, &traj.times, &traj.q, None);
             let path = dir.join(format!(
                 "{}-sigma{}-seed{}.csv",

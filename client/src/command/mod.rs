@@ -20,6 +20,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Model(args) => model::run(args),
         Command::Analyze(args) => analyze::run(args),
+        Command::Simulate(args) if args.publish => publish::simulate_and_publish(&args),
         Command::Simulate(args) => simulate::run(args),
         Command::Evaluate(args) => evaluate::run(args),
         Command::Watch(args) => watch::run(args),

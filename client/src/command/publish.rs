@@ -16,8 +16,8 @@ use anyhow::{Context, Result};
 use revctl::msg::{check_capacity, layout_hash, JointState, MAX_NQ};
 use revctl::robot::Robot;
 
-use super::simulate::generate;
 use crate::cli::{Fault, InjectArgs, SimulateArgs};
+use crate::simulation::generate;
 use revctl::ipc::{self, ControllerPorts};
 
 /// Pause between runs of `--loop` and between scenarios.
@@ -58,17 +58,18 @@ struct Motion {
     layout_hash: u64,
 }
 
+/// `revctl simulate --publish`: the scenario files' motions, one after the
+/// other (`--loop`: again and again), each at its rate.
 pub fn simulate_and_publish(args: &SimulateArgs) -> Result<()> {
     ipc::init_iceoryx_log();
     let mut motions = Vec::new();
     for path in &args.scenario {
         let g = generate(path, args)?;
-        check_capacity(&g.loaded.robot.model)
-            .with_context(|| format!("file {}", path.display()))?;
+        check_capacity(&g.robot.model).with_context(|| format!("file {}", path.display()))?;
         motions.push(Motion {
-            name: g.loaded.scenario.name.clone(),
-            dt: g.loaded.scenario.dt,
-            layout_hash: layout_hash(&g.loaded.robot.model),
+            name: g.name().to_owned(),
+            dt: g.dt(),
+            layout_hash: layout_hash(&g.robot.model),
             q: g.q,
         });
     }

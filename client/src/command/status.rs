@@ -7,8 +7,8 @@ use std::time::Duration;
 use anyhow::Result;
 use revctl::msg::Status;
 
-use super::watch::Names;
 use crate::cli::StatusArgs;
+use crate::names::Names;
 use revctl::ipc;
 
 /// How long to wait for the daemon.

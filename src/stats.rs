@@ -1,4 +1,5 @@
-//! Bounded statistics for the status: percentiles over the last N values,
+//! Bounded statistics of the live side: percentiles over the last N values
+//! (revctld's latencies in its status, `revctl watch`'s received latencies),
 //! the sample rate over the last N stamps.
 
 use std::collections::VecDeque;
@@ -30,6 +31,16 @@ impl Recent {
     /// Number of values kept.
     pub fn len(&self) -> usize {
         self.values.len()
+    }
+
+    /// Whether no value is kept.
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
+    /// The values kept, oldest first.
+    pub fn iter(&self) -> impl DoubleEndedIterator<Item = f64> + ExactSizeIterator + '_ {
+        self.values.iter().copied()
     }
 
     /// The `p`-quantile (0..=1), nearest rank; 0 if empty.
