@@ -224,7 +224,7 @@ impl DaemonConfig {
 /// A toml error on one line, with the key it is about: the key on the
 /// error's line, prefixed by the enclosing `[table]`.
 fn toml_error(text: &str, e: &toml::de::Error) -> ConfigError {
-    let message = crate::robot::one_line(e.message());
+    let message = crate::text::one_line(e.message());
     let Some(span) = e.span() else {
         return ConfigError::Toml {
             key: None,

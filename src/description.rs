@@ -215,7 +215,7 @@ impl Description {
         }
         for (k, t) in pool.tasks.iter().enumerate() {
             put(&mut d.tasks[k], "task", &t.name)?;
-            put(&mut d.kinds[k], "task kind", t.kind)?;
+            put(&mut d.kinds[k], "task kind", t.kind.as_str())?;
             d.dims[k] = t.dim as u32;
         }
         Ok(d)

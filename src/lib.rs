@@ -24,6 +24,7 @@ pub mod sot;
 pub mod srdf;
 pub mod stats;
 pub mod task;
+pub mod text;
 #[cfg(feature = "cli")]
 pub mod usage;
 pub mod window;

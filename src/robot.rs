@@ -118,7 +118,8 @@ impl Robot {
 
     /// Parses the description TOML (for its `urdf` path).
     pub fn parse_toml(toml_text: &str) -> Result<RobotToml, RobotError> {
-        toml::from_str(toml_text).map_err(|e| RobotError::Toml(one_line(&e.to_string())))
+        toml::from_str(toml_text)
+            .map_err(|e| RobotError::Toml(crate::text::one_line(&e.to_string())))
     }
 
     /// A robot from its description TOML and the text of the URDF it names
@@ -261,11 +262,6 @@ fn srdf_posture(model: &Model, state: &crate::srdf::GroupState) -> Result<Vec<f6
     crate::model::forward_kinematics(model, &mut crate::model::Data::new(model), &q)
         .map_err(|e| bad(e.to_string()))?;
     Ok(q)
-}
-
-/// Folds a multi-line message onto one line.
-pub fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
 #[cfg(test)]

@@ -17,7 +17,7 @@ use revctl::model::se3::log3;
 use revctl::model::{forward_kinematics, Data, Model};
 use revctl::robot::Robot;
 use revctl::sot::{resolve_targets, simulate, PinvSettings, Scenario, Simulation};
-use revctl::task::Pool;
+use revctl::task::{Pool, TaskKind};
 
 const NAMES: [&str; 9] = ["1a", "2a", "2b", "3a", "3b", "4a", "4b", "5a", "5b"];
 
@@ -523,7 +523,7 @@ fn in_2a_balance_moves_the_left_hand() {
     assert!(
         r.scenario.stack.iter().all(|e| {
             let t = &r.pool.tasks[e.task];
-            !t.name.starts_with("left_") && t.kind != "gaze" && t.kind != "head"
+            !t.name.starts_with("left_") && t.kind != TaskKind::Gaze && t.kind != TaskKind::Head
         }),
         "2a's stack drives the left hand"
     );

@@ -52,7 +52,8 @@ impl Setup {
         let pool = Pool::humanoid(&robot.model).expect("shipped pool");
         let names: Vec<&str> = pool.tasks.iter().map(|t| t.name.as_str()).collect();
         assert_eq!(names, TASKS, "the pool changed: check every task here");
-        let kinds: std::collections::BTreeSet<&str> = pool.tasks.iter().map(|t| t.kind).collect();
+        let kinds: std::collections::BTreeSet<&str> =
+            pool.tasks.iter().map(|t| t.kind.as_str()).collect();
         for k in ["com", "gaze", "two_feet", "grab", "screw", "head", "chest"] {
             assert!(kinds.contains(k), "no task of kind {k} in the pool");
         }

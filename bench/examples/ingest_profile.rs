@@ -12,7 +12,7 @@ use std::time::Instant;
 use revctl::robot::Robot;
 use revctl::task::Pool;
 use revctl::window::{Stream, StreamSettings};
-use revctl_bench::motion::Motion;
+use revctl_bench::motion::LoopedMotion;
 
 fn main() {
     let seconds: f64 = std::env::args()
@@ -21,7 +21,7 @@ fn main() {
         .unwrap_or(10.0);
     let rate = 1000.0;
     let robot = Robot::hrp2();
-    let motion = Motion::paper("2b", 1.0 / rate, 1.0);
+    let motion = LoopedMotion::paper("2b", 1.0 / rate, 1.0);
     let samples = (seconds * rate) as usize;
     let mut q = vec![0.0; robot.model.nq];
     let qs: Vec<Vec<f64>> = (0..samples)

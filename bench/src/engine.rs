@@ -18,7 +18,7 @@ use revctl::model::Model;
 use revctl::task::{Evaluator, Pool};
 use revctl::window::{Hypothesis, Stream, StreamSettings};
 
-use crate::motion::Motion;
+use crate::motion::LoopedMotion;
 use crate::stats::Recorder;
 
 /// Histograms of the daemon's stages, one value per sample.
@@ -62,7 +62,7 @@ pub struct Stages {
 #[derive(Debug, Clone, Copy)]
 pub struct Replay<'a> {
     /// The motion.
-    pub motion: &'a Motion,
+    pub motion: &'a LoopedMotion,
     /// Samples per second.
     pub rate: f64,
     /// Samples in all.
@@ -189,7 +189,7 @@ pub fn time_stream(
     model: &Model,
     pool: Pool,
     settings: StreamSettings,
-    motion: &Motion,
+    motion: &LoopedMotion,
     rate: f64,
     samples: usize,
     skip: usize,

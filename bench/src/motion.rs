@@ -1,6 +1,6 @@
 //! Joint motions fed to the recogniser by the harness: a paper scenario
 //! simulated by the stack of tasks (`recognize_fixture`), or random smooth
-//! joint motions for robots without scenarios. A [`Motion`] is sampled at
+//! joint motions for robots without scenarios. A [`LoopedMotion`] is sampled at
 //! any time by linear interpolation, and loops.
 
 use revctl::model::{neutral, normalize, Model};
@@ -8,9 +8,9 @@ use revctl::model::{neutral, normalize, Model};
 use crate::recognize_fixture::Fixture;
 use crate::SplitMix64;
 
-/// Configurations on a uniform time grid, from 0.
+/// Configurations on a uniform time grid, from 0, played in a loop.
 #[derive(Debug, Clone)]
-pub struct Motion {
+pub struct LoopedMotion {
     /// What it is (`paper 2b`, `random smooth`).
     pub label: String,
     /// Grid step (s).
@@ -21,14 +21,14 @@ pub struct Motion {
     pub stack: Vec<String>,
 }
 
-impl Motion {
+impl LoopedMotion {
     /// Paper scenario `name` on the shipped humanoid, simulated with control
     /// period `dt / stretch` and played with step `dt`: `stretch` > 1 slows
     /// the motion down (every gain divided by `stretch`), so that it lasts
     /// `stretch` × the scenario's duration.
-    pub fn paper(name: &str, dt: f64, stretch: f64) -> Motion {
+    pub fn paper(name: &str, dt: f64, stretch: f64) -> LoopedMotion {
         let f = Fixture::with_dt(name, 0.0, Some(dt / stretch));
-        Motion {
+        LoopedMotion {
             label: if stretch == 1.0 {
                 format!("paper {name}")
             } else {
@@ -41,11 +41,11 @@ impl Motion {
     }
 
     /// Paper scenario `name` slowed down to last about `seconds` (never
-    /// sped up), played with step `dt`: [`Motion::paper`] with
+    /// sped up), played with step `dt`: [`LoopedMotion::paper`] with
     /// `stretch = max(1, seconds / duration)`.
-    pub fn paper_lasting(name: &str, dt: f64, seconds: f64) -> Motion {
+    pub fn paper_lasting(name: &str, dt: f64, seconds: f64) -> LoopedMotion {
         let duration = scenario_duration(name);
-        Motion::paper(name, dt, (seconds / duration).max(1.0))
+        LoopedMotion::paper(name, dt, (seconds / duration).max(1.0))
     }
 
     /// A random smooth motion of every actuated coordinate around `q0`:
@@ -58,7 +58,7 @@ impl Motion {
         seconds: f64,
         dt: f64,
         seed: u64,
-    ) -> Motion {
+    ) -> LoopedMotion {
         let mut rng = SplitMix64::new(seed);
         let q0: Vec<f64> = q0.map_or_else(|| neutral(model), <[f64]>::to_vec);
         let first = model.actuated_idx_q();
@@ -86,7 +86,7 @@ impl Motion {
                 q
             })
             .collect();
-        Motion {
+        LoopedMotion {
             label: "random smooth".into(),
             dt,
             q,
@@ -140,7 +140,7 @@ mod tests {
     #[test]
     fn interpolation_hits_grid_points_and_loops() {
         let robot = Robot::hrp2();
-        let m = Motion::random_smooth(&robot.model, None, 1.0, 0.01, 3);
+        let m = LoopedMotion::random_smooth(&robot.model, None, 1.0, 0.01, 3);
         let mut out = vec![0.0; robot.model.nq];
         m.sample_into(&robot.model, 0.3, &mut out);
         for (a, b) in out.iter().zip(&m.q[30]) {

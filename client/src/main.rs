@@ -37,7 +37,7 @@ fn main() -> ExitCode {
             }
             eprintln!(
                 "revctl: error: {}",
-                revctl::robot::one_line(&format!("{e:#}"))
+                revctl::text::one_line(&format!("{e:#}"))
             );
             ExitCode::from(2)
         }

@@ -22,7 +22,7 @@ use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use revctl::recognize::{Recognition, Step};
-use revctl::task::Pool;
+use revctl::task::{Pool, TaskKind};
 
 const FONT: &str = "sans-serif";
 /// Distinct line colours (one per task dimension).
@@ -72,7 +72,7 @@ fn write_all(dir: &Path, file: &Path, r: &Recognition, pool: &Pool) -> Result<()
     )?);
     for (i, s) in r.steps.iter().enumerate() {
         let k = i + 1;
-        let kind = pool.task(&s.task).map_or("", |t| t.kind);
+        let kind = pool.task(&s.task).map(|t| t.kind);
         let svg = fit_svg(&name, k, s, kind, &r.times)?;
         figures.push(save(
             dir,
@@ -198,13 +198,15 @@ fn log_range(values: impl IntoIterator<Item = f64>) -> (f64, f64) {
 }
 
 /// Names of a task's dimensions from its kind, and the y-axis unit.
-fn dimension_names(kind: &str, dim: usize) -> (Vec<String>, &'static str) {
+fn dimension_names(kind: Option<TaskKind>, dim: usize) -> (Vec<String>, &'static str) {
     let named: (&[&str], &str) = match kind {
-        "com" | "grab" => (&["x", "y", "z"], "m/s"),
-        "screw" | "head" | "two_feet" => (&["vx", "vy", "vz", "ωx", "ωy", "ωz"], "m/s, rad/s"),
-        "chest" => (&["ωx", "ωy", "ωz"], "rad/s"),
-        "gaze" => (&["u", "v"], "image plane, 1/s"),
-        _ => (&[], ""),
+        Some(TaskKind::Com | TaskKind::Grab) => (&["x", "y", "z"], "m/s"),
+        Some(TaskKind::Screw | TaskKind::Head | TaskKind::TwoFeet) => {
+            (&["vx", "vy", "vz", "ωx", "ωy", "ωz"], "m/s, rad/s")
+        }
+        Some(TaskKind::Chest) => (&["ωx", "ωy", "ωz"], "rad/s"),
+        Some(TaskKind::Gaze) => (&["u", "v"], "image plane, 1/s"),
+        Some(TaskKind::Contact) | None => (&[], ""),
     };
     if named.0.len() == dim {
         (named.0.iter().map(|s| s.to_string()).collect(), named.1)
@@ -335,7 +337,13 @@ fn norm_svg(name: &str, r: &Recognition) -> Result<String> {
 }
 
 /// Fig. 7 / 9: observed vs fitted task velocity of the selected task.
-fn fit_svg(name: &str, k: usize, s: &Step, kind: &str, times: &[f64]) -> Result<String> {
+fn fit_svg(
+    name: &str,
+    k: usize,
+    s: &Step,
+    kind: Option<TaskKind>,
+    times: &[f64],
+) -> Result<String> {
     let dim = s.observed.len();
     let (dims, unit) = dimension_names(kind, dim);
     let (t0, t1) = match (times.first(), times.last()) {
@@ -669,7 +677,7 @@ mod tests {
             norm.contains("a/b") && norm.contains("\n0\n"),
             "zero norm labelled 0"
         );
-        let fit = fit_svg("x.csv", 1, &r.steps[0], "grab", &r.times).unwrap();
+        let fit = fit_svg("x.csv", 1, &r.steps[0], Some(TaskKind::Grab), &r.times).unwrap();
         assert!(fit.contains("a/b") && fit.contains("fitted"));
         let res = residues_svg("x.csv", 1, &r.steps[0]).unwrap();
         assert!(res.contains("skipped") && res.contains("selected"));
@@ -683,7 +691,10 @@ mod tests {
         assert_eq!(tick(-5.55e-17, 0.5), "0");
         assert_eq!(tick(0.15, 0.5), "0.150");
         assert_eq!(tick(2e-4, 3e-4), "2.00e-4");
-        assert_eq!(dimension_names("gaze", 2).0, ["u", "v"]);
-        assert_eq!(dimension_names("gaze", 3).0, ["e0", "e1", "e2"]);
+        assert_eq!(dimension_names(Some(TaskKind::Gaze), 2).0, ["u", "v"]);
+        assert_eq!(
+            dimension_names(Some(TaskKind::Gaze), 3).0,
+            ["e0", "e1", "e2"]
+        );
     }
 }

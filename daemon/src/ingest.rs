@@ -27,6 +27,15 @@ pub enum Reject {
 }
 
 impl Reject {
+    /// Every reason, in the order of the status' counters.
+    pub const ALL: [Reject; 5] = [
+        Reject::Nan,
+        Reject::Nq,
+        Reject::Layout,
+        Reject::Time,
+        Reject::Other,
+    ];
+
     /// The reason's name in logs and JSON.
     pub fn name(self) -> &'static str {
         match self {
@@ -60,13 +69,54 @@ pub enum Verdict {
     Rejected(Reject),
 }
 
+/// One value per [`Reject`] reason (a count, whether it was logged).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ByReason<T> {
+    /// [`Reject::Nan`].
+    pub nan: T,
+    /// [`Reject::Nq`].
+    pub nq: T,
+    /// [`Reject::Layout`].
+    pub layout: T,
+    /// [`Reject::Time`].
+    pub time: T,
+    /// [`Reject::Other`].
+    pub other: T,
+}
+
+impl<T> std::ops::Index<Reject> for ByReason<T> {
+    type Output = T;
+
+    fn index(&self, r: Reject) -> &T {
+        match r {
+            Reject::Nan => &self.nan,
+            Reject::Nq => &self.nq,
+            Reject::Layout => &self.layout,
+            Reject::Time => &self.time,
+            Reject::Other => &self.other,
+        }
+    }
+}
+
+impl<T> std::ops::IndexMut<Reject> for ByReason<T> {
+    fn index_mut(&mut self, r: Reject) -> &mut T {
+        match r {
+            Reject::Nan => &mut self.nan,
+            Reject::Nq => &mut self.nq,
+            Reject::Layout => &mut self.layout,
+            Reject::Time => &mut self.time,
+            Reject::Other => &mut self.other,
+        }
+    }
+}
+
 /// Counters, by reason.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Counters {
     /// Samples in the window.
     pub accepted: u64,
-    /// Rejected, indexed like [`Reject`]: nan, nq, layout, time, other.
-    pub rejected: [u64; 5],
+    /// Rejected, by reason.
+    pub rejected: ByReason<u64>,
     /// Lost: sequence gaps of the session's publisher.
     pub dropped: u64,
     /// Controller sessions.
@@ -76,11 +126,11 @@ pub struct Counters {
 impl Counters {
     /// Rejected, every reason.
     pub fn rejected_total(&self) -> u64 {
-        self.rejected.iter().sum()
+        Reject::ALL.iter().map(|&r| self.rejected[r]).sum()
     }
 
     fn reject(&mut self, r: Reject) {
-        self.rejected[r as usize] += 1;
+        self.rejected[r] += 1;
     }
 }
 
@@ -237,7 +287,7 @@ impl Ingest {
         self.since_hypothesis = 0;
         let origin = self.session?.origin_ns;
         let h = self.stream.hypothesis()?;
-        let mut m = msg::Hypothesis::encode(&h, seq, self.newest_stamp_ns, origin);
+        let mut m = revctl::ipc::encode_hypothesis(&h, seq, self.newest_stamp_ns, origin);
         m.layout_hash = self.layout_hash;
         m.pool_hash = self.pool_hash;
         m.accepted = self.counters.accepted;
@@ -297,7 +347,14 @@ mod tests {
         assert_eq!(i.push(1, &s), Verdict::Accepted { new_session: false });
         let c = i.counters();
         assert_eq!(c.accepted, 4);
-        assert_eq!(c.rejected, [1, 1, 1, 1, 1]);
+        let one_each = ByReason {
+            nan: 1,
+            nq: 1,
+            layout: 1,
+            time: 1,
+            other: 1,
+        };
+        assert_eq!(c.rejected, one_each);
         assert_eq!(c.dropped, 0);
         assert_eq!(c.sessions, 1);
     }

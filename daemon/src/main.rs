@@ -67,7 +67,7 @@ fn main() -> ExitCode {
 fn fail(e: &anyhow::Error) -> ExitCode {
     eprintln!(
         "revctld: error: {}",
-        revctl::robot::one_line(&format!("{e:#}"))
+        revctl::text::one_line(&format!("{e:#}"))
     );
     ExitCode::from(2)
 }

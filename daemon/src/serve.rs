@@ -14,7 +14,7 @@ use revctl::msg::{self, Status, MAX_ACTIVE};
 use revctl::window::{Stream, StreamSettings};
 use tracing::{debug, info, trace, warn};
 
-use crate::ingest::{Ingest, Reject, Verdict};
+use crate::ingest::{ByReason, Ingest, Reject, Verdict};
 use revctl::ipc::{
     self, Ctx, DescriptionServer, HypothesisPublisher, JointStateSubscriber, StatusServer, Svc,
 };
@@ -53,7 +53,8 @@ struct Daemon {
     rate: Rate,
     up_since_ns: u64,
     up_since_unix_ns: u64,
-    warned: [bool; 5],
+    /// The reasons already logged at `warn` (the first sample of each).
+    warned: ByReason<bool>,
     /// The last foreign layout hash warned about (each new one is logged).
     warned_layout: Option<u64>,
     /// Time spent pushing samples since the last hypothesis.
@@ -146,7 +147,7 @@ pub fn run(cfg: DaemonConfig, origin: &str, served: Served) -> Result<()> {
         rate: Rate::new(201),
         up_since_ns: ipc::now_ns(),
         up_since_unix_ns: ipc::unix_now_ns(),
-        warned: [false; 5],
+        warned: ByReason::default(),
         warned_layout: None,
         work: Duration::ZERO,
         description,
@@ -292,7 +293,7 @@ impl Daemon {
                 }
                 Verdict::Rejected(Reject::Layout) => {
                     trace!(seq = js.seq, reason = %Reject::Layout.name(), "rejected");
-                    self.warned[Reject::Layout as usize] = true;
+                    self.warned[Reject::Layout] = true;
                     if self.warned_layout.replace(js.layout_hash) != Some(js.layout_hash) {
                         warn!(
                             seq = js.seq,
@@ -307,7 +308,7 @@ impl Daemon {
                 }
                 Verdict::Rejected(r) => {
                     trace!(seq = js.seq, reason = %r.name(), "rejected");
-                    if !std::mem::replace(&mut self.warned[r as usize], true) {
+                    if !std::mem::replace(&mut self.warned[r], true) {
                         warn!(
                             seq = js.seq,
                             reason = %r.name(),
@@ -371,11 +372,11 @@ impl Daemon {
             layout_hash: self.ingest.layout_hash(),
             pool_hash: self.ingest.pool_hash(),
             accepted: c.accepted,
-            rejected_nan: c.rejected[0],
-            rejected_nq: c.rejected[1],
-            rejected_layout: c.rejected[2],
-            rejected_time: c.rejected[3],
-            rejected_other: c.rejected[4],
+            rejected_nan: c.rejected.nan,
+            rejected_nq: c.rejected.nq,
+            rejected_layout: c.rejected.layout,
+            rejected_time: c.rejected.time,
+            rejected_other: c.rejected.other,
             dropped: c.dropped,
             sessions: c.sessions,
             hypotheses: self.hypotheses,

@@ -11,6 +11,7 @@
 //! - [`controller`]: controller → daemon ([`ControllerPorts`]).
 //! - [`watcher`]: daemon → clients ([`WatchPorts`]).
 //! - [`request`]: client ↔ daemon, status and description.
+//! - [`encode`]: the engine's hypothesis on the wire.
 //!
 //! `examples/controller.rs` and `examples/listener.rs` use it as a robot's
 //! controller and an application would.
@@ -18,6 +19,7 @@
 pub mod clock;
 pub mod config;
 pub mod controller;
+pub mod encode;
 pub mod request;
 pub mod services;
 pub mod watcher;
@@ -37,6 +39,7 @@ use crate::msg::{Hypothesis, JointState, Status, StatusRequest};
 pub use clock::{now_ns, unix_now_ns};
 pub use config::{config_file, load_config, CONFIG_ENV};
 pub use controller::ControllerPorts;
+pub use encode::encode_hypothesis;
 pub use request::{query_description, query_status, StatusPoller};
 pub use services::{
     claim_daemon, description_service, event_service, hypothesis_service, joint_state_service,

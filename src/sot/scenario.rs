@@ -6,7 +6,7 @@ use serde::Deserialize;
 
 use crate::limits::{self, Limit};
 use crate::model::se3::{quaternion_to_matrix, rpy_to_matrix};
-use crate::task::{Feature, Pool};
+use crate::task::{Feature, Pool, TaskKind};
 
 /// A scenario that cannot be used, naming the field.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -268,14 +268,14 @@ impl Scenario {
     /// Parses the pool and robot paths only (to know what to load first).
     pub fn header(text: &str) -> Result<(Option<String>, Option<String>), ScenarioError> {
         let raw: ScenarioToml = toml::from_str(text)
-            .map_err(|e| ScenarioError::Toml(crate::robot::one_line(&e.to_string())))?;
+            .map_err(|e| ScenarioError::Toml(crate::text::one_line(&e.to_string())))?;
         Ok((raw.robot, raw.pool))
     }
 
     /// Parses a scenario and checks it against the pool.
     pub fn from_toml(text: &str, pool: &Pool) -> Result<Scenario, ScenarioError> {
         let raw: ScenarioToml = toml::from_str(text)
-            .map_err(|e| ScenarioError::Toml(crate::robot::one_line(&e.to_string())))?;
+            .map_err(|e| ScenarioError::Toml(crate::text::one_line(&e.to_string())))?;
         check_timing(raw.duration, raw.dt)
             .map_err(|(field, problem)| ScenarioError::Field { field, problem })?;
         if raw.stack.is_empty() {
@@ -314,14 +314,21 @@ impl Scenario {
             let gain = e.gain.unwrap_or(DEFAULT_GAIN);
             check_gain(gain, raw.dt).map_err(|problem| err("gain", problem))?;
             let lin = match t.kind {
-                "com" | "grab" | "screw" | "head" | "two_feet" => 3,
-                "gaze" => 2,
-                _ => 0,
+                TaskKind::Com
+                | TaskKind::Grab
+                | TaskKind::Screw
+                | TaskKind::Head
+                | TaskKind::TwoFeet => 3,
+                TaskKind::Gaze => 2,
+                TaskKind::Chest | TaskKind::Contact => 0,
             };
-            let has_rot = matches!(t.kind, "screw" | "head" | "chest" | "two_feet");
+            let has_rot = matches!(
+                t.kind,
+                TaskKind::Screw | TaskKind::Head | TaskKind::Chest | TaskKind::TwoFeet
+            );
             let target = match &e.target {
                 None => {
-                    if t.kind == "gaze" {
+                    if t.kind == TaskKind::Gaze {
                         Target::Spec {
                             linear: Some(LinearSpec::Absolute(Vector3::zeros())),
                             rotation: None,
@@ -462,8 +469,8 @@ impl Scenario {
                 check_vector(&limits::POSITION, "", p).map_err(|p| err("point", p))?;
             }
             let point = match (t.kind, e.point) {
-                ("gaze", Some(p)) => Some(Vector3::from(p)),
-                ("gaze", None) => {
+                (TaskKind::Gaze, Some(p)) => Some(Vector3::from(p)),
+                (TaskKind::Gaze, None) => {
                     if t.point_known {
                         None
                     } else {

@@ -176,7 +176,7 @@ pub fn is_sequence(text: &str) -> bool {
 }
 
 fn parse(text: &str) -> Result<SequenceToml, SequenceError> {
-    toml::from_str(text).map_err(|e| SequenceError::Toml(crate::robot::one_line(&e.to_string())))
+    toml::from_str(text).map_err(|e| SequenceError::Toml(crate::text::one_line(&e.to_string())))
 }
 
 fn known(pool: &Pool) -> String {

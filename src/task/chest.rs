@@ -14,8 +14,8 @@ pub struct Chest {
 }
 
 impl TaskFunction for Chest {
-    fn kind(&self) -> &'static str {
-        "chest"
+    fn kind(&self) -> super::TaskKind {
+        super::TaskKind::Chest
     }
 
     fn evaluate(&self, kin: &Kinematics<'_>, scratch: &mut Matrix6xX<f64>, out: &mut TaskEval) {

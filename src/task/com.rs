@@ -10,8 +10,8 @@ use crate::model::Kinematics;
 pub struct Com;
 
 impl TaskFunction for Com {
-    fn kind(&self) -> &'static str {
-        "com"
+    fn kind(&self) -> super::TaskKind {
+        super::TaskKind::Com
     }
 
     fn evaluate(&self, kin: &Kinematics<'_>, _scratch: &mut Matrix6xX<f64>, out: &mut TaskEval) {

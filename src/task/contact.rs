@@ -17,8 +17,8 @@ pub struct Contact {
 }
 
 impl TaskFunction for Contact {
-    fn kind(&self) -> &'static str {
-        "contact"
+    fn kind(&self) -> super::TaskKind {
+        super::TaskKind::Contact
     }
 
     fn evaluate(&self, kin: &Kinematics<'_>, scratch: &mut Matrix6xX<f64>, out: &mut TaskEval) {

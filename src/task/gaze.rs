@@ -17,8 +17,8 @@ pub struct Gaze {
 }
 
 impl TaskFunction for Gaze {
-    fn kind(&self) -> &'static str {
-        "gaze"
+    fn kind(&self) -> super::TaskKind {
+        super::TaskKind::Gaze
     }
 
     /// With `x_c = Rᵀ(P − p)` the point in the camera frame,

@@ -14,8 +14,8 @@ pub struct Grab {
 }
 
 impl TaskFunction for Grab {
-    fn kind(&self) -> &'static str {
-        "grab"
+    fn kind(&self) -> super::TaskKind {
+        super::TaskKind::Grab
     }
 
     fn evaluate(&self, kin: &Kinematics<'_>, scratch: &mut Matrix6xX<f64>, out: &mut TaskEval) {

@@ -15,8 +15,8 @@ pub struct Head {
 }
 
 impl TaskFunction for Head {
-    fn kind(&self) -> &'static str {
-        "head"
+    fn kind(&self) -> super::TaskKind {
+        super::TaskKind::Head
     }
 
     fn evaluate(&self, kin: &Kinematics<'_>, scratch: &mut Matrix6xX<f64>, out: &mut TaskEval) {

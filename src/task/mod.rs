@@ -17,6 +17,7 @@ mod frame_task;
 mod gaze;
 mod grab;
 mod head;
+mod kind;
 mod pool;
 mod screw;
 mod two_feet;
@@ -34,6 +35,7 @@ pub use feature::{so3_left_jacobian_inverse, Feature, TaskEval};
 pub use gaze::Gaze;
 pub use grab::Grab;
 pub use head::Head;
+pub use kind::TaskKind;
 pub use pool::{ContactSpec, Pool, PoolError, Task, HUMANOID_POOL};
 pub use screw::Screw;
 pub use two_feet::TwoFeet;
@@ -42,8 +44,8 @@ use crate::model::Kinematics;
 
 /// A task function: evaluates its feature and Jacobians at a configuration.
 pub trait TaskFunction: Debug + Send + Sync {
-    /// Kind name as in the pool TOML (`"grab"`, `"com"`, …).
-    fn kind(&self) -> &'static str;
+    /// What it computes (its name in the pool TOML: `"grab"`, `"com"`, …).
+    fn kind(&self) -> TaskKind;
     /// Fills `out` (feature and Jacobians over nv); `scratch` is a 6×nv buffer.
     fn evaluate(&self, kin: &Kinematics<'_>, scratch: &mut Matrix6xX<f64>, out: &mut TaskEval);
 }

@@ -7,7 +7,9 @@ use std::collections::BTreeMap;
 use nalgebra::Vector3;
 use serde::Deserialize;
 
-use super::{BehaviourKind, Chest, Com, Contact, Gaze, Grab, Head, Screw, TaskFunction, TwoFeet};
+use super::{
+    BehaviourKind, Chest, Com, Contact, Gaze, Grab, Head, Screw, TaskFunction, TaskKind, TwoFeet,
+};
 use crate::model::{FrameId, Model};
 
 /// The shipped humanoid pool, embedded.
@@ -104,8 +106,8 @@ struct PoolToml {
 pub struct Task {
     /// Unique name (`"right_grab"`).
     pub name: String,
-    /// Kind name (`"grab"`).
-    pub kind: &'static str,
+    /// What it computes.
+    pub kind: TaskKind,
     /// Task-space dimension.
     pub dim: usize,
     /// The task function.
@@ -192,7 +194,7 @@ impl Pool {
     /// Parses a pool and checks every frame against the model.
     pub fn from_toml(text: &str, model: &Model) -> Result<Pool, PoolError> {
         let raw: PoolToml = toml::from_str(text)
-            .map_err(|e| PoolError::Toml(crate::robot::one_line(&e.to_string())))?;
+            .map_err(|e| PoolError::Toml(crate::text::one_line(&e.to_string())))?;
         for (point, v) in &raw.scene {
             crate::limits::POSITION
                 .check_all(v)
@@ -233,72 +235,78 @@ impl Pool {
                 frame(f, field)
             };
             let mut point_known = true;
-            let (function, dim, frames): (Box<dyn TaskFunction>, usize, Vec<FrameId>) = match t.kind.as_str() {
-                "com" => (Box::new(Com), 3, vec![]),
-                "grab" => {
-                    let f = one("frame")?;
-                    (Box::new(Grab { frame: f }), 3, vec![f])
-                }
-                "screw" => {
-                    let f = one("frame")?;
-                    (Box::new(Screw { frame: f }), 6, vec![f])
-                }
-                "head" => {
-                    let f = one("frame")?;
-                    (Box::new(Head { frame: f }), 6, vec![f])
-                }
-                "chest" => {
-                    let f = one("frame")?;
-                    (Box::new(Chest { frame: f }), 3, vec![f])
-                }
-                "two_feet" => {
-                    let fs = t
-                        .frames
-                        .as_ref()
-                        .filter(|f| f.len() == 2)
-                        .ok_or_else(|| err("frames", "two_feet needs frames = [left sole, right sole]".into()))?;
-                    let (l, r) = (frame(&fs[0], "frames")?, frame(&fs[1], "frames")?);
-                    if model.frame(l).joint == model.frame(r).joint {
-                        let what = if fs[0] == fs[1] {
-                            format!("'{}' is given twice", fs[0])
-                        } else {
-                            format!("'{}' and '{}' move with the same joint", fs[0], fs[1])
-                        };
-                        return Err(err(
+            let (function, dim, frames): (Box<dyn TaskFunction>, usize, Vec<FrameId>) =
+                match TaskKind::from_pool_name(&t.kind) {
+                    Some(TaskKind::Com) => (Box::new(Com), 3, vec![]),
+                    Some(TaskKind::Grab) => {
+                        let f = one("frame")?;
+                        (Box::new(Grab { frame: f }), 3, vec![f])
+                    }
+                    Some(TaskKind::Screw) => {
+                        let f = one("frame")?;
+                        (Box::new(Screw { frame: f }), 6, vec![f])
+                    }
+                    Some(TaskKind::Head) => {
+                        let f = one("frame")?;
+                        (Box::new(Head { frame: f }), 6, vec![f])
+                    }
+                    Some(TaskKind::Chest) => {
+                        let f = one("frame")?;
+                        (Box::new(Chest { frame: f }), 3, vec![f])
+                    }
+                    Some(TaskKind::TwoFeet) => {
+                        let fs = t.frames.as_ref().filter(|f| f.len() == 2).ok_or_else(|| {
+                            err(
+                                "frames",
+                                "two_feet needs frames = [left sole, right sole]".into(),
+                            )
+                        })?;
+                        let (l, r) = (frame(&fs[0], "frames")?, frame(&fs[1], "frames")?);
+                        if model.frame(l).joint == model.frame(r).joint {
+                            let what = if fs[0] == fs[1] {
+                                format!("'{}' is given twice", fs[0])
+                            } else {
+                                format!("'{}' and '{}' move with the same joint", fs[0], fs[1])
+                            };
+                            return Err(err(
                             "frames",
                             format!("two_feet needs two soles that move apart: {what}, so their relative placement is constant"),
                         ));
+                        }
+                        (Box::new(TwoFeet { left: l, right: r }), 6, vec![l, r])
                     }
-                    (Box::new(TwoFeet { left: l, right: r }), 6, vec![l, r])
-                }
-                "gaze" => {
-                    let f = one("frame")?;
-                    let point = match &t.point {
-                        None => {
-                            point_known = false;
-                            Vector3::new(1.0, 0.0, 1.0)
-                        }
-                        Some(PointToml::At(p)) => {
-                            crate::limits::POSITION.check_all(p).map_err(|(i, e)| {
-                                err("point", format!("coordinate {}: {e}", i + 1))
-                            })?;
-                            Vector3::from(*p)
-                        }
-                        Some(PointToml::Named(n)) => *scene
-                            .get(n)
-                            .ok_or_else(|| err("point", format!("no scene point '{n}' in [scene]")))?,
-                    };
-                    (Box::new(Gaze { camera: f, point }), 2, vec![f])
-                }
-                other => {
-                    return Err(err(
-                        "kind",
-                        format!(
-                            "unknown task kind '{other}' (known: com, gaze, two_feet, grab, screw, head, chest)"
-                        ),
-                    ))
-                }
-            };
+                    Some(TaskKind::Gaze) => {
+                        let f = one("frame")?;
+                        let point = match &t.point {
+                            None => {
+                                point_known = false;
+                                Vector3::new(1.0, 0.0, 1.0)
+                            }
+                            Some(PointToml::At(p)) => {
+                                crate::limits::POSITION.check_all(p).map_err(|(i, e)| {
+                                    err("point", format!("coordinate {}: {e}", i + 1))
+                                })?;
+                                Vector3::from(*p)
+                            }
+                            Some(PointToml::Named(n)) => *scene.get(n).ok_or_else(|| {
+                                err("point", format!("no scene point '{n}' in [scene]"))
+                            })?,
+                        };
+                        (Box::new(Gaze { camera: f, point }), 2, vec![f])
+                    }
+                    Some(TaskKind::Contact) | None => {
+                        let known: Vec<&str> =
+                            TaskKind::IN_POOLS.iter().map(|k| k.as_str()).collect();
+                        return Err(err(
+                            "kind",
+                            format!(
+                                "unknown task kind '{}' (known: {})",
+                                t.kind,
+                                known.join(", ")
+                            ),
+                        ));
+                    }
+                };
             if let Some(d) = t.dim {
                 if d != dim {
                     return Err(err(
@@ -328,9 +336,11 @@ impl Pool {
                 let same_joint =
                     |x: FrameId, y: FrameId| model.frame(x).joint == model.frame(y).joint;
                 let sub = match (a.kind, b.kind) {
-                    ("screw", "grab") => a.frames[0] == b.frames[0],
-                    ("head", "gaze") | ("head", "chest") | ("screw", "chest") => {
-                        b.kind != "chest" && same_joint(a.frames[0], b.frames[0])
+                    (TaskKind::Screw, TaskKind::Grab) => a.frames[0] == b.frames[0],
+                    (TaskKind::Head, TaskKind::Gaze)
+                    | (TaskKind::Head, TaskKind::Chest)
+                    | (TaskKind::Screw, TaskKind::Chest) => {
+                        b.kind != TaskKind::Chest && same_joint(a.frames[0], b.frames[0])
                     }
                     _ => false,
                 };

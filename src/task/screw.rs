@@ -15,8 +15,8 @@ pub struct Screw {
 }
 
 impl TaskFunction for Screw {
-    fn kind(&self) -> &'static str {
-        "screw"
+    fn kind(&self) -> super::TaskKind {
+        super::TaskKind::Screw
     }
 
     fn evaluate(&self, kin: &Kinematics<'_>, scratch: &mut Matrix6xX<f64>, out: &mut TaskEval) {

@@ -17,8 +17,8 @@ pub struct TwoFeet {
 }
 
 impl TaskFunction for TwoFeet {
-    fn kind(&self) -> &'static str {
-        "two_feet"
+    fn kind(&self) -> super::TaskKind {
+        super::TaskKind::TwoFeet
     }
 
     /// `p = R_Lᵀ(p_R − p_L)`, `ṗ = R_Lᵀ(ṗ_R − ṗ_L + [p_R − p_L]× ω_L)`;

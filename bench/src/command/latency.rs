@@ -12,7 +12,7 @@ use revctl::window::StreamSettings;
 use revctl_bench::engine::{measure_stages, Replay, Stages};
 use revctl_bench::live::{self, wake_name, LivePlan, StagePublisher};
 use revctl_bench::machine::{pin_current_thread, provenance, Interfered};
-use revctl_bench::motion::Motion;
+use revctl_bench::motion::LoopedMotion;
 use revctl_bench::pools::HUMANOID_POOL;
 use revctl_bench::stats::{header, row, Summary};
 use serde_json::{json, Map, Value};
@@ -143,7 +143,7 @@ pub fn run(args: &LatencyArgs) -> Result<()> {
     let exe = std::env::current_exe().context("cannot locate this executable")?;
     let robot = Robot::hrp2();
     let pool = Pool::humanoid(&robot.model)?;
-    let motion = Motion::paper(&args.scenario, MOTION_DT, 1.0);
+    let motion = LoopedMotion::paper(&args.scenario, MOTION_DT, 1.0);
     let cpus = args.cpus.pair();
     eprintln!(
         "latency: {} Hz, {} s measured after {} s warm-up, window {window} s, hop {hop}, motion {} ({:.1} s, looped), CPUs {}",

@@ -15,7 +15,7 @@ use revctl::window::StreamSettings;
 use revctl_bench::engine::{time_stream, StreamTiming};
 use revctl_bench::live::{self, wake_name, LivePlan};
 use revctl_bench::machine::{pin_current_thread, provenance, Interfered, Interference};
-use revctl_bench::motion::Motion;
+use revctl_bench::motion::LoopedMotion;
 use revctl_bench::pools::{chain_pool, chain_urdf, humanoid_pool_of_size, load_pool, talos_pool};
 use revctl_bench::stats::{header, row, Summary};
 use revctl_bench::talos_urdf;
@@ -248,7 +248,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         }
     }
     let samples = (args.motion_seconds * args.rate).round() as usize;
-    let paper = || Motion::paper_lasting(&args.scenario, 1.0 / args.rate, args.motion_seconds);
+    let paper =
+        || LoopedMotion::paper_lasting(&args.scenario, 1.0 / args.rate, args.motion_seconds);
     let hrp2 = Robot::hrp2();
 
     if all || args.what == Sweep::Window {
@@ -355,7 +356,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             detect_switches: false,
             ..StreamSettings::default()
         };
-        let mut cases: Vec<(String, Robot, String, Motion, StreamSettings)> = Vec::new();
+        let mut cases: Vec<(String, Robot, String, LoopedMotion, StreamSettings)> = Vec::new();
         cases.push((
             "hrp2".into(),
             hrp2.clone(),
@@ -368,7 +369,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             "hrp2".into(),
             hrp2.clone(),
             revctl_bench::pools::HUMANOID_POOL.into(),
-            Motion::random_smooth(
+            LoopedMotion::random_smooth(
                 &hrp2.model,
                 half.as_deref(),
                 args.motion_seconds,
@@ -382,7 +383,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             Ok(Robot::from_urdf(&text, true)?)
         }) {
             Ok(talos) => {
-                let m = Motion::random_smooth(
+                let m = LoopedMotion::random_smooth(
                     &talos.model,
                     None,
                     args.motion_seconds,
@@ -398,7 +399,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             let mut q0 = neutral(&chain.model);
             let mut rng = revctl_bench::SplitMix64::new(dof as u64);
             q0.iter_mut().for_each(|x| *x = 0.6 * (rng.uniform() - 0.5));
-            let m = Motion::random_smooth(
+            let m = LoopedMotion::random_smooth(
                 &chain.model,
                 Some(&q0),
                 args.motion_seconds,
@@ -461,7 +462,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         let daemon = find_daemon(args.daemon.as_deref())?;
         let robot = Robot::hrp2();
         let pool = Pool::humanoid(&robot.model)?;
-        let motion = Motion::paper(&args.scenario, MOTION_DT, 1.0);
+        let motion = LoopedMotion::paper(&args.scenario, MOTION_DT, 1.0);
         let defaults = DaemonConfig::default();
         let wake = args.mode.wakes()[0];
         let trial = |rate: f64| -> Result<Summary> {

@@ -40,7 +40,7 @@ use revctl::task::Pool;
 use revctl::window::StreamSettings;
 
 use crate::machine::pin_self_raw;
-use crate::motion::Motion;
+use crate::motion::LoopedMotion;
 use crate::stats::{Recorder, Summary};
 use revctl::ipc::{self, now_ns, ControllerPorts, Ctx, HypothesisPublisher, Svc};
 
@@ -264,7 +264,7 @@ pub struct LiveResult {
 
 /// The controller side: makes and sends samples of a motion.
 struct Sender<'a> {
-    motion: &'a Motion,
+    motion: &'a LoopedMotion,
     model: &'a Model,
     layout: u64,
     q: Vec<f64>,
@@ -573,7 +573,7 @@ pub fn end_to_end(
     daemon: &Path,
     model: &Model,
     pool: &Pool,
-    motion: &Motion,
+    motion: &LoopedMotion,
 ) -> Result<LiveResult> {
     let session = Session::new(wake_name(plan.wake), plan.wake, plan.window, plan.hop)?;
     let cfg = &session.cfg;
@@ -823,7 +823,7 @@ pub fn transport_floor(
     plan: &LivePlan,
     exe: &Path,
     model: &Model,
-    motion: &Motion,
+    motion: &LoopedMotion,
 ) -> Result<LiveResult> {
     let session = Session::new(
         &format!("floor-{}", wake_name(plan.wake)),
@@ -976,7 +976,7 @@ impl StagePublisher {
     pub fn publish(&self, h: &revctl::window::Hypothesis, k: usize) -> (u64, u64) {
         let t0 = Instant::now();
         let stamp = (h.stamp * 1e9) as u64;
-        let mut m = revctl::msg::Hypothesis::encode(h, k as u64, stamp, 0);
+        let mut m = ipc::encode_hypothesis(h, k as u64, stamp, 0);
         m.layout_hash = self.layout;
         m.pool_hash = self.pool;
         m.accepted = k as u64;

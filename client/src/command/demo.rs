@@ -51,7 +51,7 @@ fn tail(path: &Path) -> String {
     let text = std::fs::read_to_string(path).unwrap_or_default();
     let t: Vec<&str> = text.lines().rev().take(3).collect();
     let t: Vec<&str> = t.into_iter().rev().collect();
-    revctl::robot::one_line(&t.join(" | "))
+    revctl::text::one_line(&t.join(" | "))
 }
 
 /// `config/scenarios` here, else in the source tree this binary was built from.
