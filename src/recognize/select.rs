@@ -212,9 +212,30 @@ impl Tests {
             + self.settings.confidence * self.noise.deviation(level.free, free_dims)
     }
 
+    /// Whether the motion left without a task (`without`) is no more than
+    /// noise: below the stop bound, or above the motion left with it
+    /// (`with`) by no more than the noise in the directions it removes.
+    fn unnecessary(&self, with: &LevelStats, without: &LevelStats) -> bool {
+        if without.energy <= self.bound(without) {
+            return true;
+        }
+        if self.settings.epsilon.is_some() {
+            return false;
+        }
+        let extra = without.energy - with.energy;
+        let trace = (without.free - with.free).max(0.0);
+        let dims = (with.rank - without.rank).max(1.0);
+        extra
+            <= self.noise.expected(trace)
+                + self.settings.confidence * self.noise.deviation(trace, dims)
+    }
+
     /// The candidate's score, or `None` if it is not eligible.
     fn score(&self, c: &CandidateStats, dim: usize, level: &LevelStats) -> Option<f64> {
-        if !(c.projected > 0.0) || c.projected <= self.settings.skip_ratio * c.isotropic {
+        if c.projected.is_nan()
+            || c.projected <= 0.0
+            || c.projected <= self.settings.skip_ratio * c.isotropic
+        {
             return None;
         }
         let m = dim as f64;
@@ -228,9 +249,6 @@ impl Tests {
         let noise_r = self.noise.fit_expected(c.residual_trace, params, m);
         let sd_r = self.noise.fit_deviation(c.residual_trace, m);
         let misfit = (c.residual - noise_r).max(0.0) + self.settings.score_confidence * sd_r;
-        if std::env::var_os("REVCTL_DEBUG").is_some() {
-            eprintln!("    dim {m} D {:.3e} muD {:.3e} sdD {:.3e} R {:.3e} muR {:.3e} sdR {:.3e} score {:.3e}", c.projected, noise_d, self.noise.deviation(c.projected_trace, span), c.residual, noise_r, sd_r, misfit / signal);
-        }
         Some(misfit / signal)
     }
 }
@@ -242,14 +260,6 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
     let noise = evidence.noise();
     let mut prefix: Vec<usize> = Vec::with_capacity(k);
     let first = evidence.level(&prefix)?;
-    let mut settings = *settings;
-    if let Some(z) = std::env::var("REVCTL_ZS").ok().and_then(|v| v.parse().ok()) {
-        settings.score_confidence = z;
-    }
-    if let Some(z) = std::env::var("REVCTL_Z").ok().and_then(|v| v.parse().ok()) {
-        settings.confidence = z;
-    }
-    let settings = &settings;
     let tests = Tests {
         noise,
         settings: *settings,
@@ -261,9 +271,6 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
     let mut iterations: Vec<Iteration> = Vec::new();
     let mut stats = Vec::with_capacity(k);
     while prefix.len() < k && level.energy > tests.bound(&level) {
-        if std::env::var_os("REVCTL_DEBUG").is_some() {
-            eprintln!("level {:?}: E {:.4e} bound {:.4e} (floor {:.3e} noise {:.3e} sd {:.3e}) rank {:.2}", prefix, level.energy, tests.bound(&level), tests.floor, tests.noise.expected(level.free), tests.noise.deviation(level.free, (tests.joints - level.rank).max(1.0)), level.rank);
-        }
         evidence.candidates(&prefix, &mut stats);
         let candidates: Vec<Candidate> = (0..k)
             .map(|task| Candidate {
@@ -328,7 +335,7 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
     let mut kept = prefix.clone();
     let mut pruned = Vec::new();
     if converged {
-        loop {
+        while let Some(base) = evidence.subset(&kept) {
             let mut best: Option<(usize, Option<usize>, (usize, f64))> = None;
             for i in 0..kept.len() {
                 let options: Vec<Option<usize>> = std::iter::once(None)
@@ -354,7 +361,7 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
                     };
                     let removed = evidence.dims()[kept[i]] - sub.map_or(0, |t| evidence.dims()[t]);
                     let key = (removed, -l.energy);
-                    if l.energy <= tests.bound(&l) && best.is_none_or(|b| key > b.2) {
+                    if tests.unnecessary(&base, &l) && best.is_none_or(|b| key > b.2) {
                         best = Some((i, sub, key));
                     }
                 }
