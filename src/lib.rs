@@ -1,7 +1,8 @@
 //! revctl — reverse-control task recognition for humanoid robots.
 //!
 //! The engine: pure computation, no I/O besides parsing text handed to it.
-//! See DESIGN.md for the data flow and the mapping onto the paper.
+//! docs/architecture.md gives the data flow and the layers; docs/algorithm.md
+//! the mapping onto the paper.
 #![warn(missing_docs)]
 
 pub mod config;

@@ -1,4 +1,4 @@
-//! The recording format (README "Recording format"): `#` comment lines
+//! The recording format (docs/formats.md, "Recording format"): `#` comment lines
 //! (`# key: value` metadata: robot, scenario, stack, scene points), then a
 //! CSV header `t,` + coordinate names, one row per sample. Columns are
 //! matched by name; optional velocity columns are named `v.JOINT`.

@@ -229,7 +229,7 @@ pub struct AnalyzeArgs {
     /// Ignore the recording's velocity columns: differentiate positions.
     #[arg(long)]
     pub no_velocities: bool,
-    /// One JSON object (layout in README.md).
+    /// One JSON object (layout in docs/commands.md).
     #[arg(long)]
     pub json: bool,
     /// Write SVG figures into DIR.
@@ -302,7 +302,7 @@ pub struct ModelArgs {
     /// Frames to report, comma-separated (default: every link).
     #[arg(long, value_delimiter = ',')]
     pub frames: Option<Vec<String>>,
-    /// Print JSON (layout in README.md) instead of text.
+    /// Print JSON (layout in docs/commands.md) instead of text.
     #[arg(long)]
     pub json: bool,
     /// Only the coordinate order and layout hash a controller must send

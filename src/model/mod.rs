@@ -1,7 +1,7 @@
 //! Rigid-body model of a robot: an immutable kinematic tree ([`Model`]) and a
 //! per-sample workspace ([`Data`]), after Pinocchio's Model/Data split.
 //!
-//! Conventions are Pinocchio's (see DESIGN.md):
+//! Conventions are Pinocchio's (see docs/architecture.md):
 //! - configuration `q` (size [`Model::nq`]): free-flyer `[x y z qx qy qz qw]`
 //!   then one coordinate per 1-DOF joint in depth-first URDF order, siblings
 //!   sorted by joint name (the order urdfdom, hence Pinocchio, visits them);

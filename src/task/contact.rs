@@ -1,6 +1,6 @@
 //! `Contact`: a sole fixed to the ground (6). Not a task of the stack but the
 //! constraint that resolves the free-flyer: `J_c v = 0` gives
-//! `v = S q̇` with `S = [−J_c,base⁻¹ J_c,joints ; I]` (DESIGN.md).
+//! `v = S q̇` with `S = [−J_c,base⁻¹ J_c,joints ; I]` (docs/architecture.md, "Conventions").
 
 use nalgebra::{DMatrix, Matrix6, Matrix6xX};
 

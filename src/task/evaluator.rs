@@ -1,6 +1,6 @@
 //! Evaluates every task of a pool at one configuration, over the actuated
 //! joints: forward kinematics once, the free-flyer eliminated through the
-//! first contact (`v = S q̇`, DESIGN.md), each task's feature and Jacobians
+//! first contact (`v = S q̇`, docs/architecture.md), each task's feature and Jacobians
 //! reduced to `J S`. Allocation-free after [`Evaluator::new`].
 //!
 //! The Jacobians are kept stacked in pool order, column-major
