@@ -360,6 +360,20 @@ impl Status {
             + self.rejected_time
             + self.rejected_other
     }
+
+    /// The rejected samples in words, as `revctl status` and the live view
+    /// show them: `"3 (nan 1, nq 0, layout 2, time 0, other 0)"`.
+    pub fn rejected_by_reason(&self) -> String {
+        format!(
+            "{} (nan {}, nq {}, layout {}, time {}, other {})",
+            self.rejected(),
+            self.rejected_nan,
+            self.rejected_nq,
+            self.rejected_layout,
+            self.rejected_time,
+            self.rejected_other
+        )
+    }
 }
 
 /// 64-bit FNV-1a of `bytes`.
@@ -400,6 +414,20 @@ pub fn pool_hash(model: &Model, pool: &Pool) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rejected_by_reason_names_each_count_after_the_total() {
+        let s = Status {
+            rejected_nan: 1,
+            rejected_layout: 2,
+            rejected_other: 4,
+            ..Status::ZERO
+        };
+        assert_eq!(
+            s.rejected_by_reason(),
+            "7 (nan 1, nq 0, layout 2, time 0, other 4)"
+        );
+    }
 
     #[test]
     fn fnv1a64_reference_values() {

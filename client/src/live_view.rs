@@ -284,15 +284,7 @@ fn draw(f: &mut Frame, v: &View, names: &Names, cfg: &DaemonConfig) {
                 " accepted {} · dropped {} · controller sessions {}",
                 s.accepted, s.dropped, s.sessions
             )),
-            Line::from(format!(
-                " rejected {} (nan {}, nq {}, layout {}, time {}, other {})",
-                s.rejected(),
-                s.rejected_nan,
-                s.rejected_nq,
-                s.rejected_layout,
-                s.rejected_time,
-                s.rejected_other
-            )),
+            Line::from(format!(" rejected {}", s.rejected_by_reason())),
         ],
         None => match &v.latest {
             Some(h) => vec![Line::from(format!(

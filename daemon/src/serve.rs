@@ -7,7 +7,6 @@ use std::time::{Duration, Instant};
 use anyhow::Result;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use revctl::config::{DaemonConfig, Wake};
 use revctl::description::{Description, REQUEST_DESCRIPTION};
 use revctl::msg::{self, Status, MAX_ACTIVE};
@@ -189,22 +188,7 @@ pub fn run(cfg: DaemonConfig, origin: &str, served: Served) -> Result<()> {
                     housekeeping(&mut d, &server)?;
                     continue;
                 }
-                let r = waitset
-                    .wait_and_process_once_with_timeout(
-                        |id| {
-                            if id.has_event_from(&guard) {
-                                // Consume the notifications; the samples are drained below.
-                                listener.try_wait(|_| {}).ok();
-                            }
-                            CallbackProgression::Continue
-                        },
-                        TICK,
-                    )
-                    .ctx(|| "waiting on the WaitSet".into())?;
-                if matches!(
-                    r,
-                    WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-                ) {
+                if let Some(r) = ipc::wait_for_notification(&waitset, &guard, &listener, TICK)? {
                     info!(reason = ?r, "stopping");
                     break;
                 }

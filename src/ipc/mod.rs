@@ -28,10 +28,12 @@ use std::fmt::Debug;
 
 use anyhow::{anyhow, Result};
 use iceoryx2::port::client::Client;
+use iceoryx2::port::listener::Listener;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use iceoryx2::waitset::{WaitSetGuard, WaitSetRunResult};
 
 use crate::description::{Description, DescriptionRequest};
 use crate::msg::{Hypothesis, JointState, Status, StatusRequest};
@@ -122,6 +124,34 @@ pub fn cleanup_dead_nodes() -> Result<usize> {
     })
     .ctx(|| "listing iceoryx2 nodes".into())?;
     Ok(cleaned)
+}
+
+/// Waits on `waitset` up to `timeout` and consumes the notifications of
+/// `listener`, attached to it as `guard` (the samples they announce are the
+/// caller's to drain). `Some(reason)`: the process is asked to stop
+/// (SIGINT, SIGTERM); `None`: a notification came, or the timeout passed.
+pub fn wait_for_notification(
+    waitset: &WaitSet<Svc>,
+    guard: &WaitSetGuard<'_, '_, Svc>,
+    listener: &Listener<Svc>,
+    timeout: std::time::Duration,
+) -> Result<Option<WaitSetRunResult>> {
+    let r = waitset
+        .wait_and_process_once_with_timeout(
+            |id| {
+                if id.has_event_from(guard) {
+                    listener.try_wait(|_| {}).ok();
+                }
+                CallbackProgression::Continue
+            },
+            timeout,
+        )
+        .ctx(|| "waiting on the WaitSet".into())?;
+    Ok(matches!(
+        r,
+        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+    )
+    .then_some(r))
 }
 
 /// A node named `name` (cleans up dead nodes first).

@@ -9,7 +9,6 @@ use std::time::Duration;
 
 use anyhow::Result;
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use revctl::config::Wake;
 
 use revctl::ipc::{self, Ctx, JointStatePublisher, JointStateSubscriber, Svc};
@@ -75,21 +74,7 @@ pub fn run(config: &Path, service: &str) -> Result<()> {
                 .attach_notification(&listener)
                 .ctx(|| "attaching the listener".into())?;
             loop {
-                let r = waitset
-                    .wait_and_process_once_with_timeout(
-                        |id| {
-                            if id.has_event_from(&guard) {
-                                listener.try_wait(|_| {}).ok();
-                            }
-                            CallbackProgression::Continue
-                        },
-                        TICK,
-                    )
-                    .ctx(|| "waiting on the WaitSet".into())?;
-                if matches!(
-                    r,
-                    WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-                ) {
+                if ipc::wait_for_notification(&waitset, &guard, &listener, TICK)?.is_some() {
                     break;
                 }
                 echo()?;

@@ -115,16 +115,7 @@ fn write_text(out: &mut impl Write, s: &Status, names: &Names) -> Result<()> {
         "samples      {:.1} Hz, accepted {}, dropped {}, controller sessions {}",
         s.rate_hz, s.accepted, s.dropped, s.sessions
     )?;
-    writeln!(
-        out,
-        "rejected     {} (nan {}, nq {}, layout {}, time {}, other {})",
-        s.rejected(),
-        s.rejected_nan,
-        s.rejected_nq,
-        s.rejected_layout,
-        s.rejected_time,
-        s.rejected_other
-    )?;
+    writeln!(out, "rejected     {}", s.rejected_by_reason())?;
     writeln!(
         out,
         "window       {} s, a hypothesis every {} samples",
