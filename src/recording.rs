@@ -1,4 +1,4 @@
-//! The recording format (README "Recording format"): `#` comment lines
+//! The recording format (docs/formats.md, "Recording format"): `#` comment lines
 //! (`# key: value` metadata: robot, scenario, stack, scene points), then a
 //! CSV header `t,` + coordinate names, one row per sample. Columns are
 //! matched by name; optional velocity columns are named `v.JOINT`.
@@ -301,7 +301,7 @@ impl Recording {
                 column: name.clone(),
             })?);
         }
-        let offset = if model.has_free_flyer() { 7 } else { 0 };
+        let offset = model.actuated_idx_q();
         let ranges: Vec<limits::Limit> = (0..model.nq)
             .map(|c| limits::coordinate_limit(model, c))
             .collect();
@@ -374,7 +374,7 @@ pub fn write_recording(
         s.push(',');
         s.push_str(c);
     }
-    let offset = if model.has_free_flyer() { 7 } else { 0 };
+    let offset = model.actuated_idx_q();
     if qdot.is_some() {
         for c in &model.coordinate_names[offset..] {
             let _ = write!(s, ",v.{c}");

@@ -3,14 +3,16 @@
 
 mod cli;
 mod command;
-mod load;
+mod live_view;
 mod motion;
+mod names;
 mod plot;
-mod usage;
+mod simulation;
 
 use std::process::ExitCode;
 
 use clap::Parser;
+use revctl::usage;
 
 fn main() -> ExitCode {
     let args = match cli::Cli::try_parse() {
@@ -35,7 +37,7 @@ fn main() -> ExitCode {
             }
             eprintln!(
                 "revctl: error: {}",
-                revctl::robot::one_line(&format!("{e:#}"))
+                revctl::text::one_line(&format!("{e:#}"))
             );
             ExitCode::from(2)
         }

@@ -7,19 +7,18 @@ use std::time::{Duration, Instant};
 use anyhow::Result;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use revctl::config::{DaemonConfig, Wake};
 use revctl::description::{Description, REQUEST_DESCRIPTION};
 use revctl::msg::{self, Status, MAX_ACTIVE};
 use revctl::window::{Stream, StreamSettings};
 use tracing::{debug, info, trace, warn};
 
-use crate::ingest::{Ingest, Reject, Verdict};
-use crate::load::Served;
-use crate::stats::{Rate, Recent};
-use crate::transport::{
+use crate::ingest::{ByReason, Ingest, Reject, Verdict};
+use revctl::ipc::{
     self, Ctx, DescriptionServer, HypothesisPublisher, JointStateSubscriber, StatusServer, Svc,
 };
+use revctl::load::Served;
+use revctl::stats::{Rate, Recent};
 
 /// Longest sleep of the event loop: status requests and late joiners are
 /// served at least this often.
@@ -53,7 +52,8 @@ struct Daemon {
     rate: Rate,
     up_since_ns: u64,
     up_since_unix_ns: u64,
-    warned: [bool; 5],
+    /// The reasons already logged at `warn` (the first sample of each).
+    warned: ByReason<bool>,
     /// The last foreign layout hash warned about (each new one is logged).
     warned_layout: Option<u64>,
     /// Time spent pushing samples since the last hypothesis.
@@ -82,37 +82,37 @@ pub fn run(cfg: DaemonConfig, origin: &str, served: Served) -> Result<()> {
     let (nq, n_tasks) = (robot.model.nq, pool.tasks.len());
     let ingest = Ingest::new(Stream::new(robot.model, pool, settings));
 
-    let (node, cleaned) = transport::node("revctld")?;
+    let (node, cleaned) = ipc::node("revctld")?;
     if cleaned > 0 {
         info!(
             cleaned,
             "removed the stale resources of dead iceoryx2 nodes"
         );
     }
-    let _claim = transport::claim_daemon(&node, &cfg)?;
+    let _claim = ipc::claim_daemon(&node, &cfg)?;
     let s = &cfg.services;
-    let subscriber: JointStateSubscriber = transport::joint_state_service(&node, &cfg)?
+    let subscriber: JointStateSubscriber = ipc::joint_state_service(&node, &cfg)?
         .subscriber_builder()
         .buffer_size(cfg.capacities.subscriber_buffer)
         .create()
         .ctx(|| format!("service '{}': creating the subscriber", s.joint_state))?;
-    let listener = transport::event_service(&node, &cfg, &s.joint_state)?
+    let listener = ipc::event_service(&node, &cfg, &s.joint_state)?
         .listener_builder()
         .create()
         .ctx(|| format!("service '{}' (event): creating the listener", s.joint_state))?;
-    let publisher: HypothesisPublisher = transport::hypothesis_service(&node, &cfg)?
+    let publisher: HypothesisPublisher = ipc::hypothesis_service(&node, &cfg)?
         .publisher_builder()
         .create()
         .ctx(|| format!("service '{}': creating the publisher", s.hypothesis))?;
-    let notifier = transport::event_service(&node, &cfg, &s.hypothesis)?
+    let notifier = ipc::event_service(&node, &cfg, &s.hypothesis)?
         .notifier_builder()
         .create()
         .ctx(|| format!("service '{}' (event): creating the notifier", s.hypothesis))?;
-    let server: StatusServer = transport::status_service(&node, &cfg)?
+    let server: StatusServer = ipc::status_service(&node, &cfg)?
         .server_builder()
         .create()
         .ctx(|| format!("service '{}': creating the server", s.status))?;
-    let describer: DescriptionServer = transport::description_service(&node, &cfg)?
+    let describer: DescriptionServer = ipc::description_service(&node, &cfg)?
         .server_builder()
         .create()
         .ctx(|| format!("service '{}': creating the server", s.description))?;
@@ -147,9 +147,9 @@ pub fn run(cfg: DaemonConfig, origin: &str, served: Served) -> Result<()> {
         hop_us: Recent::new(RECENT),
         prepare_us: Recent::new(RECENT),
         rate: Rate::new(201),
-        up_since_ns: transport::now_ns(),
-        up_since_unix_ns: transport::unix_now_ns(),
-        warned: [false; 5],
+        up_since_ns: ipc::now_ns(),
+        up_since_unix_ns: ipc::unix_now_ns(),
+        warned: ByReason::default(),
         warned_layout: None,
         work: Duration::ZERO,
         description,
@@ -191,22 +191,7 @@ pub fn run(cfg: DaemonConfig, origin: &str, served: Served) -> Result<()> {
                     housekeeping(&mut d, &server)?;
                     continue;
                 }
-                let r = waitset
-                    .wait_and_process_once_with_timeout(
-                        |id| {
-                            if id.has_event_from(&guard) {
-                                // Consume the notifications; the samples are drained below.
-                                listener.try_wait(|_| {}).ok();
-                            }
-                            CallbackProgression::Continue
-                        },
-                        TICK,
-                    )
-                    .ctx(|| "waiting on the WaitSet".into())?;
-                if matches!(
-                    r,
-                    WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-                ) {
+                if let Some(r) = ipc::wait_for_notification(&waitset, &guard, &listener, TICK)? {
                     info!(reason = ?r, "stopping");
                     break;
                 }
@@ -279,7 +264,7 @@ impl Daemon {
                 Verdict::Accepted { new_session } => {
                     self.rate.push(js.stamp_ns);
                     if self.ingest.due(self.cfg.window.hop)
-                        && transport::now_ns().saturating_sub(js.stamp_ns) < CATCH_UP_NS
+                        && ipc::now_ns().saturating_sub(js.stamp_ns) < CATCH_UP_NS
                     {
                         self.publish(publisher, notifier);
                     }
@@ -295,7 +280,7 @@ impl Daemon {
                 }
                 Verdict::Rejected(Reject::Layout) => {
                     trace!(seq = js.seq, reason = %Reject::Layout.name(), "rejected");
-                    self.warned[Reject::Layout as usize] = true;
+                    self.warned[Reject::Layout] = true;
                     if self.warned_layout.replace(js.layout_hash) != Some(js.layout_hash) {
                         warn!(
                             seq = js.seq,
@@ -310,7 +295,7 @@ impl Daemon {
                 }
                 Verdict::Rejected(r) => {
                     trace!(seq = js.seq, reason = %r.name(), "rejected");
-                    if !std::mem::replace(&mut self.warned[r as usize], true) {
+                    if !std::mem::replace(&mut self.warned[r], true) {
                         warn!(
                             seq = js.seq,
                             reason = %r.name(),
@@ -351,7 +336,7 @@ impl Daemon {
             warn!(error = %e, service = %self.cfg.services.hypothesis, "cannot publish the hypothesis");
             return;
         }
-        let latency_ns = transport::now_ns().saturating_sub(h.stamp_ns);
+        let latency_ns = ipc::now_ns().saturating_sub(h.stamp_ns);
         if let Err(e) = notifier.notify() {
             warn!(error = ?e, service = %self.cfg.services.hypothesis, "cannot notify");
         }
@@ -364,7 +349,7 @@ impl Daemon {
 
     fn status(&self) -> Status {
         let c = self.ingest.counters();
-        let now = transport::now_ns();
+        let now = ipc::now_ns();
         let mut s = Status {
             up_since_ns: self.up_since_ns,
             up_since_unix_ns: self.up_since_unix_ns,
@@ -374,11 +359,11 @@ impl Daemon {
             layout_hash: self.ingest.layout_hash(),
             pool_hash: self.ingest.pool_hash(),
             accepted: c.accepted,
-            rejected_nan: c.rejected[0],
-            rejected_nq: c.rejected[1],
-            rejected_layout: c.rejected[2],
-            rejected_time: c.rejected[3],
-            rejected_other: c.rejected[4],
+            rejected_nan: c.rejected.nan,
+            rejected_nq: c.rejected.nq,
+            rejected_layout: c.rejected.layout,
+            rejected_time: c.rejected.time,
+            rejected_other: c.rejected.other,
             dropped: c.dropped,
             sessions: c.sessions,
             hypotheses: self.hypotheses,

@@ -1,6 +1,7 @@
 //! The stack-of-tasks motion generator (paper §III): the prioritised law of
 //! eq. (3) with augmented null-space projectors, scenarios, simulation.
 
+mod control;
 mod physical;
 pub mod random;
 pub mod random_sequence;

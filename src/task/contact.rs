@@ -1,6 +1,6 @@
 //! `Contact`: a sole fixed to the ground (6). Not a task of the stack but the
 //! constraint that resolves the free-flyer: `J_c v = 0` gives
-//! `v = S q̇` with `S = [−J_c,base⁻¹ J_c,joints ; I]` (DESIGN.md).
+//! `v = S q̇` with `S = [−J_c,base⁻¹ J_c,joints ; I]` (docs/architecture.md, "Conventions").
 
 use nalgebra::{DMatrix, Matrix6, Matrix6xX};
 
@@ -17,8 +17,8 @@ pub struct Contact {
 }
 
 impl TaskFunction for Contact {
-    fn kind(&self) -> &'static str {
-        "contact"
+    fn kind(&self) -> super::TaskKind {
+        super::TaskKind::Contact
     }
 
     fn evaluate(&self, kin: &Kinematics<'_>, scratch: &mut Matrix6xX<f64>, out: &mut TaskEval) {

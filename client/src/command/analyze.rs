@@ -10,7 +10,7 @@ use revctl::recording::Recording;
 use serde_json::json;
 
 use crate::cli::AnalyzeArgs;
-use crate::load;
+use revctl::load;
 
 /// Recordings longer than this get a spinner while the engine runs.
 const SPINNER_SAMPLES: usize = 2000;
@@ -184,7 +184,7 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
 /// `revctld` with the configuration's `[window]` would run it.
 fn live(args: AnalyzeArgs) -> Result<()> {
     let (cfg, origin) = match &args.config {
-        Some(p) => super::transport::load_config(Some(p))?,
+        Some(p) => revctl::ipc::load_config(Some(p))?,
         None => (
             revctl::config::DaemonConfig::default(),
             "built-in config/daemon.toml".to_owned(),

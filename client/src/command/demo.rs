@@ -11,14 +11,17 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 
-use super::transport;
-use super::watch::{live, LiveOptions};
 use crate::cli::DemoArgs;
+use crate::live_view::{live, LiveOptions};
+use revctl::ipc;
 
 /// The paper's motions, in the order the demo plays them.
 const MOTIONS: [&str; 9] = ["1a", "2a", "2b", "3a", "3b", "4a", "4b", "5a", "5b"];
 
-/// A child process stopped (SIGTERM, then SIGKILL after 3 s) when dropped.
+/// How long a child has to exit on SIGTERM before SIGKILL.
+const STOP_GRACE: Duration = Duration::from_secs(3);
+
+/// A child process stopped (SIGTERM, then SIGKILL after [`STOP_GRACE`]) when dropped.
 struct Managed {
     name: &'static str,
     child: Child,
@@ -40,21 +43,7 @@ impl Managed {
 
 impl Drop for Managed {
     fn drop(&mut self) {
-        if let Ok(None) = self.child.try_wait() {
-            // SAFETY: signalling our own child by its pid.
-            unsafe {
-                libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM);
-            }
-            let t0 = Instant::now();
-            while t0.elapsed() < Duration::from_secs(3) {
-                if let Ok(Some(_)) = self.child.try_wait() {
-                    return;
-                }
-                std::thread::sleep(Duration::from_millis(20));
-            }
-            self.child.kill().ok();
-        }
-        self.child.wait().ok();
+        revctl::process::terminate(&mut self.child, STOP_GRACE);
     }
 }
 
@@ -62,7 +51,7 @@ fn tail(path: &Path) -> String {
     let text = std::fs::read_to_string(path).unwrap_or_default();
     let t: Vec<&str> = text.lines().rev().take(3).collect();
     let t: Vec<&str> = t.into_iter().rev().collect();
-    revctl::robot::one_line(&t.join(" | "))
+    revctl::text::one_line(&t.join(" | "))
 }
 
 /// `config/scenarios` here, else in the source tree this binary was built from.
@@ -87,11 +76,11 @@ fn scenario_dir(arg: Option<&Path>) -> Result<PathBuf> {
 /// The scenarios must be for the daemon's robot (else every sample would be
 /// rejected): their layout against the daemon's description.
 fn check_robot(cfg: &revctl::config::DaemonConfig, scenario: &Path) -> Result<()> {
-    let (node, _) = transport::node("revctl-demo")?;
-    let Some(d) = transport::query_description(&node, cfg, Duration::from_secs(2))? else {
+    let (node, _) = ipc::node("revctl-demo")?;
+    let Some(d) = ipc::query_description(&node, cfg, Duration::from_secs(2))? else {
         return Ok(()); // an older daemon: its rejections will show
     };
-    let robot = crate::load::scenario(scenario)?.robot;
+    let robot = revctl::load::scenario(scenario)?.robot;
     anyhow::ensure!(
         revctl::msg::layout_hash(&robot.model) == d.layout_hash,
         "the daemon serves robot '{}', the scenarios in {} are for robot '{}': pass --scenarios with scenarios for '{}' (e.g. config/scenarios/talos or config/scenarios/g1)",
@@ -104,8 +93,8 @@ fn check_robot(cfg: &revctl::config::DaemonConfig, scenario: &Path) -> Result<()
 }
 
 pub fn run(args: DemoArgs) -> Result<()> {
-    transport::init_iceoryx_log();
-    let (cfg, _) = transport::load_config(args.config.as_deref())?;
+    ipc::init_iceoryx_log();
+    let (cfg, _) = ipc::load_config(args.config.as_deref())?;
     let dir = scenario_dir(args.scenarios.as_deref())?;
     let files: Vec<PathBuf> = MOTIONS
         .iter()
@@ -133,7 +122,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
             .stdout(file.try_clone()?)
             .stderr(file);
         if let Some(c) = &args.config {
-            cmd.env(transport::CONFIG_ENV, c);
+            cmd.env(ipc::CONFIG_ENV, c);
         }
         let child = cmd
             .spawn()
@@ -143,7 +132,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
 
     // The daemon: ours, unless one already answers.
     let mut daemon = None;
-    if transport::query_status(&cfg, Duration::from_millis(300))?.is_none() {
+    if ipc::query_status(&cfg, Duration::from_millis(300))?.is_none() {
         anyhow::ensure!(
             daemon_exe.is_file(),
             "{} not found next to {} (build both: cargo build --release)",
@@ -156,7 +145,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
             if let Some(e) = d.exited() {
                 anyhow::bail!(e);
             }
-            if transport::query_status(&cfg, Duration::from_millis(200))?.is_some() {
+            if ipc::query_status(&cfg, Duration::from_millis(200))?.is_some() {
                 break;
             }
             anyhow::ensure!(

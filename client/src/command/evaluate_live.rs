@@ -27,7 +27,7 @@ use serde_json::{json, Value};
 
 use super::evaluate::parallel;
 use crate::cli::EvaluateArgs;
-use crate::load;
+use revctl::load;
 
 /// Right hypotheses are counted from this long after each switch ...
 pub const GRACE: f64 = 0.15;
@@ -177,7 +177,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         |n| n as usize,
     );
     let (cfg, cfg_origin) = match &args.config {
-        Some(p) => super::transport::load_config(Some(p))?,
+        Some(p) => revctl::ipc::load_config(Some(p))?,
         None => (
             revctl::config::DaemonConfig::default(),
             "built-in config/daemon.toml".to_owned(),

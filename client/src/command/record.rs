@@ -26,8 +26,8 @@ use revctl::description::Description;
 use revctl::msg::{Hypothesis, JointState, HYPOTHESIS_HELD, HYPOTHESIS_SWITCHED};
 use serde_json::{json, Value};
 
-use super::transport::{self, Ctx};
 use crate::cli::RecordArgs;
+use revctl::ipc::{self as transport, Ctx};
 
 /// How long to wait for the daemon's description.
 const DESCRIBE_TIMEOUT: Duration = Duration::from_secs(2);

@@ -103,7 +103,7 @@ pub fn load(path: &Path, args: &BagArgs, robot: &Robot, pool: &Pool) -> Result<L
         });
     }
     let file = format!("file {}", path.display());
-    let text = crate::load::read_text(path)?;
+    let text = revctl::load::read_text(path)?;
     let rec = Recording::parse(&text).with_context(|| file.clone())?;
     let trajectory = rec.trajectory(&robot.model).with_context(|| file.clone())?;
     let reference = rec.reference(pool).with_context(|| file.clone())?;
