@@ -168,6 +168,12 @@ mod tests {
                 let j = DMatrix::from_fn(m, n, |r, c| seed[(k * 5 + r * n + c * 3) % seed.len()] * (1.0 + ((r * 7 + c * 3) % 5) as f64));
                 let rows: Vec<f64> = (0..m).flat_map(|r| (0..n).map(move |c| (r, c))).map(|(r, c)| j[(r, c)]).collect();
                 let settings = PinvSettings::default();
+                // a direction near the rank threshold is kept or dropped by
+                // round-off, differently by the two methods, and its
+                // projector is ill-conditioned: compare clear cases only
+                let projected = &j * p.matrix();
+                let sv = projected.singular_values();
+                prop_assume!(sv.iter().all(|&x| x < settings.threshold * 1e-3 || x > settings.threshold * 1e3));
                 let added = add_rows(&mut basis, n, &rows, settings.threshold, &mut scratch);
                 let theirs = p.add(&j, settings).rank();
                 prop_assert_eq!(added, theirs);
