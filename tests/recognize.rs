@@ -175,3 +175,64 @@ fn bad_recordings_name_line_and_column() {
     .unwrap_err();
     assert!(e.to_string().contains("samples"), "{e}");
 }
+
+/// Stamps off the true sampling instant by up to 10 % of the period (a
+/// controller that stamps at send time), on top of 1 mrad of joint noise:
+/// the batch recogniser and the stream (its window holding the whole
+/// motion, as the batch does), fed the same jittered samples, both find the
+/// stack of the nine paper motions. A step of 1.6 periods (a lost
+/// sample) is still refused by the batch, naming the periods.
+#[test]
+fn jittered_stamps_are_one_more_noise() {
+    use rand::{Rng, SeedableRng};
+    use revctl::window::{Stream, StreamSettings};
+    for name in MOTIONS {
+        let (robot, pool, stack, mut traj) = run(name);
+        traj.qdot = None;
+        revctl::noise::add_joint_noise(&mut traj.q, 7, 1e-3, 5);
+        let dt = traj.times[1] - traj.times[0];
+        let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+        for t in traj.times.iter_mut() {
+            *t += rng.random_range(-0.1..0.1) * dt;
+        }
+        let r = recognize(&robot.model, &pool, &traj, &Settings::default()).unwrap();
+        assert_eq!(
+            sorted(r.detected.clone()),
+            sorted(stack.clone()),
+            "batch, motion {name}"
+        );
+        let mut s = Stream::new(
+            robot.model.clone(),
+            Pool::humanoid(&robot.model).unwrap(),
+            StreamSettings {
+                window: 3.5,
+                ..StreamSettings::default()
+            },
+        );
+        let mut last = None;
+        for (t, q) in traj.times.iter().zip(&traj.q) {
+            if let Some(h) = s.push(*t, q).unwrap() {
+                last = Some(h);
+            }
+        }
+        let h = last.expect("hypotheses");
+        let names: Vec<String> = h
+            .active
+            .iter()
+            .map(|&i| pool.tasks[i].name.clone())
+            .collect();
+        assert_eq!(
+            sorted(names),
+            sorted(stack.clone()),
+            "stream, motion {name}: {} switches, last {h:?}",
+            s.switches()
+        );
+    }
+    let (robot, pool, _, mut traj) = run("2a");
+    let dt = traj.times[1] - traj.times[0];
+    for t in traj.times.iter_mut().skip(100) {
+        *t += 0.6 * dt;
+    }
+    let e = recognize(&robot.model, &pool, &traj, &Settings::default()).unwrap_err();
+    assert!(e.to_string().contains("sample period varies"), "{e}");
+}

@@ -115,6 +115,10 @@ impl Settings {
     }
 }
 
+/// Largest deviation of a sample step from the mean period, as a fraction
+/// of it, that the recogniser takes as stamp jitter.
+pub const STAMP_JITTER: f64 = 0.5;
+
 /// Edge samples whose differentiator is noisier than this many times the
 /// centred one are left out (the first and last few of a one-sided cubic).
 pub const EDGE_GAIN: f64 = 4.0;
@@ -154,7 +158,7 @@ pub enum RecognizeError {
         needed: usize,
     },
     /// Sampling not uniform.
-    #[error("sample period varies from {min} s to {max} s: resample to a uniform period")]
+    #[error("sample period varies from {min} s to {max} s, more than half the mean period: resample to a uniform period")]
     NonUniform {
         /// Smallest period.
         min: f64,
@@ -258,7 +262,10 @@ pub fn recognize(
     let (pmin, pmax) = periods
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), &p| (a.min(p), b.max(p)));
-    if pmax - pmin > 0.01 * dt {
+    // stamps jittered around a fixed rate (a controller that stamps at send
+    // time) are taken on the grid of their mean period, the jitter one more
+    // noise; a step off by half a period or more (a gap, a repeat) is not
+    if pmax > (1.0 + STAMP_JITTER) * dt || pmin < (1.0 - STAMP_JITTER) * dt {
         return Err(RecognizeError::NonUniform {
             min: pmin,
             max: pmax,
