@@ -138,6 +138,10 @@ mod tests {
                 let shifted: Vec<f64> = seed.iter().skip(k * 5).chain(seed.iter()).copied().collect();
                 let j = matrix(m, n, &shifted);
                 let a = p.project_rows(&j);
+                // a singular value near the rank threshold makes an
+                // ill-conditioned direction: compare clear ranks only
+                let t = PinvSettings::default().threshold;
+                prop_assume!(a.singular_values().iter().all(|&x| x < t * 1e-3 || x > t * 1e3));
                 let f = p.add(&j, PinvSettings::default());
                 // A A⁺ A = A
                 let mut apa = DMatrix::zeros(m, n);

@@ -230,6 +230,10 @@ pub struct Recognition {
 /// The joint-angle noise of a trajectory's joints (not the free-flyer):
 /// [`NoiseHistogram::sigma`] of every third difference.
 pub fn estimate_noise(q: &[Vec<f64>], first: usize) -> f64 {
+    let mut quantisation = noise::Quantisation::default();
+    for w in q.windows(2) {
+        quantisation.observe(&w[0][first..], &w[1][first..]);
+    }
     let mut h = NoiseHistogram::default();
     for w in q.windows(4) {
         h.update_third_differences(
@@ -242,7 +246,7 @@ pub fn estimate_noise(q: &[Vec<f64>], first: usize) -> f64 {
             1.0,
         );
     }
-    h.sigma()
+    noise::with_quantisation(h.sigma(), &quantisation)
 }
 
 /// Runs reverse control on a trajectory.

@@ -184,6 +184,87 @@ fn bin(x: f64) -> usize {
     key.clamp(0, BINS as i64 - 1) as usize
 }
 
+/// Encoder quantisation found in the joint angles: per joint, the smallest
+/// non-zero step seen, and whether every step is a whole multiple of it (a
+/// lattice). A slow joint of a quantised encoder mostly stands still
+/// between steps, so its third differences are mostly zero and
+/// [`NoiseHistogram`]'s trimmed mean square misses the rounding error; a
+/// joint on a lattice of quantum `δ` carries `δ²/12` of it (uniform).
+#[derive(Debug, Clone, Default)]
+pub struct Quantisation {
+    /// Per joint: the quantum candidate, steps on its lattice, steps seen,
+    /// samples without a step.
+    joints: Vec<(f64, u32, u32, u32)>,
+}
+
+/// Steps a joint must have shown, all on one lattice, and samples it must
+/// have stood still (a constant-speed motion is a lattice of its step
+/// too, but never stands still), to count as quantised.
+const LATTICE_STEPS: u32 = 20;
+
+impl Quantisation {
+    /// Accounts the step from `prev` to `next` (joint angles).
+    pub fn observe(&mut self, prev: &[f64], next: &[f64]) {
+        if self.joints.len() != prev.len() {
+            self.joints = vec![(0.0, 0, 0, 0); prev.len()];
+        }
+        for ((a, b), j) in prev.iter().zip(next).zip(self.joints.iter_mut()) {
+            let d = (b - a).abs();
+            if !d.is_finite() {
+                continue;
+            }
+            if d <= 1e-12 {
+                j.3 = j.3.saturating_add(1);
+                continue;
+            }
+            if j.0 == 0.0 || d < j.0 * (1.0 - 1e-6) {
+                // a smaller step: a new candidate; on a lattice the old
+                // steps are multiples of it only if it divides the old one
+                let on = j.0 != 0.0 && on_lattice(j.0, d);
+                let (hits, steps) = if on { (j.1 + 1, j.2 + 1) } else { (1, 1) };
+                *j = (d, hits, steps, j.3);
+            } else {
+                j.1 = j.1.saturating_add(on_lattice(d, j.0) as u32);
+                j.2 = j.2.saturating_add(1);
+            }
+        }
+    }
+
+    /// The rounding error's variance per joint (rad²), averaged over the
+    /// joints (a joint not on a lattice counts zero).
+    pub fn variance(&self) -> f64 {
+        if self.joints.is_empty() {
+            return 0.0;
+        }
+        let sum: f64 = self
+            .joints
+            .iter()
+            .filter(|(_, hits, steps, still)| {
+                *steps >= LATTICE_STEPS && *hits == *steps && *still >= LATTICE_STEPS
+            })
+            .map(|(q, _, _, _)| q * q / 12.0)
+            .sum();
+        sum / self.joints.len() as f64
+    }
+
+    /// Forgets everything.
+    pub fn clear(&mut self) {
+        self.joints.clear();
+    }
+}
+
+/// Whether `d` is a whole multiple of `quantum` (to 10⁻³ of it).
+fn on_lattice(d: f64, quantum: f64) -> bool {
+    let r = d / quantum;
+    (r - r.round()).abs() < 1e-3
+}
+
+/// The joint-angle noise: the larger of the third differences' estimate
+/// (`sigma`) and the quantisation's rounding error.
+pub fn with_quantisation(sigma: f64, q: &Quantisation) -> f64 {
+    sigma.max(q.variance().sqrt())
+}
+
 /// `|Δ³q|` values in log-spaced bins (counts and sums of squares), added
 /// and removed one at a time, for a trimmed mean square over a window.
 #[derive(Debug, Clone)]
@@ -409,6 +490,43 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
+
+    #[test]
+    fn quantised_joints_are_found_and_noisy_ones_are_not() {
+        use rand::Rng;
+        let step = std::f64::consts::TAU / 4096.0;
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        let (mut quant, mut noisy) = (Quantisation::default(), Quantisation::default());
+        let (mut prev_q, mut prev_n) = (vec![0.0; 3], vec![0.0; 3]);
+        for k in 0..2000 {
+            let t = k as f64 * 0.005;
+            let truth = [0.3 * (t * 0.7).sin(), 0.1 * t, 0.5 * (t * 2.0).cos()];
+            let q: Vec<f64> = truth.iter().map(|x| (x / step).round() * step).collect();
+            let n: Vec<f64> = truth
+                .iter()
+                .map(|x| x + 1e-4 * rng.random_range(-1.0..1.0))
+                .collect();
+            if k > 0 {
+                quant.observe(&prev_q, &q);
+                noisy.observe(&prev_n, &n);
+            }
+            (prev_q, prev_n) = (q, n);
+        }
+        let want = step * step / 12.0;
+        assert!(
+            (quant.variance() - want).abs() < 1e-6 * want,
+            "{} vs {want}",
+            quant.variance()
+        );
+        assert_eq!(noisy.variance(), 0.0);
+        // a clean smooth motion is on no lattice either
+        let mut clean = Quantisation::default();
+        for k in 1..2000 {
+            let f = |k: usize| vec![0.3 * (k as f64 * 0.0035).sin(), 0.001 * k as f64];
+            clean.observe(&f(k - 1), &f(k));
+        }
+        assert_eq!(clean.variance(), 0.0);
+    }
 
     #[test]
     fn the_chi_square_upper_quantile_matches_tables() {

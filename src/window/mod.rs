@@ -46,7 +46,7 @@ use std::collections::VecDeque;
 use crate::linalg::basis::{self, axpy, dot};
 use crate::model::se3::Se3;
 use crate::model::{Data, Model, ModelError};
-use crate::recognize::noise::chi_square_upper;
+use crate::recognize::noise::{chi_square_upper, with_quantisation, Quantisation};
 use crate::recognize::noise::{Filter, NoiseHistogram, NoiseModel, DEGREE};
 use crate::recognize::samples::fit_signal;
 use crate::recognize::select::{select, CandidateStats, Evidence, LevelStats, SelectSettings};
@@ -303,6 +303,8 @@ pub struct Stream {
     kernels: Vec<Option<(f64, Vec<f64>)>>,
     centred: Filter,
     noise: NoiseHistogram,
+    /// Encoder quantisation seen in the joint angles.
+    quantisation: Quantisation,
     /// Running sums over the outputs of the noise weights and their squares.
     weight_sum: f64,
     weight_sq: f64,
@@ -377,6 +379,7 @@ impl Stream {
             kernels: Vec::new(),
             centred: Filter::centred(1),
             noise: NoiseHistogram::default(),
+            quantisation: Quantisation::default(),
             weight_sum: 0.0,
             weight_sq: 0.0,
             jn2_sum: vec![0.0; k],
@@ -428,7 +431,7 @@ impl Stream {
 
     /// The estimated joint-angle noise (rad).
     pub fn noise_sigma(&self) -> f64 {
-        self.noise.sigma()
+        self.sigma()
     }
 
     /// Forgets every sample (e.g. the controller restarted).
@@ -438,6 +441,7 @@ impl Stream {
         }
         self.raw_base = 0;
         self.noise.clear();
+        self.quantisation.clear();
         self.anchor = None;
         self.restart_window(0);
         self.h = 0;
@@ -585,7 +589,17 @@ impl Stream {
 
     /// The third differences of the newest sample's joints join the noise
     /// estimate; the oldest raw samples beyond the window leave it.
+    /// The joint-angle noise: third differences, or the encoder's rounding.
+    fn sigma(&self) -> f64 {
+        with_quantisation(self.noise.sigma(), &self.quantisation)
+    }
+
     fn account_noise(&mut self, newest: usize) {
+        if newest > self.raw_base {
+            let (f, i) = (self.first, newest - self.raw_base);
+            let (a, b) = (&self.raws[i - 1].q[f..], &self.raws[i].q[f..]);
+            self.quantisation.observe(a, b);
+        }
         if newest >= self.raw_base + 3 {
             let f = self.first;
             let i = newest - self.raw_base;
@@ -924,7 +938,7 @@ impl Stream {
             return false;
         }
         let dt = self.period();
-        let h = self.settings.recognize.half_width(self.noise.sigma(), dt);
+        let h = self.settings.recognize.half_width(self.sigma(), dt);
         self.h = h.max(1);
         self.centred = Filter::centred(self.h);
         self.kernels = vec![None; self.h + 1];
@@ -1141,8 +1155,9 @@ impl Stream {
     /// Whether the velocity jumped within the newest blocks: the third
     /// difference of four consecutive block means of `m` joint-angle
     /// samples (`(B₃ − 3B₂ + 3B₁ − B₀)/(m dt)` per joint; zero on any
-    /// quadratic motion) above what the noise gives (`20 σ² / (m (m dt)²)`
-    /// per joint, [`Stream::noise_sigma`], at [`SWITCH_CONFIDENCE`]) and above
+    /// quadratic motion) above what the noise gives (`20 (σ²/m + δ²/12) /
+    /// (m dt)²` per joint: white noise σ, rounding of quantum δ, at
+    /// [`SWITCH_CONFIDENCE`]) and above
     /// [`JUMP`] of the motion's own speed (the curvature of a fast motion).
     fn jumped(&self) -> bool {
         if self.h == 0 {
@@ -1177,8 +1192,11 @@ impl Stream {
             speed += v * v;
         }
         let n = joints as f64;
-        let sigma = self.noise.sigma();
-        let noise = 20.0 * n * sigma * sigma / (m as f64 * md * md);
+        // white noise averages down in a block mean; an encoder's rounding
+        // of a slow joint (a staircase) does not
+        let white = self.noise.sigma().powi(2);
+        let rounding = self.quantisation.variance();
+        let noise = 20.0 * n * (white / m as f64 + rounding) / (md * md);
         t > chi_square_upper(noise, noise * (2.0 / n).sqrt(), SWITCH_CONFIDENCE)
             + JUMP * JUMP * speed
     }
@@ -1270,7 +1288,7 @@ impl Stream {
     fn noise_model(&self) -> NoiseModel {
         let dt = self.period();
         let nw = self.outs.len();
-        let mut m = NoiseModel::new(self.noise.sigma(), &self.centred, dt, nw);
+        let mut m = NoiseModel::new(self.sigma(), &self.centred, dt, nw);
         if self.weight_sq > 0.0 {
             m.samples = self.weight_sum * self.weight_sum / self.weight_sq;
         }
