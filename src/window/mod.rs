@@ -1113,12 +1113,13 @@ impl Stream {
             }
         }
         let newest = self.newest().expect("a sample");
+        // the raw samples of the window's outputs (of the segment, before
+        // its first output), and those of the velocity-jump test
         let keep_from = self
             .outs
             .front()
-            .map_or(self.segment, |o| o.first)
-            .min(self.segment.max(self.raw_base))
-            .min(newest.saturating_sub(3 * self.jump_block() + 3));
+            .map_or(self.segment.max(self.raw_base), |o| o.first)
+            .min(newest.saturating_sub(4 * self.jump_block() + 3));
         while self.raw_base < keep_from && self.raws.len() > 1 {
             let r = self.raws.pop_front().expect("front");
             for &x in &r.d3 {
