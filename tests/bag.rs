@@ -187,6 +187,50 @@ fn the_nine_paper_motions_give_the_same_tasks_from_a_bag_as_from_their_csv() {
         assert_eq!(r["free_flyer"]["source"], "placed", "{m}: {r}");
         assert_eq!(r["messages"], csv_columns(&csv).1.len(), "{m}");
         assert_close(&numbers(&from_bag), &numbers(&from_csv), 1e-9, m);
+        // and live: the stream gives the same timeline from both
+        let live = |f: &Path| -> Vec<(f64, Vec<String>)> {
+            let o = revctl(&["analyze", "--live", "--json", f.to_str().unwrap()]);
+            assert!(
+                o.status.success(),
+                "analyze --live {}: {}",
+                f.display(),
+                text(&o.stderr)
+            );
+            text(&o.stdout)
+                .lines()
+                .map(|l| {
+                    let v: Value = serde_json::from_str(l).expect("a JSON line");
+                    let mut names: Vec<String> = v["active"]
+                        .as_array()
+                        .expect("active")
+                        .iter()
+                        .map(|x| x.as_str().expect("a name").to_owned())
+                        .collect();
+                    names.sort();
+                    (v["t"].as_f64().expect("t"), names)
+                })
+                .collect()
+        };
+        let (a, b) = (live(&csv), live(&bag));
+        assert!(!a.is_empty(), "{m}: no live hypothesis");
+        assert_eq!(
+            a.len(),
+            b.len(),
+            "{m}: live hypotheses from the CSV and the bag"
+        );
+        for (x, y) in a.iter().zip(&b) {
+            assert!(
+                (x.0 - y.0).abs() < 1e-9 && x.1 == y.1,
+                "{m}: live {x:?} from the CSV, {y:?} from the bag"
+            );
+        }
+        let mut want = detected(&from_csv);
+        want.sort();
+        assert_eq!(
+            a.last().unwrap().1,
+            want,
+            "{m}: the last live hypothesis and analyze's"
+        );
     }
 }
 
