@@ -29,7 +29,7 @@ use crate::linalg::minimize::grid_golden;
 use crate::linalg::PinvSettings;
 use crate::model::{Model, ModelError};
 use crate::recording::Trajectory;
-use crate::task::Pool;
+use crate::task::{Pool, TaskKind};
 use batch::BatchEvidence;
 use noise::{Filter, NoiseHistogram, NoiseModel};
 use select::{select, SelectSettings};
@@ -330,7 +330,7 @@ pub fn recognize(
     };
     let q_used = &traj.q[..];
     // the free-flyer placed on the first contact, where it is at the first
-    // sample (the velocities eliminate it through that contact, DESIGN.md)
+    // sample (the velocities eliminate it through that contact, docs/algorithm.md)
     let q_placed: Vec<Vec<f64>> = if model.has_free_flyer() && !pool.contacts.is_empty() {
         let mut data = crate::model::Data::new(model);
         let c = pool.contacts[0].contact.frame;
@@ -353,7 +353,7 @@ pub fn recognize(
     // Gaze points to estimate.
     let mut gaze_points = Vec::new();
     for (i, t) in pool.tasks.iter().enumerate() {
-        if t.kind == "gaze" && !t.point_known {
+        if t.kind == TaskKind::Gaze && !t.point_known {
             let used: Vec<samples::Sample> =
                 outputs.iter().map(|o| smp[o.sample].clone()).collect();
             let p = estimate_gaze_point(&used, i, &qdot, &tau, dt);

@@ -7,7 +7,7 @@ use nalgebra::{DMatrix, Matrix2x3, Matrix3, Vector3};
 
 use crate::model::se3::{log3, skew};
 use crate::model::{Model, ModelError};
-use crate::task::{Evaluator, Feature, Pool};
+use crate::task::{Evaluator, Feature, Pool, TaskKind};
 
 /// A camera's rotation, position and reduced 6×n Jacobian.
 pub type Camera = (Matrix3<f64>, Vector3<f64>, DMatrix<f64>);
@@ -41,11 +41,11 @@ pub fn build_samples(
         let needs_camera = pool
             .tasks
             .iter()
-            .any(|t| t.kind == "gaze" && !t.point_known);
+            .any(|t| t.kind == TaskKind::Gaze && !t.point_known);
         if needs_camera {
             let kin = crate::model::forward_kinematics(model, &mut data, qk)?;
             for (i, t) in pool.tasks.iter().enumerate() {
-                if t.kind == "gaze" && !t.point_known {
+                if t.kind == TaskKind::Gaze && !t.point_known {
                     let f = t.frames()[0];
                     let m = kin.frame_placement(f);
                     kin.frame_jacobian(f, &mut jc);

@@ -63,14 +63,6 @@ impl fmt::Display for TaskKind {
     }
 }
 
-/// Compatibility with code that compares kinds as their names
-/// (`t.kind == "gaze"`); new code compares with the variants.
-impl PartialEq<&str> for TaskKind {
-    fn eq(&self, other: &&str) -> bool {
-        self.as_str() == *other
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -83,6 +75,5 @@ mod tests {
         }
         assert_eq!(TaskKind::from_pool_name("contact"), None);
         assert_eq!(TaskKind::from_pool_name("Gaze"), None);
-        assert!(TaskKind::Gaze == "gaze" && TaskKind::TwoFeet != "twofeet");
     }
 }
