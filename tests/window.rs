@@ -6,7 +6,7 @@ use std::path::Path;
 use revctl::robot::Robot;
 use revctl::sot::{
     resolve_sequence_targets, resolve_targets, simulate, simulate_sequence, PinvSettings, Scenario,
-    Sequence, SequenceSimulation,
+    Sequence, SequenceSimulation, Simulation,
 };
 use revctl::task::Pool;
 use revctl::window::{SampleError, Stream, StreamSettings};
@@ -40,6 +40,24 @@ fn reach_and_release(robot: &Robot) -> SequenceSimulation {
     .unwrap()
 }
 
+/// Paper motion `name` (config/scenarios/NAME.toml), resolved and simulated.
+fn paper_motion(robot: &Robot, pool: &Pool, name: &str) -> (Scenario, Simulation) {
+    let text = std::fs::read_to_string(dir().join(format!("{name}.toml"))).unwrap();
+    let mut sc = Scenario::from_toml(&text, pool).unwrap();
+    let mut read = |p: &str| std::fs::read_to_string(dir().join(p)).map_err(|e| e.to_string());
+    resolve_targets(robot, pool, &mut sc, &mut read).unwrap();
+    let sim = simulate(
+        &robot.model,
+        pool,
+        &sc,
+        robot.posture(&sc.posture).unwrap(),
+        sc.duration,
+        PinvSettings::default(),
+    )
+    .unwrap();
+    (sc, sim)
+}
+
 fn names(s: &Stream, active: &[usize]) -> Vec<String> {
     let mut v: Vec<String> = active
         .iter()
@@ -54,19 +72,7 @@ fn paper_motions_streamed_end_with_their_stack() {
     let robot = Robot::hrp2();
     let pool = Pool::humanoid(&robot.model).unwrap();
     for name in ["1a", "2a", "2b", "3a", "3b", "4a", "4b", "5a", "5b"] {
-        let text = std::fs::read_to_string(dir().join(format!("{name}.toml"))).unwrap();
-        let mut sc = Scenario::from_toml(&text, &pool).unwrap();
-        let mut read = |p: &str| std::fs::read_to_string(dir().join(p)).map_err(|e| e.to_string());
-        resolve_targets(&robot, &pool, &mut sc, &mut read).unwrap();
-        let sim = simulate(
-            &robot.model,
-            &pool,
-            &sc,
-            robot.posture(&sc.posture).unwrap(),
-            sc.duration,
-            PinvSettings::default(),
-        )
-        .unwrap();
+        let (sc, sim) = paper_motion(&robot, &pool, name);
         let mut want: Vec<String> = sc.stack.iter().map(|e| e.name.clone()).collect();
         want.sort();
         let mut s = stream(&robot);
@@ -219,19 +225,7 @@ fn the_stream_and_analyze_agree_on_the_same_window() {
     let pool = Pool::humanoid(&robot.model).unwrap();
     let (mut same, mut total, mut worst_gain) = (0, 0, 0.0f64);
     for name in ["1a", "2a", "2b", "3a", "3b", "4a", "4b", "5a", "5b"] {
-        let text = std::fs::read_to_string(dir().join(format!("{name}.toml"))).unwrap();
-        let mut sc = Scenario::from_toml(&text, &pool).unwrap();
-        let mut read = |p: &str| std::fs::read_to_string(dir().join(p)).map_err(|e| e.to_string());
-        resolve_targets(&robot, &pool, &mut sc, &mut read).unwrap();
-        let sim = simulate(
-            &robot.model,
-            &pool,
-            &sc,
-            robot.posture(&sc.posture).unwrap(),
-            sc.duration,
-            PinvSettings::default(),
-        )
-        .unwrap();
+        let (sc, sim) = paper_motion(&robot, &pool, name);
         // a held task (no motion) has no gain to fit
         let moving: Vec<&str> = sc
             .stack

@@ -18,13 +18,12 @@
 //!
 //! `cargo build --release -p revctl-bench --example soak &&
 //!  target/release/examples/soak [SECONDS_OF_MOTION=3600] [SIGMA=1e-3]`
-use std::path::Path;
 use std::time::Instant;
 
 use revctl::robot::Robot;
-use revctl::sot::{resolve_targets, simulate, PinvSettings, Scenario};
 use revctl::task::Pool;
 use revctl::window::{Hypothesis, Stream, StreamSettings};
+use revctl_bench::recognize_fixture::Fixture;
 
 const DT: f64 = 0.001;
 
@@ -145,37 +144,19 @@ fn main() {
     let sigma: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1e-3);
 
     // motion 2a at 1 kHz, 1 mrad joint noise
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios");
-    let robot = Robot::hrp2();
-    let pool = Pool::humanoid(&robot.model).expect("shipped pool");
-    let text = std::fs::read_to_string(dir.join("2a.toml")).expect("scenario file");
-    let mut sc = Scenario::from_toml(&text, &pool).expect("scenario");
-    sc.dt = DT;
-    let mut read = |p: &str| std::fs::read_to_string(dir.join(p)).map_err(|e| e.to_string());
-    resolve_targets(&robot, &pool, &mut sc, &mut read).expect("targets");
-    let q0 = robot.posture(&sc.posture).expect("posture").to_vec();
-    let sim = simulate(
-        &robot.model,
-        &pool,
-        &sc,
-        &q0,
-        sc.duration,
-        PinvSettings::default(),
-    )
-    .expect("simulation");
-    let mut q = sim.q;
-    revctl::noise::add_joint_noise(&mut q, 7, sigma, 1);
+    let f = Fixture::with_dt("2a", sigma, Some(DT));
+    let robot = f.robot;
+    let duration = *f.traj.times.last().expect("samples");
     let m = Looped {
-        times: sim.times,
-        q,
-        duration: sc.duration,
+        times: f.traj.times,
+        q: f.traj.q,
+        duration,
     };
     let total = ((seconds / DT).round() as usize).max(m.len() + 1);
     println!(
-        "soak: motion {} ({} samples, {} s per loop), {} samples, sigma {sigma}",
-        sc.name,
+        "soak: motion 2a ({} samples, {} s per loop), {} samples, sigma {sigma}",
         m.len(),
-        sc.duration,
+        m.duration,
         total
     );
 

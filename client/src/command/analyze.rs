@@ -6,7 +6,6 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use revctl::recognize::{recognize, Settings};
-use revctl::recording::Recording;
 use serde_json::json;
 
 use crate::cli::AnalyzeArgs;
@@ -202,19 +201,9 @@ fn live(args: AnalyzeArgs) -> Result<()> {
     };
     let model = &robot.model;
     let file = format!("file {}", args.file.display());
-    // a bag through the motion sources; a recording keeps its lines (for
-    // errors) and its phases (for the score)
-    let (traj, rec) = if crate::motion::is_bag(&args.file) {
-        let loaded = crate::motion::load(&args.file, &args.bag, &robot, &pool)?;
-        (loaded.trajectory, None)
-    } else {
-        let text = load::read_text(&args.file)?;
-        let rec = Recording::parse(&text).with_context(|| file.clone())?;
-        (
-            rec.trajectory(model).with_context(|| file.clone())?,
-            Some(rec),
-        )
-    };
+    // a recording keeps its lines (for errors) and its phases (for the score)
+    let loaded = crate::motion::load(&args.file, &args.bag, &robot, &pool)?;
+    let (traj, rec) = (loaded.trajectory, loaded.recording);
     let mut settings = cfg.window.stream_settings();
     if let Some(s) = args.smooth {
         settings.recognize.smooth = s.seconds();

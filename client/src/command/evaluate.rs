@@ -68,6 +68,43 @@ struct Outcome {
     error: Option<String>,
 }
 
+/// Why random draws were redrawn: a count per reason, most frequent first
+/// once [`Rejections::sort`]ed.
+#[derive(Default)]
+pub(super) struct Rejections(Vec<(String, usize)>);
+
+impl Rejections {
+    /// Counts one draw rejected for `reason`.
+    pub(super) fn add(&mut self, reason: String) {
+        match self.0.iter_mut().find(|(k, _)| *k == reason) {
+            Some((_, n)) => *n += 1,
+            None => self.0.push((reason, 1)),
+        }
+    }
+
+    /// Most frequent first, then by name.
+    pub(super) fn sort(&mut self) {
+        self.0.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    }
+
+    /// As JSON: `[{"reason", "draws"}]`.
+    pub(super) fn json(&self) -> serde_json::Value {
+        self.0
+            .iter()
+            .map(|(k, n)| json!({"reason": k, "draws": n}))
+            .collect()
+    }
+
+    /// `" (rejected: joint limit 3, …)"`, or nothing.
+    pub(super) fn suffix(&self) -> String {
+        if self.0.is_empty() {
+            return String::new();
+        }
+        let reasons: Vec<String> = self.0.iter().map(|(k, n)| format!("{k} {n}")).collect();
+        format!(" (rejected: {})", reasons.join(", "))
+    }
+}
+
 /// Runs `f(0..n)` over `threads` workers; results in index order.
 pub(super) fn parallel<T: Send>(n: usize, threads: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
     let next = AtomicUsize::new(0);
@@ -178,7 +215,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
     // The set: simulated once each.
     let mut shared: Vec<RobotAndPool> = Vec::new();
     let mut cases: Vec<Case> = Vec::new();
-    let mut rejections: Vec<(String, usize)> = Vec::new();
+    let mut rejections = Rejections::default();
     let source;
     if let Some(count) = args.random {
         let count = count as usize;
@@ -201,10 +238,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
                     }
                     _ => r.kind().to_owned(),
                 };
-                match rejections.iter_mut().find(|(k, _)| *k == key) {
-                    Some((_, n)) => *n += 1,
-                    None => rejections.push((key, 1)),
-                }
+                rejections.add(key);
             }
             cases.push(Case {
                 robot_and_pool: 0,
@@ -213,7 +247,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
                 attempts: Some(d.attempts),
             });
         }
-        rejections.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+        rejections.sort();
         shared.push(RobotAndPool { robot, pool });
         source = format!("{count} random stacks, seed {}", args.seed);
     } else {
@@ -411,7 +445,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         let out = json!({
             "source": source,
             "seeds": args.seeds,
-            "random": args.random.map(|n| json!({"count": n, "seed": args.seed, "rejected": rejections.iter().map(|(k, n)| json!({"reason": k, "draws": n})).collect::<Vec<_>>()})),
+            "random": args.random.map(|n| json!({"count": n, "seed": args.seed, "rejected": rejections.json()})),
             "rates": rates,
             "total": total,
             "failures": fails,
@@ -433,20 +467,11 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
     )?;
     if args.random.is_some() {
         let draws: usize = cases.iter().filter_map(|c| c.attempts).sum();
-        let reasons = rejections
-            .iter()
-            .map(|(k, n)| format!("{k} {n}"))
-            .collect::<Vec<_>>()
-            .join(", ");
         writeln!(
             w,
             "{draws} draws for {} accepted stacks{}",
             cases.len(),
-            if reasons.is_empty() {
-                String::new()
-            } else {
-                format!(" (rejected: {reasons})")
-            }
+            rejections.suffix()
         )?;
     }
     let name_width = cases

@@ -25,7 +25,7 @@ use revctl::timeline::{self, PhaseScore, TaskSet};
 use revctl::window::StreamSettings;
 use serde_json::{json, Value};
 
-use super::evaluate::parallel;
+use super::evaluate::{parallel, Rejections};
 use crate::cli::EvaluateArgs;
 use revctl::load;
 
@@ -37,7 +37,7 @@ pub const GRACE_NOISY: f64 = 0.30;
 pub const GRACE_NOISE: f64 = 0.005;
 
 /// A robot and the text of its pool (a pool is made per run: a stream owns its pool).
-struct Context_ {
+struct RobotAndPoolText {
     robot: Robot,
     pool_text: String,
 }
@@ -192,7 +192,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
     }
 
     // The set, simulated once each.
-    let mut contexts: Vec<Context_> = Vec::new();
+    let mut contexts: Vec<RobotAndPoolText> = Vec::new();
     let mut cases: Vec<Case> = Vec::new();
     let files = sequence_files(&args.scenarios)?;
     for path in &files {
@@ -209,7 +209,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         revctl::sot::check_sequence(&robot.model, &sim).map_err(|e| {
             anyhow::anyhow!("file {}: the motion is not physical: {e}", path.display())
         })?;
-        contexts.push(Context_ {
+        contexts.push(RobotAndPoolText {
             robot,
             pool_text: pool_text_of(path)?,
         });
@@ -222,25 +222,21 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
             attempts: None,
         });
     }
-    let mut rejections: Vec<(String, usize)> = Vec::new();
+    let mut rejections = Rejections::default();
     if let Some(n) = args.random_sequences {
         let robot = Robot::hrp2();
         let pool = Pool::humanoid(&robot.model).context("shipped pool")?;
         let drawn = parallel(n as usize, threads, |i| {
             revctl::sot::random_sequence(&robot, &pool, args.seed, i, args.dt)
         });
-        contexts.push(Context_ {
+        contexts.push(RobotAndPoolText {
             robot: robot.clone(),
             pool_text: revctl::task::HUMANOID_POOL.to_owned(),
         });
         for d in drawn {
             let d = d?;
             for r in &d.rejected {
-                let key = r.kind().to_owned();
-                match rejections.iter_mut().find(|(k, _)| *k == key) {
-                    Some((_, n)) => *n += 1,
-                    None => rejections.push((key, 1)),
-                }
+                rejections.add(r.kind().to_owned());
             }
             cases.push(Case {
                 name: d.sequence.name.clone(),
@@ -251,7 +247,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
                 attempts: Some(d.attempts),
             });
         }
-        rejections.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+        rejections.sort();
     }
     anyhow::ensure!(
         !cases.is_empty(),
@@ -527,7 +523,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
             },
             "dt": args.dt,
             "seeds": args.seeds,
-            "random_rejected": rejections.iter().map(|(k, n)| json!({"reason": k, "draws": n})).collect::<Vec<_>>(),
+            "random_rejected": rejections.json(),
             "conditions": rows_json,
             "runs": runs_json,
             "cases": cases_json,
@@ -547,19 +543,10 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
     if args.random_sequences.is_some() {
         let draws: usize = cases.iter().filter_map(|c| c.attempts).sum();
         let accepted = cases.iter().filter(|c| c.attempts.is_some()).count();
-        let reasons = rejections
-            .iter()
-            .map(|(k, n)| format!("{k} {n}"))
-            .collect::<Vec<_>>()
-            .join(", ");
         writeln!(
             w,
             "{draws} draws for {accepted} accepted random sequences{}",
-            if reasons.is_empty() {
-                String::new()
-            } else {
-                format!(" (rejected: {reasons})")
-            }
+            rejections.suffix()
         )?;
     }
     writeln!(

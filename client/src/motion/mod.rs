@@ -88,6 +88,9 @@ pub struct Loaded {
     pub reference: Option<Vec<String>>,
     /// For a bag: what reading it did.
     pub bag: Option<BagInfo>,
+    /// For a recording: the file as parsed (its metadata, and the line of
+    /// each sample).
+    pub recording: Option<Recording>,
 }
 
 /// Reads a motion file (by its extension, as [`open`]) as a trajectory of
@@ -100,6 +103,7 @@ pub fn load(path: &Path, args: &BagArgs, robot: &Robot, pool: &Pool) -> Result<L
             trajectory,
             reference,
             bag: Some(info),
+            recording: None,
         });
     }
     let file = format!("file {}", path.display());
@@ -111,6 +115,7 @@ pub fn load(path: &Path, args: &BagArgs, robot: &Robot, pool: &Pool) -> Result<L
         trajectory,
         reference,
         bag: None,
+        recording: Some(rec),
     })
 }
 
