@@ -301,6 +301,14 @@ impl Bag {
             v = v.map(|v| resample::interpolate(&times, &v, &grid));
             let m = grid.len();
             (grid, Some(m))
+        } else if resample {
+            // within a millionth of a period of the grid: the values as
+            // they are, the times on the grid
+            let t0 = times[0];
+            let on_grid = (0..times.len())
+                .map(|k| t0 + k as f64 * timing.period)
+                .collect();
+            (on_grid, None)
         } else {
             (times, None)
         };

@@ -11,7 +11,8 @@
 //! 3. the jitter is each stamp's distance to its slot's time `a + kΔ`, in
 //!    periods (its largest and rms value are reported);
 //! 4. if the largest is at most [`UNIFORM_JITTER`] and no slot is free, the
-//!    samples are kept as they are; otherwise every coordinate is
+//!    samples are kept as they are, their times put on the grid `t₀ + jΔ`
+//!    (so that the period is exactly uniform); otherwise every coordinate is
 //!    interpolated linearly at `t₀ + jΔ`, `j = 0, 1, …` up to the last stamp
 //!    (a free-flyer quaternion is normalised after).
 
