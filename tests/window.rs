@@ -25,9 +25,17 @@ fn stream(robot: &Robot) -> Stream {
 
 /// The shipped sequence `seq_reach_release.toml`, simulated.
 fn reach_and_release(robot: &Robot) -> SequenceSimulation {
+    reach_and_release_at(robot, None)
+}
+
+/// The same, at control period `dt` instead of its own.
+fn reach_and_release_at(robot: &Robot, dt: Option<f64>) -> SequenceSimulation {
     let pool = Pool::humanoid(&robot.model).unwrap();
     let text = std::fs::read_to_string(dir().join("seq_reach_release.toml")).unwrap();
     let mut seq = Sequence::from_toml(&text, &pool).unwrap();
+    if let Some(dt) = dt {
+        seq.set_dt(dt).unwrap();
+    }
     let mut read = |p: &str| std::fs::read_to_string(dir().join(p)).map_err(|e| e.to_string());
     resolve_sequence_targets(robot, &pool, &mut seq, &mut read).unwrap();
     simulate_sequence(
@@ -129,6 +137,41 @@ fn sequence_switches_are_followed_within_300_ms_without_flicker() {
             "phase {k}: flicker inside the phase"
         );
     }
+}
+
+/// The release of the right hand at 4 s, under 1 mrad of noise at 1 kHz:
+/// the hand hardly moves (1 mm in the first 0.3 s), no velocity test sees
+/// it; the release test does (src/window/release.rs), and the hypothesis
+/// then stays right.
+#[test]
+fn a_released_task_leaves_the_hypothesis_under_noise() {
+    let robot = Robot::hrp2();
+    let mut sim = reach_and_release_at(&robot, Some(0.001));
+    revctl::noise::add_joint_noise(&mut sim.q, 7, 1e-3, 3);
+    let mut s = stream(&robot);
+    let (start, stack) = sim.phases[2].clone();
+    let mut want = stack;
+    want.sort();
+    let mut inside = Vec::new();
+    for (t, q) in sim.times.iter().zip(&sim.q) {
+        if let Some(h) = s.push(*t, q).unwrap() {
+            if h.stamp >= start {
+                inside.push((h.stamp, names(&s, &h.active)));
+            }
+        }
+    }
+    let first = inside
+        .iter()
+        .position(|(_, n)| *n == want)
+        .unwrap_or_else(|| panic!("never {want:?} after the release"));
+    let delay = inside[first].0 - start;
+    assert!(delay <= 0.3, "right {delay} s after the release");
+    let right = inside[first..].iter().filter(|(_, n)| *n == want).count();
+    let share = right as f64 / (inside.len() - first) as f64;
+    assert!(
+        share >= 0.98,
+        "right {share} of the hypotheses after the first right one"
+    );
 }
 
 #[test]

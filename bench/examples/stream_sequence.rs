@@ -1,7 +1,7 @@
 //! Streams the shipped sequence (config/scenarios/seq_reach_release.toml)
 //! through the live recogniser; prints, per phase, the delay until the
 //! hypothesis equals the phase's stack and the flicker inside the phase:
-//! `cargo run --release -p revctl-bench --example stream_sequence -- [SIGMA] [SMOOTH]`.
+//! `cargo run --release -p revctl-bench --example stream_sequence -- [SIGMA] [SMOOTH] [FILE | random:SEED:INDEX]`.
 use std::path::Path;
 
 use revctl::robot::Robot;
@@ -20,12 +20,21 @@ fn main() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios");
     let robot = Robot::hrp2();
     let pool = Pool::humanoid(&robot.model).unwrap();
-    let text = std::fs::read_to_string(dir.join(&file)).unwrap();
-    let mut seq = Sequence::from_toml(&text, &pool).unwrap();
-    let mut read = |p: &str| std::fs::read_to_string(dir.join(p)).map_err(|e| e.to_string());
-    resolve_sequence_targets(&robot, &pool, &mut seq, &mut read).unwrap();
-    let q0 = robot.posture(&seq.posture).unwrap().to_vec();
-    let sim = simulate_sequence(&robot.model, &pool, &seq, &q0, PinvSettings::default()).unwrap();
+    // `random:SEED:INDEX`: the random sequence `evaluate --live` draws
+    let sim = if let Some(spec) = file.strip_prefix("random:") {
+        let (seed, index) = spec.split_once(':').expect("random:SEED:INDEX");
+        let (seed, index) = (seed.parse().unwrap(), index.parse().unwrap());
+        revctl::sot::random_sequence(&robot, &pool, seed, index, None)
+            .unwrap()
+            .simulation
+    } else {
+        let text = std::fs::read_to_string(dir.join(&file)).unwrap();
+        let mut seq = Sequence::from_toml(&text, &pool).unwrap();
+        let mut read = |p: &str| std::fs::read_to_string(dir.join(p)).map_err(|e| e.to_string());
+        resolve_sequence_targets(&robot, &pool, &mut seq, &mut read).unwrap();
+        let q0 = robot.posture(&seq.posture).unwrap().to_vec();
+        simulate_sequence(&robot.model, &pool, &seq, &q0, PinvSettings::default()).unwrap()
+    };
     let mut q = sim.q.clone();
     revctl::noise::add_joint_noise(&mut q, 7, sigma, 1);
     let pool2 = Pool::humanoid(&robot.model).unwrap();

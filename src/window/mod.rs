@@ -40,6 +40,7 @@
 
 pub(crate) mod fit_sums;
 mod levels;
+mod release;
 
 use std::collections::VecDeque;
 
@@ -1329,6 +1330,11 @@ impl Stream {
                     .map_or((f64::INFINITY, 0.0), |g| (g.residual * dt, g.rate))
             })
             .collect();
+        if self.settings.detect_switches {
+            if let Some(h) = self.released(&fits) {
+                return Some(h);
+            }
+        }
         let settings = SelectSettings {
             hysteresis: self.settings.hysteresis,
             ..self.settings.recognize.select()
@@ -1392,6 +1398,70 @@ impl Stream {
         if self.settings.detect_switches {
             self.unexplained_switch(sel.iterations.len(), &noise, sel.energy_initial);
         }
+        self.last = Some(h.clone());
+        Some(h)
+    }
+
+    /// A task of the last hypothesis released: its feature has left the
+    /// behaviour fitted to it ([`release`]) over one of the newest tails of
+    /// the window. The window restarts where that tail starts, and the
+    /// hypothesis is the last one without the task.
+    fn released(&mut self, fits: &[(f64, f64)]) -> Option<Hypothesis> {
+        let last = self.last.as_ref()?;
+        let dt = self.period();
+        let nw = self.outs.len();
+        let every = ((RELEASE_PERIOD / dt).round() as usize).max(1);
+        if self.outs.back()?.raw % every != 0 {
+            return None;
+        }
+        let tails: Vec<usize> = RELEASE_TAILS
+            .iter()
+            .map(|s| ((s / dt).round() as usize).max(self.settings.min_samples))
+            .filter(|&r| 3 * r <= nw)
+            .collect();
+        if tails.is_empty() {
+            return None;
+        }
+        let times: Vec<f64> = self.outs.iter().map(|o| o.t).collect();
+        let mut found = None;
+        'tasks: for (i, &task) in last.active.iter().enumerate() {
+            let (lo, hi) = (self.offsets[task], self.offsets[task + 1]);
+            let m = hi - lo;
+            let y = &mut self.scratch.task;
+            y.clear();
+            for o in &self.outs {
+                y.extend_from_slice(&o.y[lo..hi]);
+            }
+            // rounding per coordinate: ‖Jᵢ‖² shared over its m rows
+            let jn2 = self.jn2_sum[task] / nw as f64;
+            let rounding = self.quantisation.variance() * jn2 / m as f64;
+            let rate = fits[task].1;
+            let stats =
+                release::statistics(&times, y, m, rate, &tails, rounding, SWITCH_CONFIDENCE);
+            for (&r, st) in tails.iter().zip(stats) {
+                if st.is_some_and(|(s, l)| s > l) {
+                    found = Some((i, nw - r));
+                    break 'tasks;
+                }
+            }
+        }
+        let (i, from) = found?;
+        let mut h = last.clone();
+        h.active.remove(i);
+        h.residues.remove(i);
+        h.gains.remove(i);
+        let at = self.outs[from].raw;
+        self.switch_at(at);
+        h.stamp = self.last_t?;
+        let t_at = self.raw(at.max(self.raw_base)).t;
+        h.window = match (self.outs.front(), self.outs.back()) {
+            (Some(a), Some(b)) => (a.t, b.t),
+            _ => (t_at, t_at),
+        };
+        h.lag = h.stamp - h.window.1;
+        h.samples = self.outs.len();
+        h.switched = std::mem::take(&mut self.switched);
+        h.held = false;
         self.last = Some(h.clone());
         Some(h)
     }
@@ -1501,6 +1571,13 @@ const STILL: f64 = 0.1;
 /// ([`chi_square_upper`]): 3·10⁻⁷ per test, tested at every sample, noise
 /// alone restarts the window about once an hour at 1 kHz.
 const SWITCH_CONFIDENCE: f64 = 5.0;
+
+/// The tails of the window the release test tries (s).
+const RELEASE_TAILS: [f64; 4] = [0.05, 0.1, 0.2, 0.3];
+
+/// The release test runs once in this period (s): its cost is the
+/// window's length times the tasks', its evidence grows slowly.
+const RELEASE_PERIOD: f64 = 0.01;
 
 /// A velocity jump between blocks of increments counts as a task switch
 /// above this fraction of the motion's speed (an exponential motion's

@@ -1,0 +1,433 @@
+//! The release test: is a task of the current hypothesis still following
+//! its fitted behaviour (eq. 8, `e(t) = a e^(−λ t) + c`)?
+//!
+//! A task that is released stops driving its feature: the feature drifts
+//! from where the task held it, as the tasks left move the robot. Under
+//! noise the drift of the first tenths of a second is far below what a
+//! velocity test sees, but it is a *mean* shift of the feature against the
+//! model fitted before it, and a mean over `r` samples has the noise of one
+//! sample divided by `r`.
+//!
+//! The model is fitted over the window's samples before the tail (the
+//! whole window's fitted rate, a few others, or a constant for a task that
+//! has converged: the least by Schwarz's criterion), its residuals give
+//! the noise: their
+//! first differences its white part (`Cov(Δd)/2`, blind to a smooth misfit),
+//! their scatter beyond that a smooth misfit, where the behaviour does not
+//! describe the task to within its noise and there is no test. The statistic is `μᵀ V⁻¹ μ`, `μ` the tail's mean deviation
+//! from the model's prediction and `V` its variance: the white part over
+//! `r` plus the prediction's own uncertainty (a linear regression on
+//! `(1, φ)`). Under the null hypothesis it is about Hotelling's T² with
+//! `m` dimensions, and `m` on average: the same test on the tail before
+//! (validation) shows how well the model extrapolates this task, and a
+//! statistic there beyond its usual range scales the tail's down.
+//!
+//! Nothing here knows the robot: the caller passes one task's fit signal
+//! over the window.
+
+use nalgebra::{DMatrix, DVector};
+
+#[cfg(doc)]
+use crate::recognize::noise::chi_square_upper;
+
+/// The release statistics of one task over its window, one per tail.
+///
+/// `t`: the samples' times (s), oldest first; `y`: their fit signal, `m`
+/// coordinates per sample, sample-major; `rate`: the whole window's fitted
+/// rate λ (1/s), one candidate of the model before a tail (with a few grid
+/// rates, and a constant: the least by Schwarz's criterion); `tails`:
+/// samples at the end to test; `correlated`: a variance per coordinate
+/// that a mean does not average down (an encoder's rounding of slow
+/// joints, a staircase); `z`: the normal deviate of the test's false-alarm
+/// probability. Per tail: the statistic and its limit (the upper quantile
+/// of Hotelling's T², the noise being estimated from the samples before
+/// the tail); `None` when the part before it is too short to estimate the
+/// noise (fewer than twice the tail, or [`MIN_DOF`] beyond `m`).
+pub fn statistics(
+    t: &[f64],
+    y: &[f64],
+    m: usize,
+    rate: f64,
+    tails: &[usize],
+    correlated: f64,
+    z: f64,
+) -> Vec<Option<(f64, f64)>> {
+    let n = t.len();
+    if m == 0 || y.len() != n * m {
+        return vec![None; tails.len()];
+    }
+    let mut rates = vec![rate.max(0.0)];
+    rates.extend(crate::recognize::fit_moments::rates().iter().step_by(3));
+    let r = rates.len();
+    let t0 = t[0];
+    let y0 = &y[..m];
+    // running sums over the samples before each tail: per rate Σφ, Σφ²,
+    // per rate and coordinate Σφ y; per coordinate Σ y, Σ y²; Σ |Δy|²
+    let width = r * (2 + m) + 2 * m + 1;
+    let mut sums = vec![0.0; width];
+    // before each tail, and before the validation tail ahead of it
+    let mut at: Vec<(usize, Vec<f64>)> = tails
+        .iter()
+        .filter(|&&tail| tail > 0 && 2 * tail <= n)
+        .flat_map(|&tail| [(n - tail, Vec::new()), (n - 2 * tail, Vec::new())])
+        .collect();
+    at.sort_by_key(|a| a.0);
+    at.dedup_by_key(|a| a.0);
+    let mut next = 0;
+    for k in 0..=n {
+        while next < at.len() && at[next].0 == k {
+            at[next].1 = sums.clone();
+            next += 1;
+        }
+        if k == n {
+            break;
+        }
+        let yk = &y[k * m..(k + 1) * m];
+        for (g, &lambda) in rates.iter().enumerate() {
+            let p = decay(lambda * (t[k] - t0));
+            let b = g * (2 + m);
+            sums[b] += p;
+            sums[b + 1] += p * p;
+            for d in 0..m {
+                sums[b + 2 + d] += p * (yk[d] - y0[d]);
+            }
+        }
+        let b = r * (2 + m);
+        for d in 0..m {
+            let v = yk[d] - y0[d];
+            sums[b + d] += v;
+            sums[b + m + d] += v * v;
+        }
+        if k > 0 {
+            sums[b + 2 * m] += (0..m)
+                .map(|d| (yk[d] - y[(k - 1) * m + d]).powi(2))
+                .sum::<f64>();
+        }
+    }
+    // the test of the `tail` samples ending at `len`: statistic and limit
+    let test = |len: usize, tail: usize| -> Option<(f64, f64)> {
+        let nb = len - tail;
+        // the white noise is estimated from first differences (about
+        // two thirds as efficient as independent samples)
+        let nu = 2.0 * (nb as f64 - 3.0) / 3.0;
+        if nu < (m + MIN_DOF) as f64 {
+            return None;
+        }
+        let (t, y) = (&t[..len], &y[..len * m]);
+        let s = &at.iter().find(|a| a.0 == nb)?.1;
+        let model = choose(s, &rates, m, nb);
+        let statistic = tail_statistic(t, y, m, nb, model, correlated)?;
+        let limit = hotelling_upper(m as f64, nu, z);
+        if model == Some(rates[0]) || statistic <= limit {
+            return Some((statistic, limit));
+        }
+        // a converging task's slow motion is not worth its parameters
+        // before the tail and carries on in it: a release must also
+        // leave the whole window's behaviour, at a lower confidence
+        let fitted = tail_statistic(t, y, m, nb, Some(rates[0]), correlated)?;
+        let confirm = hotelling_upper(m as f64, nu, z - CONFIRM_MARGIN);
+        Some(if fitted > confirm {
+            (statistic, limit)
+        } else {
+            (fitted * limit / confirm, limit)
+        })
+    };
+    tails
+        .iter()
+        .map(|&tail| {
+            if tail == 0 || 3 * tail > n {
+                return None;
+            }
+            // validation: the same test on the tail before, where the task
+            // was still under its behaviour; a model that extrapolates
+            // worse than the noise says there (a misfit hidden under the
+            // noise, growing away from the fit) scales the statistic down
+            let (statistic, limit) = test(n, tail)?;
+            let (validation, at_z) = test(n - tail, tail)?;
+            let usual = at_z * hotelling_upper(m as f64, 1e9, VALIDATION_Z)
+                / hotelling_upper(m as f64, 1e9, z);
+            Some((statistic / (validation / usual).max(1.0), limit))
+        })
+        .collect()
+}
+
+/// The upper quantile at the normal deviate `z` of Hotelling's T² of `m`
+/// dimensions with a covariance estimated on `nu` degrees of freedom:
+/// `m ν / (ν − m + 1) · F(m, ν − m + 1)`, the F quantile by Paulson's
+/// cube-root approximation (solved for F). Without estimation error
+/// (`ν → ∞`) it is the χ² quantile of [`chi_square_upper`].
+pub fn hotelling_upper(m: f64, nu: f64, z: f64) -> f64 {
+    let d2 = nu - m + 1.0;
+    let (c, e) = (2.0 / (9.0 * m), 2.0 / (9.0 * d2));
+    let (a, b) = (1.0 - e, 1.0 - c);
+    let q = a * a - z * z * e;
+    if d2 <= 0.0 || q <= 0.0 {
+        return f64::INFINITY;
+    }
+    let disc = (a * b).powi(2) - q * (b * b - z * z * c);
+    let u = (a * b + disc.max(0.0).sqrt()) / q;
+    m * nu / d2 * u.powi(3)
+}
+
+/// How much lower the normal deviate of the confirmation by the window's
+/// fitted behaviour is.
+const CONFIRM_MARGIN: f64 = 2.0;
+
+/// The normal deviate of the validation's usual range: beyond it, the
+/// model extrapolates this task worse than the noise says.
+const VALIDATION_Z: f64 = 2.0;
+
+/// Degrees of freedom of the noise estimate beyond the task's dimensions
+/// for a test (Hotelling's T² has a long tail below).
+const MIN_DOF: usize = 12;
+
+/// `e^(−x)`, 0 beyond e^(−300).
+fn decay(x: f64) -> f64 {
+    if x > 300.0 {
+        0.0
+    } else {
+        (-x).exp()
+    }
+}
+
+/// The model before a tail: `None` for a constant, or a rate.
+fn choose(s: &[f64], rates: &[f64], m: usize, nb: usize) -> Option<f64> {
+    let nbf = nb as f64;
+    let b = rates.len() * (2 + m);
+    let cyy: f64 = (0..m)
+        .map(|d| s[b + m + d] - s[b + d] * s[b + d] / nbf)
+        .sum();
+    // the noise per coordinate: half the mean square of the first differences
+    let noise = (s[b + 2 * m] / (2.0 * (nbf - 1.0) * m as f64)).max(f64::MIN_POSITIVE);
+    // Schwarz's criterion: the residual against the noise, plus ln(n) per parameter
+    let criterion = |rss: f64, params: usize| rss / noise + params as f64 * nbf.ln();
+    let mut best = (criterion(cyy, m), None);
+    for (g, &lambda) in rates.iter().enumerate() {
+        let o = g * (2 + m);
+        let cpp = s[o + 1] - s[o] * s[o] / nbf;
+        if cpp <= 1e-12 * nbf {
+            continue;
+        }
+        let explained: f64 = (0..m)
+            .map(|d| {
+                let cpy = s[o + 2 + d] - s[o] * s[b + d] / nbf;
+                cpy * cpy / cpp
+            })
+            .sum();
+        let c = criterion((cyy - explained).max(0.0), 2 * m + 1);
+        if c < best.0 {
+            best = (c, Some(lambda));
+        }
+    }
+    best.1
+}
+
+/// The statistic of the tail after `nb` samples, the model before it
+/// fitted at `rate` (or a constant).
+fn tail_statistic(
+    t: &[f64],
+    y: &[f64],
+    m: usize,
+    nb: usize,
+    rate: Option<f64>,
+    correlated: f64,
+) -> Option<f64> {
+    let n = t.len();
+    let tail = n - nb;
+    let t0 = t[0];
+    let phi = |k: usize| rate.map_or(0.0, |l| decay(l * (t[k] - t0)));
+    // the fit before the tail: per coordinate y = c + a φ
+    let mean_phi = (0..nb).map(phi).sum::<f64>() / nb as f64;
+    let cpp: f64 = (0..nb).map(|k| (phi(k) - mean_phi).powi(2)).sum();
+    let exponential = rate.is_some() && cpp > 1e-12 * nb as f64;
+    let mut a = vec![0.0; m];
+    let mut c = vec![0.0; m];
+    for d in 0..m {
+        let mean_y = (0..nb).map(|k| y[k * m + d]).sum::<f64>() / nb as f64;
+        if exponential {
+            let cpy: f64 = (0..nb)
+                .map(|k| (phi(k) - mean_phi) * (y[k * m + d] - mean_y))
+                .sum();
+            a[d] = cpy / cpp;
+        }
+        c[d] = mean_y - a[d] * mean_phi;
+    }
+    let deviation = |k: usize, d: usize| y[k * m + d] - c[d] - a[d] * phi(k);
+    // the residuals' scatter and their first differences' (the white part)
+    let mut scatter = DMatrix::<f64>::zeros(m, m);
+    let mut white = DMatrix::<f64>::zeros(m, m);
+    let mut prev = vec![0.0; m];
+    let mut dev = vec![0.0; m];
+    for k in 0..nb {
+        for (d, x) in dev.iter_mut().enumerate() {
+            *x = deviation(k, d);
+        }
+        for i in 0..m {
+            for j in 0..m {
+                scatter[(i, j)] += dev[i] * dev[j];
+                if k > 0 {
+                    white[(i, j)] += (dev[i] - prev[i]) * (dev[j] - prev[j]);
+                }
+            }
+        }
+        prev.copy_from_slice(&dev);
+    }
+    scatter /= (nb - 1 - if exponential { 2 } else { 0 }) as f64;
+    white /= 2.0 * (nb - 1) as f64;
+    // a smooth misfit (the scatter beyond the white part, by more than the
+    // white part's own estimation error): the behaviour does not describe
+    // the task here to within its noise (a lower-priority task is only
+    // nearly exponential, and without noise its misfit shows), so a
+    // deviation from it tells nothing of a release
+    let (ts, tw) = (scatter.trace(), white.trace());
+    if ts > tw * (1.0 + ESTIMATION_Z * (2.0 / (m * nb) as f64).sqrt()) {
+        return None;
+    }
+    // the tail's mean deviation, and the prediction's leverage there
+    let mut mu = DVector::<f64>::zeros(m);
+    let mut tail_phi = 0.0;
+    for k in nb..n {
+        tail_phi += phi(k);
+        for d in 0..m {
+            mu[d] += deviation(k, d);
+        }
+    }
+    mu /= tail as f64;
+    tail_phi /= tail as f64;
+    let leverage = 1.0 / nb as f64
+        + if exponential {
+            (tail_phi - mean_phi).powi(2) / cpp
+        } else {
+            0.0
+        };
+    // the model's own motion over the tail: a deviation within a small
+    // part of it is the model's (exponential) shape, not a release
+    let span = (phi(nb) - phi(n - 1)).abs() * a.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let floor = (MODEL_SHAPE * span).powi(2) + RESOLUTION * RESOLUTION;
+    let mut v = white * (1.0 / tail as f64 + leverage);
+    for d in 0..m {
+        v[(d, d)] += correlated.max(0.0) + floor;
+    }
+    let chol = v.cholesky()?;
+    let s = mu.dot(&chol.solve(&mu));
+    s.is_finite().then_some(s)
+}
+
+/// The normal deviate at which the white noise's estimate is trusted: the
+/// scatter beyond it by less counts as noise.
+const ESTIMATION_Z: f64 = 3.0;
+
+/// The share of the model's motion over the tail within which a tail's
+/// deviation is its shape (a lower-priority task is only nearly
+/// exponential), not a release.
+const MODEL_SHAPE: f64 = 0.01;
+
+/// The smallest deviation that counts (m or rad), far below any sensor's
+/// noise: without noise the residuals are round-off.
+const RESOLUTION: f64 = 1e-6;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+
+    /// A 3-D feature converging at rate 2/s, 1 s at 200 Hz, with noise
+    /// `sigma`; from `release` on it drifts at `drift` m/s along x.
+    fn track(sigma: f64, release: Option<f64>, drift: f64, seed: u64) -> (Vec<f64>, Vec<f64>) {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let noise = Normal::new(0.0, sigma.max(1e-300)).expect("normal");
+        let (mut t, mut y) = (Vec::new(), Vec::new());
+        for k in 0..200 {
+            let s = k as f64 * 0.005;
+            t.push(s);
+            let e = (-2.0 * s).exp();
+            let off = release.map_or(0.0, |r| drift * (s - r).max(0.0));
+            let n =
+                |rng: &mut rand::rngs::StdRng| if sigma > 0.0 { noise.sample(rng) } else { 0.0 };
+            y.push(0.3 + 0.05 * e + off + n(&mut rng));
+            y.push(-0.2 - 0.02 * e + n(&mut rng));
+            y.push(0.5 + 0.01 * e + n(&mut rng));
+        }
+        (t, y)
+    }
+
+    /// The statistic over its limit.
+    fn one(t: &[f64], y: &[f64], tail: usize) -> Option<f64> {
+        statistics(t, y, 3, 2.0, &[tail], 0.0, 5.0)[0].map(|(s, l)| s / l)
+    }
+
+    fn threshold() -> f64 {
+        1.0
+    }
+
+    #[test]
+    fn hotelling_tends_to_chi_square_and_is_wider_on_few_samples() {
+        let chi = crate::recognize::noise::chi_square_upper(3.0, 6f64.sqrt(), 5.0);
+        let far = hotelling_upper(3.0, 1e7, 5.0);
+        assert!((far / chi - 1.0).abs() < 0.02, "{far} against {chi}");
+        // F(3, 20) at p = 0.001 is 8.10 (tables): T² = 3·22/20 · 8.10 = 26.7
+        let t2 = hotelling_upper(3.0, 22.0, 3.09);
+        assert!((t2 / 26.7 - 1.0).abs() < 0.05, "{t2}");
+        assert!(hotelling_upper(6.0, 30.0, 5.0) > hotelling_upper(6.0, 300.0, 5.0));
+        assert!(hotelling_upper(6.0, 5.0, 5.0).is_infinite());
+    }
+
+    #[test]
+    fn noise_alone_stays_below_the_threshold() {
+        let (mut worst, mut tests): (f64, usize) = (0.0, 0);
+        for seed in 0..200 {
+            let (t, y) = track(8e-4, None, 0.0, seed);
+            for tail in [10, 20, 40] {
+                // no test where the noise shows a misfit by chance (z = 3)
+                if let Some(s) = one(&t, &y, tail) {
+                    worst = worst.max(s);
+                    tests += 1;
+                }
+            }
+        }
+        assert!(tests >= 590, "{tests} tests of 600");
+        assert!(worst < threshold(), "worst {worst} against {}", threshold());
+    }
+
+    #[test]
+    fn a_drift_of_a_few_noise_widths_is_seen_over_the_tail() {
+        // 15 mm/s from 0.8 s: 3 mm at the end, against 0.8 mm of noise per
+        // sample; the tail's mean is 1.5 mm, ten times its noise
+        let mut seen = 0;
+        for seed in 0..50 {
+            let (t, y) = track(8e-4, Some(0.8), 1.5e-2, seed);
+            let s = one(&t, &y, 40).expect("statistic");
+            seen += usize::from(s > threshold());
+        }
+        assert!(seen >= 45, "seen in {seen} of 50");
+    }
+
+    #[test]
+    fn a_behaviour_that_misfits_beyond_the_noise_is_no_test() {
+        // a feature that is not one exponential (two rates), without noise:
+        // its misfit shows, and nothing is said of a release
+        let t: Vec<f64> = (0..200).map(|k| k as f64 * 0.005).collect();
+        let y: Vec<f64> = t
+            .iter()
+            .flat_map(|&s| {
+                let e = 0.05 * (-2.0 * s).exp() + 0.002 * (-9.0 * s).exp();
+                [0.3 + e, -0.2 - e, 0.5]
+            })
+            .collect();
+        assert!(statistics(&t, &y, 3, 2.0, &[20], 0.0, 5.0)[0].is_none());
+        // with 1 mm of noise the misfit is hidden, and the test is made
+        let mut rng = rand::rngs::StdRng::seed_from_u64(1);
+        let noise = Normal::new(0.0, 1e-3).expect("normal");
+        let noisy: Vec<f64> = y.iter().map(|v| v + noise.sample(&mut rng)).collect();
+        let s = one(&t, &noisy, 20).expect("statistic");
+        assert!(s < threshold(), "{s}");
+    }
+
+    #[test]
+    fn too_short_a_window_is_no_test() {
+        let (t, y) = track(1e-3, None, 0.0, 0);
+        assert!(statistics(&t[..20], &y[..60], 3, 2.0, &[10], 0.0, 5.0)[0].is_none());
+        assert!(statistics(&t, &y[..10], 3, 2.0, &[10], 0.0, 5.0)[0].is_none());
+    }
+}
