@@ -1,13 +1,22 @@
 //! Child processes stopped cleanly: SIGTERM, a grace period for the child
-//! to remove its iceoryx2 resources, then SIGKILL. Used by `revctl demo`
-//! (its daemon and controller), the bench (the daemon and the echo) and the
-//! end-to-end tests. Behind the `cli` feature.
+//! to remove its iceoryx2 resources, then SIGKILL ([`terminate`]), and a
+//! child that is stopped so when dropped, its output in a log file
+//! ([`Guard`]). Used by `revctl demo` (its daemon and controller), the bench
+//! (the daemon and the echo) and the end-to-end tests. Behind the `cli`
+//! feature.
 
-use std::process::{Child, ExitStatus};
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
 
 /// How often [`terminate`] looks whether the child has exited.
 const POLL: Duration = Duration::from_millis(5);
+
+/// How long a [`Guard`]'s child has to exit on SIGTERM before SIGKILL.
+pub const STOP_GRACE: Duration = Duration::from_secs(3);
 
 /// How a child ended under [`terminate`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -54,6 +63,106 @@ pub fn terminate(child: &mut Child, grace: Duration) -> Ended {
     Ended::Killed(child.wait().ok())
 }
 
+/// A child process with stdin from `/dev/null` and stdout and stderr to a
+/// log file, stopped with [`terminate`] (grace [`STOP_GRACE`]) when dropped.
+#[derive(Debug)]
+pub struct Guard {
+    /// `None` once stopped.
+    child: Option<Child>,
+    name: String,
+    log: PathBuf,
+}
+
+impl Guard {
+    /// Starts `cmd` as `name` (for messages), its output to a new file `log`.
+    pub fn spawn(name: &str, cmd: &mut Command, log: PathBuf) -> Result<Guard> {
+        let out = File::create(&log).with_context(|| format!("cannot create {}", log.display()))?;
+        cmd.stdin(Stdio::null())
+            .stdout(out.try_clone()?)
+            .stderr(out);
+        let child = cmd.spawn().with_context(|| {
+            format!(
+                "cannot start {name} ({})",
+                Path::new(cmd.get_program()).display()
+            )
+        })?;
+        Ok(Guard {
+            child: Some(child),
+            name: name.to_owned(),
+            log,
+        })
+    }
+
+    /// The name it was started as.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The child's process id, until it is stopped.
+    pub fn pid(&self) -> Option<u32> {
+        self.child.as_ref().map(Child::id)
+    }
+
+    /// The last `n` lines of its log (fewer if it has fewer).
+    pub fn log_tail(&self, n: usize) -> Vec<String> {
+        let text = std::fs::read_to_string(&self.log).unwrap_or_default();
+        let lines: Vec<&str> = text.lines().collect();
+        lines[lines.len().saturating_sub(n)..]
+            .iter()
+            .map(|l| (*l).to_owned())
+            .collect()
+    }
+
+    /// Its exit status if it has exited by itself (`None` while it runs, or
+    /// once stopped).
+    pub fn exited(&mut self) -> std::io::Result<Option<ExitStatus>> {
+        match self.child.as_mut() {
+            Some(c) => c.try_wait(),
+            None => Ok(None),
+        }
+    }
+
+    /// Fails if the child has exited, with the last 8 lines of its log.
+    pub fn check(&mut self) -> Result<()> {
+        if let Some(status) = self.exited()? {
+            bail!(
+                "{} exited early ({status}); its log:\n{}",
+                self.name,
+                self.log_tail(8).join("\n")
+            );
+        }
+        Ok(())
+    }
+
+    /// Stops the child ([`terminate`], grace [`STOP_GRACE`]); fails if it
+    /// exited with an error (with the last 8 lines of its log) or had to be
+    /// killed.
+    pub fn stop(mut self) -> Result<()> {
+        match self.terminate() {
+            Some(Ended::Exited(s)) if s.success() => Ok(()),
+            Some(Ended::Exited(s)) => bail!(
+                "{} exited with {s}; its log:\n{}",
+                self.name,
+                self.log_tail(8).join("\n")
+            ),
+            Some(Ended::Killed(_)) => bail!("{} did not stop on SIGTERM (killed)", self.name),
+            None => Ok(()),
+        }
+    }
+
+    /// How the child ended under [`terminate`]; `None` if it was stopped before.
+    fn terminate(&mut self) -> Option<Ended> {
+        let mut child = self.child.take()?;
+        Some(terminate(&mut child, STOP_GRACE))
+    }
+}
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        self.terminate();
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use std::os::unix::process::ExitStatusExt;
@@ -98,6 +207,64 @@ mod tests {
         };
         assert_eq!(status.signal(), Some(libc::SIGKILL));
         assert_eq!(ended.status(), Some(status));
+    }
+
+    fn log(name: &str) -> PathBuf {
+        std::env::temp_dir().join(format!("revctl-process-{}-{name}.log", std::process::id()))
+    }
+
+    #[test]
+    fn a_guard_reports_an_early_exit_with_its_log_tail() {
+        let path = log("early");
+        let mut cmd = Command::new("sh");
+        cmd.args([
+            "-c",
+            "for i in 1 2 3 4 5 6 7 8 9 10; do echo line$i; done; exit 3",
+        ]);
+        let mut g = Guard::spawn("the child", &mut cmd, path.clone()).unwrap();
+        let t = Instant::now();
+        while g.exited().unwrap().is_none() {
+            assert!(t.elapsed() < Duration::from_secs(5), "sh did not exit");
+            std::thread::sleep(POLL);
+        }
+        assert_eq!(g.log_tail(2), ["line9", "line10"]);
+        assert_eq!(g.log_tail(20).len(), 10);
+        let e = g.check().unwrap_err().to_string();
+        assert!(
+            e.starts_with("the child exited early (exit status: 3); its log:\nline3\n"),
+            "{e}"
+        );
+        assert!(e.ends_with("line10"), "{e}");
+        let e = g.stop().unwrap_err().to_string();
+        assert!(
+            e.starts_with("the child exited with exit status: 3; its log:"),
+            "{e}"
+        );
+        std::fs::remove_file(path).ok();
+    }
+
+    #[test]
+    fn a_guard_stops_its_child_on_drop_and_stop_accepts_a_clean_exit() {
+        let path = log("drop");
+        let g = Guard::spawn("sleep", Command::new("sleep").arg("30"), path.clone()).unwrap();
+        let pid = g.pid().unwrap() as libc::pid_t;
+        drop(g);
+        // Reaped: the pid is no child of ours any more.
+        // SAFETY: waitpid on a pid with WNOHANG; no memory is passed.
+        let r = unsafe { libc::waitpid(pid, std::ptr::null_mut(), libc::WNOHANG) };
+        assert_eq!(r, -1, "the child was not reaped");
+
+        let mut cmd = Command::new("sh");
+        cmd.args(["-c", "trap 'exit 0' TERM; while :; do sleep 0.01; done"]);
+        let mut g = Guard::spawn("sh", &mut cmd, path.clone()).unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+        g.check().unwrap();
+        g.stop().unwrap();
+        let e = Guard::spawn("nothing", &mut Command::new("/nonexistent/x"), path.clone())
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "cannot start nothing (/nonexistent/x)");
+        std::fs::remove_file(path).ok();
     }
 
     #[test]

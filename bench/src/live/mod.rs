@@ -22,7 +22,7 @@ pub mod echo;
 use std::ffi::OsString;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
@@ -35,7 +35,7 @@ use iceoryx2::prelude::*;
 use revctl::config::{DaemonConfig, Wake, DEFAULT_DAEMON_TOML};
 use revctl::model::Model;
 use revctl::msg::{layout_hash, pool_hash, JointState};
-use revctl::process::Ended;
+use revctl::process::Guard;
 use revctl::task::Pool;
 use revctl::window::StreamSettings;
 
@@ -123,110 +123,28 @@ impl Drop for Session {
     }
 }
 
-/// How long a child has to exit on SIGTERM before SIGKILL.
-const STOP_GRACE: Duration = Duration::from_secs(3);
-
-/// A child process (the daemon or the echo), stopped with SIGTERM on drop.
-#[derive(Debug)]
-pub struct ChildGuard {
-    child: Option<Child>,
-    what: String,
+/// Starts the far end of a run (the daemon or the echo): `program args`,
+/// pinned to `cpu` if given, stdout and stderr to `log`, iceoryx2's log at
+/// `IOX2_LOG_LEVEL` (default Error); stopped with SIGTERM on drop.
+fn spawn_far_end(
+    what: &str,
+    program: &Path,
+    args: &[OsString],
+    cpu: Option<usize>,
     log: PathBuf,
-}
-
-impl ChildGuard {
-    /// Starts `program args`, pinned to `cpu` if given, stdout and stderr to
-    /// `log`, iceoryx2's log at `IOX2_LOG_LEVEL` (default Error).
-    pub fn spawn(
-        what: &str,
-        program: &Path,
-        args: &[OsString],
-        cpu: Option<usize>,
-        log: PathBuf,
-    ) -> Result<ChildGuard> {
-        let out = std::fs::File::create(&log)
-            .with_context(|| format!("cannot create {}", log.display()))?;
-        let mut cmd = Command::new(program);
-        cmd.args(args)
-            .stdin(Stdio::null())
-            .stdout(out.try_clone()?)
-            .stderr(out)
-            .env(
-                "IOX2_LOG_LEVEL",
-                std::env::var("IOX2_LOG_LEVEL").unwrap_or_else(|_| "Error".into()),
-            );
-        if let Some(cpu) = cpu {
-            // SAFETY: the closure only calls sched_setaffinity (async-signal-safe).
-            unsafe {
-                cmd.pre_exec(move || pin_self_raw(cpu));
-            }
-        }
-        let child = cmd
-            .spawn()
-            .with_context(|| format!("cannot start {what} ({})", program.display()))?;
-        Ok(ChildGuard {
-            child: Some(child),
-            what: what.to_owned(),
-            log,
-        })
-    }
-
-    /// The child's process id, while it runs.
-    pub fn pid(&self) -> Option<u32> {
-        self.child.as_ref().map(Child::id)
-    }
-
-    /// The last lines of the child's log.
-    pub fn log_tail(&self) -> String {
-        let text = std::fs::read_to_string(&self.log).unwrap_or_default();
-        let lines: Vec<&str> = text.lines().collect();
-        lines[lines.len().saturating_sub(8)..].join("\n")
-    }
-
-    /// Fails if the child has exited.
-    pub fn check(&mut self) -> Result<()> {
-        if let Some(c) = self.child.as_mut() {
-            if let Some(status) = c.try_wait()? {
-                bail!(
-                    "{} exited early ({status}); its log:\n{}",
-                    self.what,
-                    self.log_tail()
-                );
-            }
-        }
-        Ok(())
-    }
-
-    /// SIGTERM, then waits up to 3 s (SIGKILL after that). Fails if the
-    /// child exited with an error.
-    pub fn stop(mut self) -> Result<()> {
-        let status = self.terminate();
-        match status {
-            Some(s) if s.success() => Ok(()),
-            Some(s) => bail!(
-                "{} exited with {s}; its log:\n{}",
-                self.what,
-                self.log_tail()
-            ),
-            None => bail!("{} did not stop on SIGTERM (killed)", self.what),
+) -> Result<Guard> {
+    let mut cmd = Command::new(program);
+    cmd.args(args).env(
+        "IOX2_LOG_LEVEL",
+        std::env::var("IOX2_LOG_LEVEL").unwrap_or_else(|_| "Error".into()),
+    );
+    if let Some(cpu) = cpu {
+        // SAFETY: the closure only calls sched_setaffinity (async-signal-safe).
+        unsafe {
+            cmd.pre_exec(move || pin_self_raw(cpu));
         }
     }
-
-    /// The child's status if it exited (by itself or on SIGTERM within
-    /// [`STOP_GRACE`]), `None` if it had to be killed.
-    fn terminate(&mut self) -> Option<std::process::ExitStatus> {
-        let mut child = self.child.take()?;
-        match revctl::process::terminate(&mut child, STOP_GRACE) {
-            Ended::Exited(s) => Some(s),
-            Ended::Killed(_) => None,
-        }
-    }
-}
-
-impl Drop for ChildGuard {
-    fn drop(&mut self) {
-        self.terminate();
-    }
+    Guard::spawn(what, &mut cmd, log)
 }
 
 /// What a live run is asked to do.
@@ -364,7 +282,7 @@ fn sleep_until(t: u64) {
 fn drive<T: Debug + ZeroCopySend + Copy + Send + 'static>(
     plan: &LivePlan,
     ports: &ControllerPorts,
-    child: &mut ChildGuard,
+    child: &mut Guard,
     sender: &mut Sender<'_>,
     make_receiver: impl FnOnce() -> Result<Receiver<T>> + Send,
     far_end_ready: impl FnMut() -> bool,
@@ -466,7 +384,7 @@ struct Sent {
 fn send_loop(
     plan: &LivePlan,
     ports: &ControllerPorts,
-    child: &mut ChildGuard,
+    child: &mut Guard,
     sender: &mut Sender<'_>,
     mut pause: impl FnMut(u64) -> Result<()>,
 ) -> Result<Sent> {
@@ -522,15 +440,15 @@ fn send_loop(
     })
 }
 
-fn wait_ready(child: &mut ChildGuard, mut ready: impl FnMut() -> bool) -> Result<()> {
+fn wait_ready(child: &mut Guard, mut ready: impl FnMut() -> bool) -> Result<()> {
     let t = Instant::now();
     while !ready() {
         child.check()?;
         if t.elapsed() > Duration::from_secs(20) {
             bail!(
                 "{} did not come up within 20 s; its log:\n{}",
-                child.what,
-                child.log_tail()
+                child.name(),
+                child.log_tail(8).join("\n")
             );
         }
         std::thread::sleep(Duration::from_millis(5));
@@ -578,7 +496,7 @@ pub fn end_to_end(
     let session = Session::new(wake_name(plan.wake), plan.wake, plan.window, plan.hop)?;
     let cfg = &session.cfg;
     let args: Vec<OsString> = vec!["--config".into(), session.cfg_path.clone().into()];
-    let mut child = ChildGuard::spawn(
+    let mut child = spawn_far_end(
         "revctld",
         daemon,
         &args,
@@ -840,7 +758,7 @@ pub fn transport_floor(
         "--service".into(),
         session.echo_service.clone().into(),
     ];
-    let mut child = ChildGuard::spawn(
+    let mut child = spawn_far_end(
         "the echo",
         exe,
         &args,

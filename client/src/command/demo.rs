@@ -6,7 +6,7 @@
 //! iceoryx2 resources are removed.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
@@ -14,44 +14,27 @@ use anyhow::{Context, Result};
 use crate::cli::DemoArgs;
 use crate::live_view::{live, LiveOptions};
 use revctl::ipc;
+use revctl::process::Guard;
 
 /// The paper's motions, in the order the demo plays them.
 const MOTIONS: [&str; 9] = ["1a", "2a", "2b", "3a", "3b", "4a", "4b", "5a", "5b"];
 
-/// How long a child has to exit on SIGTERM before SIGKILL.
-const STOP_GRACE: Duration = Duration::from_secs(3);
-
-/// A child process stopped (SIGTERM, then SIGKILL after [`STOP_GRACE`]) when dropped.
-struct Managed {
-    name: &'static str,
-    child: Child,
-    log: PathBuf,
-}
-
-impl Managed {
-    fn exited(&mut self) -> Option<String> {
-        match self.child.try_wait() {
-            Ok(Some(status)) => Some(format!(
-                "{} exited ({status}); its log: {}",
-                self.name,
-                tail(&self.log)
-            )),
-            _ => None,
-        }
+/// Why a child stopped early, for the live view: its exit status and the
+/// end of its log; `None` while it runs.
+fn exited(child: &mut Guard) -> Option<String> {
+    match child.exited() {
+        Ok(Some(status)) => Some(format!(
+            "{} exited ({status}); its log: {}",
+            child.name(),
+            tail(child)
+        )),
+        _ => None,
     }
 }
 
-impl Drop for Managed {
-    fn drop(&mut self) {
-        revctl::process::terminate(&mut self.child, STOP_GRACE);
-    }
-}
-
-fn tail(path: &Path) -> String {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
-    let t: Vec<&str> = text.lines().rev().take(3).collect();
-    let t: Vec<&str> = t.into_iter().rev().collect();
-    revctl::text::one_line(&t.join(" | "))
+/// The last 3 lines of a child's log, on one line.
+fn tail(child: &Guard) -> String {
+    revctl::text::one_line(&child.log_tail(3).join(" | "))
 }
 
 /// `config/scenarios` here, else in the source tree this binary was built from.
@@ -112,22 +95,13 @@ pub fn run(args: DemoArgs) -> Result<()> {
     let daemon_exe = bin_dir.join("revctld");
     let logs = std::env::temp_dir().join(format!("revctl-demo-{}", std::process::id()));
     std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
-    let spawn = |name: &'static str, program: &Path, argv: &[String]| -> Result<Managed> {
-        let log = logs.join(format!("{name}.log"));
-        let file = std::fs::File::create(&log)
-            .with_context(|| format!("cannot create {}", log.display()))?;
+    let spawn = |name: &str, program: &Path, argv: &[String]| -> Result<Guard> {
         let mut cmd = Command::new(program);
-        cmd.args(argv)
-            .stdin(Stdio::null())
-            .stdout(file.try_clone()?)
-            .stderr(file);
+        cmd.args(argv);
         if let Some(c) = &args.config {
             cmd.env(ipc::CONFIG_ENV, c);
         }
-        let child = cmd
-            .spawn()
-            .with_context(|| format!("cannot start {}", program.display()))?;
-        Ok(Managed { name, child, log })
+        Guard::spawn(name, &mut cmd, logs.join(format!("{name}.log")))
     };
 
     // The daemon: ours, unless one already answers.
@@ -142,7 +116,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         let mut d = spawn("revctld", &daemon_exe, &[])?;
         let t0 = Instant::now();
         loop {
-            if let Some(e) = d.exited() {
+            if let Some(e) = exited(&mut d) {
                 anyhow::bail!(e);
             }
             if ipc::query_status(&cfg, Duration::from_millis(200))?.is_some() {
@@ -151,7 +125,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
             anyhow::ensure!(
                 t0.elapsed() < Duration::from_secs(5),
                 "revctld does not answer after 5 s; its log: {}",
-                tail(&d.log)
+                tail(&d)
             );
         }
         daemon = Some(d);
@@ -176,9 +150,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         count: args.count,
     };
     let result = live(&cfg, &opts, &mut || {
-        controller
-            .exited()
-            .or_else(|| daemon.as_mut().and_then(Managed::exited))
+        exited(&mut controller).or_else(|| daemon.as_mut().and_then(exited))
     });
     drop(controller);
     drop(daemon);
