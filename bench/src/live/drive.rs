@@ -17,17 +17,45 @@ use iceoryx2::prelude::*;
 use revctl::config::Wake;
 use revctl::ipc::{now_ns, ControllerPorts, Ctx, Svc};
 use revctl::model::Model;
-use revctl::msg::JointState;
+use revctl::msg::{layout_hash, JointState};
 use revctl::process::Guard;
 
-use super::LivePlan;
+use super::session::Session;
+use super::{LivePlan, LiveResult};
 use crate::machine::pin_self_raw;
 use crate::motion::LoopedMotion;
+use crate::stats::Summary;
+
+/// Starts a run: its far end (the daemon or the echo) `program args` as
+/// `what`, its log `log` in the session's folder, pinned to the plan's first
+/// CPU; the calling thread pinned to the second; the controller ports on
+/// the session's configuration.
+pub(super) fn start(
+    plan: &LivePlan,
+    session: &Session,
+    what: &str,
+    program: &Path,
+    args: &[OsString],
+    log: &str,
+) -> Result<(Guard, ControllerPorts)> {
+    let child = spawn_far_end(
+        what,
+        program,
+        args,
+        plan.cpus.map(|c| c.0),
+        session.dir.join(log),
+    )?;
+    if let Some((_, cpu)) = plan.cpus {
+        crate::machine::pin_current_thread(cpu)?;
+    }
+    let ports = ControllerPorts::open(&session.cfg, "revctl-bench-controller")?;
+    Ok((child, ports))
+}
 
 /// Starts the far end of a run (the daemon or the echo): `program args`,
 /// pinned to `cpu` if given, stdout and stderr to `log`, iceoryx2's log at
 /// `IOX2_LOG_LEVEL` (default Error); stopped with SIGTERM on drop.
-pub(super) fn spawn_far_end(
+fn spawn_far_end(
     what: &str,
     program: &Path,
     args: &[OsString],
@@ -50,17 +78,30 @@ pub(super) fn spawn_far_end(
 
 /// The controller side: makes and sends samples of a motion.
 pub(super) struct Sender<'a> {
-    pub(super) motion: &'a LoopedMotion,
-    pub(super) model: &'a Model,
-    pub(super) layout: u64,
-    pub(super) q: Vec<f64>,
-    pub(super) seq: u64,
-    pub(super) t0: u64,
+    motion: &'a LoopedMotion,
+    model: &'a Model,
+    layout: u64,
+    q: Vec<f64>,
+    seq: u64,
+    t0: u64,
     /// Stamp of every sample sent, index = seq − 1.
     pub(super) stamps: Vec<u64>,
 }
 
-impl Sender<'_> {
+impl<'a> Sender<'a> {
+    /// A sender of `motion` on `model`, with room for the plan's stamps.
+    pub(super) fn new(plan: &LivePlan, model: &'a Model, motion: &'a LoopedMotion) -> Sender<'a> {
+        Sender {
+            motion,
+            model,
+            layout: layout_hash(model),
+            q: vec![0.0; model.nq],
+            seq: 0,
+            t0: 0,
+            stamps: Vec::with_capacity(((plan.warmup + plan.seconds + 1.0) * plan.rate) as usize),
+        }
+    }
+
     fn send(&mut self, ports: &ControllerPorts) -> Result<()> {
         let now = now_ns();
         let t = now.saturating_sub(self.t0) as f64 * 1e-9;
@@ -77,8 +118,10 @@ impl Sender<'_> {
 /// Times of a run (ns, CLOCK_MONOTONIC).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Span {
-    measure: u64,
-    stop: u64,
+    /// Start of the measured period.
+    pub(super) measure: u64,
+    /// Its end: the last sample is sent before.
+    pub(super) stop: u64,
 }
 
 impl Span {
@@ -241,10 +284,34 @@ pub(super) fn drive<T: Debug + ZeroCopySend + Copy + Send + 'static>(
 pub(super) struct Sent {
     /// The measured period.
     pub(super) span: Span,
+    /// Samples sent in the measured period.
+    pub(super) sent: u64,
+    /// Achieved send rate over the measured period (Hz).
+    achieved_rate: f64,
     /// Send slots skipped (the thread was late).
-    pub(super) late_slots: u64,
+    late_slots: u64,
     /// CPU taken by other processes and stolen during the measured period.
-    pub(super) others: Option<crate::machine::Interfered>,
+    others: Option<crate::machine::Interfered>,
+}
+
+impl Sent {
+    /// The run's result: `summary` (latencies and drops) with the sending
+    /// side's figures added (samples sent, achieved rate, late slots, the CPU
+    /// other processes took and the steal).
+    pub(super) fn result(&self, summary: Summary) -> LiveResult {
+        let (others, steal) = crate::machine::Interfered::json(self.others);
+        LiveResult {
+            summary: summary
+                .with("sent", self.sent)
+                .with("achieved_rate_hz", self.achieved_rate)
+                .with("late_slots", self.late_slots)
+                .with("other_processes_cpus", others)
+                .with("steal_cpus", steal),
+            sent: self.sent,
+            achieved_rate: self.achieved_rate,
+            late_slots: self.late_slots,
+        }
+    }
 }
 
 /// Sends one sample per period until the end of the measured period;
@@ -285,12 +352,9 @@ fn send_loop(
             // keep at least half a period to the next sample, so that the
             // recogniser never sees a burst of samples a few µs apart (a
             // time step 20 times shorter than the next restarts its stream).
-            let now = now_ns() as f64;
-            if next < now + 0.5 * period {
-                let missed = ((now + 0.5 * period - next) / period).ceil();
-                late_slots += missed as u64;
-                next += missed * period;
-            }
+            let (caught_up, missed) = catch_up(next, now_ns() as f64, period);
+            next = caught_up;
+            late_slots += missed;
         }
         if now.saturating_sub(last_check) > 100_000_000 {
             last_check = now;
@@ -301,11 +365,27 @@ fn send_loop(
         }
         pause(next as u64)?;
     }
+    let others = interference.and_then(|i| i.end());
+    let (sent, achieved_rate) = sent_stats(&sender.stamps, span);
     Ok(Sent {
         span,
+        sent,
+        achieved_rate,
         late_slots,
-        others: interference.and_then(|i| i.end()),
+        others,
     })
+}
+
+/// The next send time after a send at `now`, when the next is due at
+/// `next`: moved on by whole periods until it is at least half a period
+/// after `now`; and the number of slots skipped so.
+fn catch_up(next: f64, now: f64, period: f64) -> (f64, u64) {
+    if next < now + 0.5 * period {
+        let missed = ((now + 0.5 * period - next) / period).ceil();
+        (next + missed * period, missed as u64)
+    } else {
+        (next, 0)
+    }
 }
 
 fn wait_ready(child: &mut Guard, mut ready: impl FnMut() -> bool) -> Result<()> {
@@ -326,7 +406,8 @@ fn wait_ready(child: &mut Guard, mut ready: impl FnMut() -> bool) -> Result<()> 
     Ok(())
 }
 
-pub(super) fn sent_stats(stamps: &[u64], span: Span) -> (u64, f64) {
+/// Samples stamped in `span`, and their rate (Hz) from the first to the last.
+fn sent_stats(stamps: &[u64], span: Span) -> (u64, f64) {
     let inside: Vec<u64> = stamps
         .iter()
         .copied()
@@ -339,4 +420,65 @@ pub(super) fn sent_stats(stamps: &[u64], span: Span) -> (u64, f64) {
         0.0
     };
     (n, rate)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_late_send_skips_whole_periods_and_keeps_half_a_period() {
+        // On time: the next slot stands.
+        assert_eq!(catch_up(2_000.0, 1_000.0, 1_000.0), (2_000.0, 0));
+        assert_eq!(catch_up(1_500.0, 1_000.0, 1_000.0), (1_500.0, 0));
+        // Less than half a period left: one slot skipped.
+        assert_eq!(catch_up(1_400.0, 1_000.0, 1_000.0), (2_400.0, 1));
+        // 2.3 periods late: three slots skipped, 0.7 of a period left.
+        assert_eq!(catch_up(1_000.0, 3_300.0, 1_000.0), (4_000.0, 3));
+    }
+
+    #[test]
+    fn the_send_figures_cover_the_measured_period() {
+        let span = Span {
+            measure: 1_000_000,
+            stop: 3_000_000,
+        };
+        assert!(!span.contains(999_999));
+        assert!(span.contains(1_000_000));
+        assert!(!span.contains(3_000_000));
+        // Every 0.5 ms from 0 to 4 ms: 1, 1.5, 2 and 2.5 ms are inside.
+        let stamps: Vec<u64> = (0..=8).map(|k| k * 500_000).collect();
+        let (n, rate) = sent_stats(&stamps, span);
+        assert_eq!(n, 4);
+        assert!((rate - 2_000.0).abs() < 1e-9, "{rate}");
+        assert_eq!(sent_stats(&stamps[..3], span), (1, 0.0));
+    }
+
+    #[test]
+    fn the_far_end_is_pinned_and_gets_the_iceoryx2_log_level() {
+        let dir = std::env::temp_dir().join(format!("revctl-bench-drive-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let args: Vec<OsString> = vec![
+            "-c".into(),
+            "echo \"level $IOX2_LOG_LEVEL\"; grep Cpus_allowed_list /proc/self/status".into(),
+        ];
+        // The last CPU this process may run on.
+        let cpu = core_affinity::get_core_ids().unwrap().last().unwrap().id;
+        let mut child =
+            spawn_far_end("sh", Path::new("sh"), &args, Some(cpu), dir.join("sh.log")).unwrap();
+        let t = Instant::now();
+        while child.exited().unwrap().is_none() {
+            assert!(t.elapsed() < Duration::from_secs(5), "sh did not exit");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let level = std::env::var("IOX2_LOG_LEVEL").unwrap_or_else(|_| "Error".into());
+        let log = child.log_tail(2);
+        assert_eq!(log[0], format!("level {level}"));
+        assert_eq!(
+            log[1].split_whitespace().collect::<Vec<_>>(),
+            ["Cpus_allowed_list:", &cpu.to_string()]
+        );
+        child.stop().unwrap();
+        std::fs::remove_dir_all(dir).ok();
+    }
 }

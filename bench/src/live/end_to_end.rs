@@ -7,13 +7,13 @@ use std::time::Duration;
 
 use anyhow::{bail, Result};
 use iceoryx2::prelude::*;
-use revctl::ipc::{self, ControllerPorts};
+use revctl::ipc;
 use revctl::model::Model;
 use revctl::msg::{layout_hash, pool_hash};
 use revctl::task::Pool;
 use revctl::window::StreamSettings;
 
-use super::drive::{drive, sent_stats, spawn_far_end, Receiver, Sender, Sent, Span};
+use super::drive::{drive, start, Receiver, Sender, Span};
 use super::session::{wake_name, Session};
 use super::{LivePlan, LiveResult};
 use crate::motion::LoopedMotion;
@@ -42,28 +42,10 @@ pub fn end_to_end(
     let session = Session::new(wake_name(plan.wake), plan.wake, plan.window, plan.hop)?;
     let cfg = &session.cfg;
     let args: Vec<OsString> = vec!["--config".into(), session.cfg_path.clone().into()];
-    let mut child = spawn_far_end(
-        "revctld",
-        daemon,
-        &args,
-        plan.cpus.map(|c| c.0),
-        session.dir.join("revctld.log"),
-    )?;
-    if let Some((_, cpu)) = plan.cpus {
-        crate::machine::pin_current_thread(cpu)?;
-    }
-    let ports = ControllerPorts::open(cfg, "revctl-bench-controller")?;
+    let (mut child, ports) = start(plan, &session, "revctld", daemon, &args, "revctld.log")?;
     let js_service = ipc::joint_state_service(&ports.node, cfg)?;
     let h_service = ipc::hypothesis_service(&ports.node, cfg)?;
-    let mut sender = Sender {
-        motion,
-        model,
-        layout: layout_hash(model),
-        q: vec![0.0; model.nq],
-        seq: 0,
-        t0: 0,
-        stamps: Vec::with_capacity(((plan.warmup + plan.seconds + 1.0) * plan.rate) as usize),
-    };
+    let mut sender = Sender::new(plan, model, motion);
     let make_receiver = || -> Result<Receiver<revctl::msg::Hypothesis>> {
         let w = ipc::WatchPorts::open(cfg, "revctl-bench-watch")?;
         Ok(Receiver {
@@ -73,14 +55,7 @@ pub fn end_to_end(
             service: cfg.services.hypothesis.clone(),
         })
     };
-    let (
-        Sent {
-            span,
-            late_slots,
-            others,
-        },
-        got,
-    ) = drive(plan, &ports, &mut child, &mut sender, make_receiver, || {
+    let (run, got) = drive(plan, &ports, &mut child, &mut sender, make_receiver, || {
         js_service.dynamic_config().number_of_subscribers() >= 1
             && h_service.dynamic_config().number_of_publishers() >= 1
     })?;
@@ -103,39 +78,16 @@ pub fn end_to_end(
             acc.foreign
         );
     }
-    let (sent, achieved_rate) = sent_stats(&sender.stamps, span);
-    let mut hist = Recorder::new();
-    let (mut skipped, mut excluded) = (0u64, 0u64);
-    let mut answered = vec![false; sender.stamps.len()];
-    for a in &answers {
-        answered[a.index] = true;
-        let stamp = sender.stamps[a.index];
-        if !span.contains(stamp) {
-            continue;
-        }
-        match a.kind {
-            AnswerKind::Excluded => excluded += 1,
-            AnswerKind::Own => hist.record(a.t_recv - stamp),
-            AnswerKind::Later => {
-                skipped += 1;
-                hist.record(a.t_recv - stamp);
-            }
-        }
-    }
+    let span = run.span;
+    let Tally {
+        hist,
+        skipped,
+        excluded,
+        unanswered,
+    } = tally(&answers, &sender.stamps, span);
     if let Some(path) = std::env::var_os("REVCTL_BENCH_RAW") {
-        let mut text = String::from("stamp_ns,latency_ns,kind\n");
-        for a in &answers {
-            let stamp = sender.stamps[a.index];
-            text += &format!("{stamp},{},{:?}\n", a.t_recv.saturating_sub(stamp), a.kind);
-        }
-        std::fs::write(path, text)?;
+        std::fs::write(path, raw_csv(&answers, &sender.stamps))?;
     }
-    let unanswered = sender
-        .stamps
-        .iter()
-        .zip(&answered)
-        .filter(|(s, a)| span.contains(**s) && !**a)
-        .count() as u64;
     let (dropped_at_daemon, rejected) = acc.counters_in(span);
     let summary = hist
         .summary(skipped + unanswered)
@@ -164,18 +116,64 @@ pub fn end_to_end(
         .with(
             "mean_window_samples",
             acc.window_sum / acc.hypotheses.max(1) as f64,
-        )
-        .with("sent", sent)
-        .with("achieved_rate_hz", achieved_rate)
-        .with("late_slots", late_slots)
-        .with("other_processes_cpus", crate::machine::Interfered::json(others).0)
-        .with("steal_cpus", crate::machine::Interfered::json(others).1);
-    Ok(LiveResult {
-        summary,
-        sent,
-        achieved_rate,
-        late_slots,
-    })
+        );
+    Ok(run.result(summary))
+}
+
+/// The samples of the measured period by how they were answered.
+struct Tally {
+    /// Latencies of the samples answered (by their own or a later hypothesis).
+    hist: Recorder,
+    /// Answered only by a later sample's hypothesis.
+    skipped: u64,
+    /// Not answerable by design (window restarted or too short).
+    excluded: u64,
+    /// Not answered at all.
+    unanswered: u64,
+}
+
+/// Counts the answers to the samples stamped in `span` (`stamps`: every
+/// sample sent, index = seq − 1).
+fn tally(answers: &[Answer], stamps: &[u64], span: Span) -> Tally {
+    let mut hist = Recorder::new();
+    let (mut skipped, mut excluded) = (0u64, 0u64);
+    let mut answered = vec![false; stamps.len()];
+    for a in answers {
+        answered[a.index] = true;
+        let stamp = stamps[a.index];
+        if !span.contains(stamp) {
+            continue;
+        }
+        match a.kind {
+            AnswerKind::Excluded => excluded += 1,
+            AnswerKind::Own => hist.record(a.t_recv - stamp),
+            AnswerKind::Later => {
+                skipped += 1;
+                hist.record(a.t_recv - stamp);
+            }
+        }
+    }
+    let unanswered = stamps
+        .iter()
+        .zip(&answered)
+        .filter(|(s, a)| span.contains(**s) && !**a)
+        .count() as u64;
+    Tally {
+        hist,
+        skipped,
+        excluded,
+        unanswered,
+    }
+}
+
+/// Every answer as a CSV row `stamp_ns,latency_ns,kind` (`REVCTL_BENCH_RAW`).
+fn raw_csv(answers: &[Answer], stamps: &[u64]) -> String {
+    let mut text = String::from("stamp_ns,latency_ns,kind\n");
+    for a in answers {
+        let stamp = stamps[a.index];
+        text += &format!("{stamp},{},{:?}\n", a.t_recv.saturating_sub(stamp), a.kind);
+    }
+    text
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -275,5 +273,154 @@ impl E2eAccount {
             (Some(a), Some(b)) => (b.1 - a.1, b.2 - a.2),
             _ => (0, 0),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use revctl::msg::{Hypothesis, HYPOTHESIS_SWITCHED};
+
+    use super::*;
+
+    /// Samples every 10 µs from 10 µs on.
+    fn stamps() -> Vec<u64> {
+        (1..=10).map(|k| k * 10_000).collect()
+    }
+
+    fn hyp(seq: u64, stamp_ns: u64, window_start_ns: u64, samples: u32) -> Hypothesis {
+        Hypothesis {
+            seq,
+            stamp_ns,
+            window_start_ns,
+            samples,
+            layout_hash: 1,
+            pool_hash: 2,
+            ..Hypothesis::ZERO
+        }
+    }
+
+    /// Four hypotheses over the ten samples: a short window, a batch (one
+    /// hypothesis lost before it), a restart, and one that answers nothing.
+    fn account() -> (E2eAccount, Vec<Answer>) {
+        let mut acc = E2eAccount {
+            hashes: (1, 2),
+            ..E2eAccount::default()
+        };
+        let mut answers = Vec::new();
+        let s = stamps();
+        let mut restart = hyp(4, 80_000, 75_000, 1);
+        restart.flags = HYPOTHESIS_SWITCHED;
+        restart.dropped = 5;
+        restart.rejected = 1;
+        let mut again = hyp(5, 80_000, 75_000, 2);
+        (again.dropped, again.rejected) = (7, 4);
+        let mut batch = hyp(3, 60_000, 10_000, 6);
+        (batch.dropped, batch.rejected) = (2, 1);
+        for (h, t) in [
+            (hyp(1, 30_000, 10_000, 3), 33_000),
+            (batch, 64_000),
+            (restart, 81_000),
+            (again, 90_500),
+        ] {
+            acc.hypothesis(&h, t, &s, 3, &mut answers);
+        }
+        (acc, answers)
+    }
+
+    #[test]
+    fn each_sample_is_answered_by_the_first_hypothesis_that_covers_it() {
+        let (acc, answers) = account();
+        let got: Vec<(usize, u64, AnswerKind)> = answers
+            .iter()
+            .map(|a| (a.index, a.t_recv, a.kind))
+            .collect();
+        use AnswerKind::*;
+        assert_eq!(
+            got,
+            [
+                // Window of 3: the two oldest had fewer than 3 samples behind them.
+                (0, 33_000, Excluded),
+                (1, 33_000, Excluded),
+                (2, 33_000, Own),
+                (3, 64_000, Later),
+                (4, 64_000, Later),
+                (5, 64_000, Own),
+                // Sample 6 is older than the restarted window; 7 alone in it.
+                (6, 81_000, Excluded),
+                (7, 81_000, Excluded),
+            ]
+        );
+        assert_eq!(acc.hypotheses, 4);
+        assert_eq!(acc.lost_hypotheses, 1);
+        assert_eq!(acc.switched, 1);
+        assert_eq!(acc.foreign, 0);
+        assert_eq!(acc.window_sum, 12.0);
+    }
+
+    #[test]
+    fn the_daemon_s_counters_are_taken_over_the_measured_period() {
+        let (acc, _) = account();
+        let all = Span {
+            measure: 0,
+            stop: 100_000,
+        };
+        assert_eq!(acc.counters_in(all), (7, 4));
+        let late = Span {
+            measure: 50_000,
+            stop: 100_000,
+        };
+        assert_eq!(acc.counters_in(late), (5, 3));
+        let none = Span {
+            measure: 90_000,
+            stop: 100_000,
+        };
+        assert_eq!(acc.counters_in(none), (0, 0));
+    }
+
+    #[test]
+    fn hypotheses_of_another_robot_or_pool_are_counted() {
+        let mut acc = E2eAccount {
+            hashes: (1, 3),
+            ..E2eAccount::default()
+        };
+        acc.hypothesis(
+            &hyp(1, 30_000, 10_000, 3),
+            33_000,
+            &stamps(),
+            3,
+            &mut Vec::new(),
+        );
+        assert_eq!(acc.foreign, 1);
+    }
+
+    #[test]
+    fn the_tally_counts_only_the_samples_of_the_measured_period() {
+        let (_, answers) = account();
+        // Samples 1 to 8 (20 µs to 90 µs).
+        let span = Span {
+            measure: 20_000,
+            stop: 95_000,
+        };
+        let t = tally(&answers, &stamps(), span);
+        assert_eq!(t.excluded, 3);
+        assert_eq!(t.skipped, 2);
+        assert_eq!(t.hist.len(), 4);
+        // Sample 8 had no hypothesis; 9 is outside.
+        assert_eq!(t.unanswered, 1);
+        let s = t.hist.summary(0);
+        // Latencies 3, 24, 14 and 4 µs (3 significant digits).
+        assert!((s.max_us - 24.0).abs() < 0.05, "{}", s.max_us);
+        assert!((s.p50_us - 4.0).abs() < 0.05, "{}", s.p50_us);
+    }
+
+    #[test]
+    fn the_raw_rows_give_stamp_latency_and_kind() {
+        let (_, answers) = account();
+        let csv = raw_csv(&answers, &stamps());
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines.len(), 1 + answers.len());
+        assert_eq!(lines[0], "stamp_ns,latency_ns,kind");
+        assert_eq!(lines[3], "30000,3000,Own");
+        assert_eq!(lines[4], "40000,24000,Later");
     }
 }

@@ -6,11 +6,11 @@ use std::path::Path;
 
 use anyhow::Result;
 use iceoryx2::prelude::*;
-use revctl::ipc::{self, ControllerPorts, Ctx};
+use revctl::ipc::{self, Ctx};
 use revctl::model::Model;
-use revctl::msg::{layout_hash, JointState};
+use revctl::msg::JointState;
 
-use super::drive::{drive, sent_stats, spawn_far_end, Receiver, Sender, Sent};
+use super::drive::{drive, start, Receiver, Sender, Span};
 use super::session::{wake_name, Session};
 use super::{LivePlan, LiveResult};
 use crate::motion::LoopedMotion;
@@ -42,28 +42,10 @@ pub fn transport_floor(
         "--service".into(),
         session.echo_service.clone().into(),
     ];
-    let mut child = spawn_far_end(
-        "the echo",
-        exe,
-        &args,
-        plan.cpus.map(|c| c.0),
-        session.dir.join("echo.log"),
-    )?;
-    if let Some((_, cpu)) = plan.cpus {
-        crate::machine::pin_current_thread(cpu)?;
-    }
-    let ports = ControllerPorts::open(cfg, "revctl-bench-controller")?;
+    let (mut child, ports) = start(plan, &session, "the echo", exe, &args, "echo.log")?;
     let js_service = ipc::joint_state_service(&ports.node, cfg)?;
     let echo_service = ipc::joint_state_service(&ports.node, &ecfg)?;
-    let mut sender = Sender {
-        motion,
-        model,
-        layout: layout_hash(model),
-        q: vec![0.0; model.nq],
-        seq: 0,
-        t0: 0,
-        stamps: Vec::with_capacity(((plan.warmup + plan.seconds + 1.0) * plan.rate) as usize),
-    };
+    let mut sender = Sender::new(plan, model, motion);
     let name = session.echo_service.clone();
     let make_receiver = || -> Result<Receiver<JointState>> {
         let (node, _) = ipc::node("revctl-bench-floor")?;
@@ -83,49 +65,79 @@ pub fn transport_floor(
             service: name.clone(),
         })
     };
-    let (
-        Sent {
-            span,
-            late_slots,
-            others,
-        },
-        got,
-    ) = drive(plan, &ports, &mut child, &mut sender, make_receiver, || {
+    let (run, got) = drive(plan, &ports, &mut child, &mut sender, make_receiver, || {
         js_service.dynamic_config().number_of_subscribers() >= 1
             && echo_service.dynamic_config().number_of_publishers() >= 1
     })?;
     child.stop()?;
-    let (sent, achieved_rate) = sent_stats(&sender.stamps, span);
+    let hist = latencies(&got, run.span);
+    if let Some(path) = std::env::var_os("REVCTL_BENCH_RAW") {
+        let mut path = std::path::PathBuf::from(path);
+        path.as_mut_os_string().push(".transport");
+        std::fs::write(path, raw_csv(&got))?;
+    }
+    let drops = run.sent.saturating_sub(hist.len());
+    Ok(run.result(hist.summary(drops)))
+}
+
+/// The latencies (receive time − stamp) of the echoes of samples stamped in
+/// the measured period.
+fn latencies(got: &[(JointState, u64)], span: Span) -> Recorder {
     let mut hist = Recorder::new();
-    for (js, t) in &got {
+    for (js, t) in got {
         if span.contains(js.stamp_ns) {
             hist.record(t - js.stamp_ns);
         }
     }
-    if let Some(path) = std::env::var_os("REVCTL_BENCH_RAW") {
-        let mut text = String::from("stamp_ns,latency_ns\n");
-        for (js, t) in &got {
-            text += &format!("{},{}\n", js.stamp_ns, t.saturating_sub(js.stamp_ns));
-        }
-        let mut path = std::path::PathBuf::from(path);
-        path.as_mut_os_string().push(".transport");
-        std::fs::write(path, text)?;
+    hist
+}
+
+/// Every echo as a CSV row `stamp_ns,latency_ns` (`REVCTL_BENCH_RAW`).
+fn raw_csv(got: &[(JointState, u64)]) -> String {
+    let mut text = String::from("stamp_ns,latency_ns\n");
+    for (js, t) in got {
+        text += &format!("{},{}\n", js.stamp_ns, t.saturating_sub(js.stamp_ns));
     }
-    let drops = sent.saturating_sub(hist.len());
-    let summary = hist
-        .summary(drops)
-        .with("sent", sent)
-        .with("achieved_rate_hz", achieved_rate)
-        .with("late_slots", late_slots)
-        .with(
-            "other_processes_cpus",
-            crate::machine::Interfered::json(others).0,
-        )
-        .with("steal_cpus", crate::machine::Interfered::json(others).1);
-    Ok(LiveResult {
-        summary,
-        sent,
-        achieved_rate,
-        late_slots,
-    })
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn echoes() -> Vec<(JointState, u64)> {
+        [
+            (10_000, 11_000),
+            (20_000, 22_000),
+            (30_000, 30_500),
+            (40_000, 47_000),
+        ]
+        .into_iter()
+        .enumerate()
+        .map(|(k, (stamp, t))| {
+            let js = JointState::new(k as u64 + 1, stamp, 0, &[0.0], None).unwrap();
+            (js, t)
+        })
+        .collect()
+    }
+
+    #[test]
+    fn only_echoes_of_samples_of_the_measured_period_count() {
+        let span = Span {
+            measure: 20_000,
+            stop: 40_000,
+        };
+        let hist = latencies(&echoes(), span);
+        assert_eq!(hist.len(), 2);
+        let s = hist.summary(0);
+        assert_eq!((s.p50_us, s.max_us), (0.5, 2.0));
+    }
+
+    #[test]
+    fn the_raw_rows_give_stamp_and_latency_of_every_echo() {
+        assert_eq!(
+            raw_csv(&echoes()),
+            "stamp_ns,latency_ns\n10000,1000\n20000,2000\n30000,500\n40000,7000\n"
+        );
+    }
 }

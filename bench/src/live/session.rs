@@ -85,3 +85,55 @@ impl Drop for Session {
         std::fs::remove_dir_all(&self.dir).ok();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use revctl::config::LogLevel;
+
+    use super::*;
+
+    #[test]
+    fn a_session_has_service_names_of_its_own_and_the_plan_s_settings() {
+        let a = Session::new("t", Wake::Event, 0.75, 7).unwrap();
+        let b = Session::new("t", Wake::Spin, 1.0, 1).unwrap();
+        let s = &a.cfg.services;
+        let own = [&s.joint_state, &s.hypothesis, &s.status, &s.daemon];
+        let prefix = a.dir.file_name().unwrap().to_str().unwrap();
+        assert!(prefix.starts_with(&format!("revctl-bench-{}-", std::process::id())));
+        assert!(prefix.ends_with("-t"), "{prefix}");
+        for (name, key) in own
+            .iter()
+            .zip(["joint_state", "hypothesis", "status", "daemon"])
+        {
+            assert_eq!(**name, format!("{prefix}/{key}"));
+        }
+        assert_ne!(a.cfg.services.joint_state, b.cfg.services.joint_state);
+        assert_eq!(a.cfg.wake, Wake::Event);
+        assert_eq!(b.cfg.wake, Wake::Spin);
+        assert_eq!((a.cfg.window.seconds, a.cfg.window.hop), (0.75, 7));
+        assert_eq!(a.cfg.log_level, LogLevel::Warn);
+        // The file holds the same configuration.
+        let text = std::fs::read_to_string(&a.cfg_path).unwrap();
+        assert_eq!(DaemonConfig::from_toml(&text).unwrap(), a.cfg);
+    }
+
+    #[test]
+    fn the_echo_configuration_differs_only_in_its_joint_state_service() {
+        let s = Session::new("echo", Wake::Spin, 1.0, 1).unwrap();
+        let e = s.echo_cfg();
+        assert_eq!(e.services.joint_state, s.echo_service);
+        assert_ne!(e.services.joint_state, s.cfg.services.joint_state);
+        let mut back = e.clone();
+        back.services.joint_state = s.cfg.services.joint_state.clone();
+        assert_eq!(back, s.cfg);
+    }
+
+    #[test]
+    fn the_folder_goes_with_the_session() {
+        let s = Session::new("drop", Wake::Spin, 1.0, 1).unwrap();
+        let dir = s.dir.clone();
+        assert!(s.cfg_path.is_file());
+        drop(s);
+        assert!(!dir.exists());
+    }
+}
