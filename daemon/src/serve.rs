@@ -6,7 +6,6 @@ use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use iceoryx2::port::update_connections::UpdateConnections;
-use iceoryx2::prelude::*;
 use revctl::config::{DaemonConfig, Wake};
 use revctl::description::{Description, REQUEST_DESCRIPTION};
 use revctl::msg::{self, Status, MAX_ACTIVE};
@@ -173,9 +172,7 @@ pub fn run(cfg: DaemonConfig, origin: &str, served: Served) -> Result<()> {
 
     match d.cfg.wake {
         Wake::Event => {
-            let waitset = WaitSetBuilder::new()
-                .create::<Svc>()
-                .ctx(|| "creating the WaitSet".into())?;
+            let waitset = ipc::waitset()?;
             let guard = waitset
                 .attach_notification(&listener)
                 .ctx(|| "attaching the joint-state listener to the WaitSet".into())?;

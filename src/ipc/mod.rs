@@ -126,6 +126,14 @@ pub fn cleanup_dead_nodes() -> Result<usize> {
     Ok(cleaned)
 }
 
+/// A WaitSet, for the wake-up mode `event`'s loop to wait on with
+/// [`wait_for_notification`].
+pub fn waitset() -> Result<WaitSet<Svc>> {
+    WaitSetBuilder::new()
+        .create::<Svc>()
+        .ctx(|| "creating the WaitSet".into())
+}
+
 /// Waits on `waitset` up to `timeout` and consumes the notifications of
 /// `listener`, attached to it as `guard` (the samples they announce are the
 /// caller's to drain). `Some(reason)`: the process is asked to stop

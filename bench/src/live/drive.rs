@@ -15,7 +15,7 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use revctl::config::Wake;
-use revctl::ipc::{now_ns, ControllerPorts, Ctx, Svc};
+use revctl::ipc::{now_ns, wait_for_notification, ControllerPorts, Ctx, Svc};
 use revctl::model::Model;
 use revctl::msg::{layout_hash, JointState};
 use revctl::process::Guard;
@@ -232,25 +232,14 @@ pub(super) fn drive<T: Debug + ZeroCopySend + Copy + Send + 'static>(
                         .and_then(|()| make_receiver());
                     ready.wait();
                     let receiver = made?;
-                    let waitset = WaitSetBuilder::new()
-                        .create::<Svc>()
-                        .ctx(|| "creating the WaitSet".into())?;
+                    let waitset = revctl::ipc::waitset()?;
                     let guard = waitset
                         .attach_notification(&receiver.listener)
                         .ctx(|| "attaching the listener".into())?;
                     let mut got = Vec::new();
                     while !stop.load(Ordering::Relaxed) {
-                        waitset
-                            .wait_and_process_once_with_timeout(
-                                |id| {
-                                    if id.has_event_from(&guard) {
-                                        receiver.listener.try_wait(|_| {}).ok();
-                                    }
-                                    CallbackProgression::Continue
-                                },
-                                TICK,
-                            )
-                            .ctx(|| "waiting on the WaitSet".into())?;
+                        // A stop request ends the sending side, which stops this one.
+                        wait_for_notification(&waitset, &guard, &receiver.listener, TICK)?;
                         receiver.drain(&mut got)?;
                     }
                     Ok(got)

@@ -8,10 +8,9 @@ use std::path::Path;
 use std::time::Duration;
 
 use anyhow::Result;
-use iceoryx2::prelude::*;
 use revctl::config::Wake;
 
-use revctl::ipc::{self, Ctx, JointStatePublisher, JointStateSubscriber, Svc};
+use revctl::ipc::{self, Ctx, JointStatePublisher, JointStateSubscriber};
 
 /// Longest sleep of the event loop (as revctld's).
 const TICK: Duration = Duration::from_millis(10);
@@ -67,9 +66,7 @@ pub fn run(config: &Path, service: &str) -> Result<()> {
     };
     match cfg.wake {
         Wake::Event => {
-            let waitset = WaitSetBuilder::new()
-                .create::<Svc>()
-                .ctx(|| "creating the WaitSet".into())?;
+            let waitset = ipc::waitset()?;
             let guard = waitset
                 .attach_notification(&listener)
                 .ctx(|| "attaching the listener".into())?;
