@@ -44,15 +44,21 @@ fn velocity_name(model: &Model, index: usize) -> String {
     }
 }
 
-/// Checks size, finiteness and unit quaternions of a configuration.
-pub fn check_configuration(model: &Model, q: &[f64]) -> Result<(), ModelError> {
-    if q.len() != model.nq {
+/// `Ok` if `what` has the `expected` length, else a size mismatch naming it.
+fn check_size(what: &'static str, expected: usize, got: usize) -> Result<(), ModelError> {
+    if got != expected {
         return Err(ModelError::SizeMismatch {
-            what: "configuration",
-            expected: model.nq,
-            got: q.len(),
+            what,
+            expected,
+            got,
         });
     }
+    Ok(())
+}
+
+/// Checks size, finiteness and unit quaternions of a configuration.
+pub fn check_configuration(model: &Model, q: &[f64]) -> Result<(), ModelError> {
+    check_size("configuration", model.nq, q.len())?;
     check_finite(model, "configuration", q, true)?;
     for j in &model.joints {
         if j.kind == JointKind::FreeFlyer {
@@ -70,13 +76,7 @@ pub fn check_configuration(model: &Model, q: &[f64]) -> Result<(), ModelError> {
 }
 
 fn check_velocity(model: &Model, v: &[f64]) -> Result<(), ModelError> {
-    if v.len() != model.nv {
-        return Err(ModelError::SizeMismatch {
-            what: "velocity",
-            expected: model.nv,
-            got: v.len(),
-        });
-    }
+    check_size("velocity", model.nv, v.len())?;
     check_finite(model, "velocity", v, false)
 }
 
@@ -115,13 +115,7 @@ fn free_flyer_placement(qi: &[f64]) -> Se3 {
 pub fn integrate(model: &Model, q: &[f64], v: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
     check_configuration(model, q)?;
     check_velocity(model, v)?;
-    if out.len() != model.nq {
-        return Err(ModelError::SizeMismatch {
-            what: "output configuration",
-            expected: model.nq,
-            got: out.len(),
-        });
-    }
+    check_size("output configuration", model.nq, out.len())?;
     for j in &model.joints {
         let (iq, iv) = (j.idx_q, j.idx_v);
         match j.kind {
@@ -155,13 +149,7 @@ pub fn difference(
 ) -> Result<(), ModelError> {
     check_configuration(model, q0)?;
     check_configuration(model, q1)?;
-    if out.len() != model.nv {
-        return Err(ModelError::SizeMismatch {
-            what: "output velocity",
-            expected: model.nv,
-            got: out.len(),
-        });
-    }
+    check_size("output velocity", model.nv, out.len())?;
     for j in &model.joints {
         let (iq, iv) = (j.idx_q, j.idx_v);
         match j.kind {
