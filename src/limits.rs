@@ -134,15 +134,21 @@ impl Limit {
         Ok(())
     }
 
+    /// What decides how the range reads: whether `min` is finite, whether
+    /// `max` is, whether `min` is excluded.
+    fn ends(&self) -> (bool, bool, bool) {
+        (
+            self.min.is_finite(),
+            self.max.is_finite(),
+            self.min_excluded,
+        )
+    }
+
     /// The accepted range as text: `"in (0, 1000] s"`, `"of at least 1e-6 s"`.
     pub fn range(&self) -> String {
         let (lo, hi) = (num(self.min), num(self.max));
         let u = space(self.unit);
-        match (
-            self.min.is_finite(),
-            self.max.is_finite(),
-            self.min_excluded,
-        ) {
+        match self.ends() {
             (true, true, false) => format!("in [{lo}, {hi}]{u}"),
             (true, true, true) => format!("in ({lo}, {hi}]{u}"),
             (true, false, false) => format!("of at least {lo}{u}"),
@@ -156,11 +162,7 @@ impl Limit {
     fn outside(&self) -> String {
         let (lo, hi) = (num(self.min), num(self.max));
         let u = space(self.unit);
-        match (
-            self.min.is_finite(),
-            self.max.is_finite(),
-            self.min_excluded,
-        ) {
+        match self.ends() {
             (true, true, false) => format!("outside [{lo}, {hi}]{u}"),
             (true, true, true) => format!("outside ({lo}, {hi}]{u}"),
             (true, false, false) => format!("below {lo}{u}"),
