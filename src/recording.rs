@@ -183,19 +183,12 @@ impl Recording {
             .position(|(k, _)| k == "stack")
             .and_then(|i| self.meta_lines.get(i).copied())
             .unwrap_or(0);
-        if let Some(task) = stack.iter().find(|t| pool.index(t).is_none()) {
-            return Err(RecordingError::UnknownTask {
-                line,
-                task: task.clone(),
-                pool: pool.name.clone(),
-                known: pool
-                    .tasks
-                    .iter()
-                    .map(|t| t.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            });
-        }
+        pool.check_tasks(&stack, |task, pool, known| RecordingError::UnknownTask {
+            task,
+            pool,
+            known,
+            line,
+        })?;
         Ok(Some(stack))
     }
 

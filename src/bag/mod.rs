@@ -280,18 +280,11 @@ impl Bag {
             .map(|s| s.trim().to_owned())
             .filter(|s| !s.is_empty())
             .collect();
-        if let Some(task) = stack.iter().find(|t| pool.index(t).is_none()) {
-            return Err(BagError::UnknownTask {
-                task: task.clone(),
-                pool: pool.name.clone(),
-                known: pool
-                    .tasks
-                    .iter()
-                    .map(|t| t.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            });
-        }
+        pool.check_tasks(&stack, |task, pool, known| BagError::UnknownTask {
+            task,
+            pool,
+            known,
+        })?;
         Ok(Some(stack))
     }
 

@@ -181,6 +181,28 @@ impl Pool {
         Ok(())
     }
 
+    /// `Ok` if every one of `names` is a task of the pool, else the error
+    /// `unknown(task, pool, known)` for the first that is not: that name,
+    /// the pool's name and its tasks' names (comma-separated).
+    pub fn check_tasks<E>(
+        &self,
+        names: &[String],
+        unknown: impl FnOnce(String, String, String) -> E,
+    ) -> Result<(), E> {
+        match names.iter().find(|t| self.index(t).is_none()) {
+            None => Ok(()),
+            Some(task) => Err(unknown(
+                task.clone(),
+                self.name.clone(),
+                self.tasks
+                    .iter()
+                    .map(|t| t.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            )),
+        }
+    }
+
     /// Index of a task by name.
     pub fn index(&self, name: &str) -> Option<usize> {
         self.tasks.iter().position(|t| t.name == name)
@@ -379,5 +401,26 @@ impl Pool {
             contacts,
             scene,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn check_tasks_names_the_first_unknown_task_the_pool_and_its_tasks() {
+        let pool = Pool::humanoid(&crate::robot::Robot::hrp2().model).unwrap();
+        let names = |v: &[&str]| v.iter().map(|s| (*s).to_owned()).collect::<Vec<_>>();
+        let known = |task, pool, known| (task, pool, known);
+        assert_eq!(pool.check_tasks(&names(&["com", "twofeet"]), known), Ok(()));
+        assert_eq!(pool.check_tasks(&[], known), Ok(()));
+        let (task, name, list) = pool
+            .check_tasks(&names(&["com", "wave", "fly"]), known)
+            .unwrap_err();
+        assert_eq!(task, "wave");
+        assert_eq!(name, pool.name);
+        let all: Vec<&str> = pool.tasks.iter().map(|t| t.name.as_str()).collect();
+        assert_eq!(list, all.join(", "));
     }
 }
