@@ -30,6 +30,24 @@ pub const MESSAGE_ENCODING: &str = "cdr";
 const SEPARATOR: &str =
     "================================================================================";
 
+/// The dependencies of a message whose first field is a `std_msgs/Header`:
+/// `std_msgs/Header` and its `builtin_interfaces/Time`, each after a
+/// [`SEPARATOR`] line (`ros2msg`), as a literal for `concat!`.
+macro_rules! header_dependencies {
+    () => {
+        concat!(
+            "================================================================================\n",
+            "MSG: std_msgs/Header\n",
+            "builtin_interfaces/Time stamp\n",
+            "string frame_id\n",
+            "================================================================================\n",
+            "MSG: builtin_interfaces/Time\n",
+            "int32 sec\n",
+            "uint32 nanosec\n",
+        )
+    };
+}
+
 /// `sensor_msgs/msg/JointState` with its dependencies (`ros2msg`).
 pub const JOINT_STATE_DEFINITION: &str = concat!(
     "std_msgs/Header header\n",
@@ -37,28 +55,14 @@ pub const JOINT_STATE_DEFINITION: &str = concat!(
     "float64[] position\n",
     "float64[] velocity\n",
     "float64[] effort\n",
-    "================================================================================\n",
-    "MSG: std_msgs/Header\n",
-    "builtin_interfaces/Time stamp\n",
-    "string frame_id\n",
-    "================================================================================\n",
-    "MSG: builtin_interfaces/Time\n",
-    "int32 sec\n",
-    "uint32 nanosec\n",
+    header_dependencies!(),
 );
 
 /// `geometry_msgs/msg/PoseStamped` with its dependencies (`ros2msg`).
 pub const POSE_STAMPED_DEFINITION: &str = concat!(
     "std_msgs/Header header\n",
     "Pose pose\n",
-    "================================================================================\n",
-    "MSG: std_msgs/Header\n",
-    "builtin_interfaces/Time stamp\n",
-    "string frame_id\n",
-    "================================================================================\n",
-    "MSG: builtin_interfaces/Time\n",
-    "int32 sec\n",
-    "uint32 nanosec\n",
+    header_dependencies!(),
     "================================================================================\n",
     "MSG: geometry_msgs/Pose\n",
     "Point position\n",
