@@ -30,12 +30,7 @@ fn main() {
         for (t, q) in f.traj.times.iter().zip(&f.traj.q) {
             let t0 = std::time::Instant::now();
             if let Some(h) = s.push(*t, q).unwrap() {
-                let mut names: Vec<String> = h
-                    .active
-                    .iter()
-                    .map(|&i| s.pool().tasks[i].name.clone())
-                    .collect();
-                names.sort();
+                let names = s.pool().sorted_names(&h.active);
                 if std::env::var_os("VERBOSE").is_some()
                     && (h.stamp * 200.0).round() as i64 % 50 == 0
                 {

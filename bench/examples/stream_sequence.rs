@@ -52,12 +52,7 @@ fn main() {
     let mut hyps: Vec<(f64, Vec<String>)> = Vec::new();
     for (t, qk) in sim.times.iter().zip(&q) {
         if let Some(h) = s.push(*t, qk).unwrap() {
-            let mut names: Vec<String> = h
-                .active
-                .iter()
-                .map(|&i| s.pool().tasks[i].name.clone())
-                .collect();
-            names.sort();
+            let names = s.pool().sorted_names(&h.active);
             if h.switched {
                 println!("  window restarted at t={:.3}", h.stamp);
             }

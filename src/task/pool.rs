@@ -203,6 +203,17 @@ impl Pool {
         }
     }
 
+    /// The names of the tasks at `indices` (an active set), in name order:
+    /// a set to compare with another whatever their priority orders.
+    pub fn sorted_names(&self, indices: &[usize]) -> Vec<String> {
+        let mut names: Vec<String> = indices
+            .iter()
+            .map(|&i| self.tasks[i].name.clone())
+            .collect();
+        names.sort();
+        names
+    }
+
     /// Index of a task by name.
     pub fn index(&self, name: &str) -> Option<usize> {
         self.tasks.iter().position(|t| t.name == name)
@@ -422,5 +433,14 @@ mod tests {
         assert_eq!(name, pool.name);
         let all: Vec<&str> = pool.tasks.iter().map(|t| t.name.as_str()).collect();
         assert_eq!(list, all.join(", "));
+    }
+
+    #[test]
+    fn sorted_names_give_an_active_set_in_name_order() {
+        let pool = Pool::humanoid(&crate::robot::Robot::hrp2().model).unwrap();
+        let (a, b) = (pool.index("twofeet").unwrap(), pool.index("com").unwrap());
+        assert_eq!(pool.sorted_names(&[a, b]), ["com", "twofeet"]);
+        assert_eq!(pool.sorted_names(&[b, a]), ["com", "twofeet"]);
+        assert!(pool.sorted_names(&[]).is_empty());
     }
 }
