@@ -128,19 +128,32 @@ pub(super) fn parallel<T: Send>(n: usize, threads: usize, f: impl Fn(usize) -> T
         .collect()
 }
 
-/// Every `*.toml` of `dir` whose name has no `seq`, by file name.
-fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>> {
+/// Every `*.toml` of `dir` whose file name passes `keep`, by file name
+/// (the scenarios of `evaluate`, the sequences of `evaluate --live`).
+pub(super) fn toml_files(dir: &Path, keep: impl Fn(&str) -> bool) -> Result<Vec<PathBuf>> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("directory {}: cannot read", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
             p.extension().is_some_and(|e| e == "toml")
-                && p.file_name()
-                    .and_then(|n| n.to_str())
-                    .is_some_and(|n| !n.contains("seq"))
+                && p.file_name().and_then(|n| n.to_str()).is_some_and(&keep)
         })
         .collect();
     files.sort();
+    Ok(files)
+}
+
+/// Worker threads: `--jobs`, else one per CPU available.
+pub(super) fn worker_threads(jobs: Option<u64>) -> usize {
+    jobs.map_or_else(
+        || std::thread::available_parallelism().map_or(1, |n| n.get()),
+        |n| n as usize,
+    )
+}
+
+/// Every `*.toml` of `dir` whose name has no `seq`, by file name.
+fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let files = toml_files(dir, |n| !n.contains("seq"))?;
     anyhow::ensure!(
         !files.is_empty(),
         "directory {}: no scenario (*.toml) files",
@@ -203,10 +216,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         "--seeds {} : at least one seed per noise level",
         args.seeds
     );
-    let threads = args.jobs.map_or_else(
-        || std::thread::available_parallelism().map_or(1, |n| n.get()),
-        |n| n as usize,
-    );
+    let threads = worker_threads(args.jobs);
     if let Some(dir) = &args.dump_failures {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("directory {}: cannot create", dir.display()))?;

@@ -25,7 +25,7 @@ use revctl::timeline::{self, PhaseScore, TaskSet};
 use revctl::window::StreamSettings;
 use serde_json::{json, Value};
 
-use super::evaluate::{parallel, Rejections};
+use super::evaluate::{parallel, toml_files, worker_threads, Rejections};
 use crate::cli::EvaluateArgs;
 use revctl::load;
 
@@ -124,18 +124,7 @@ fn pool_text_of(path: &Path) -> Result<String> {
 
 /// Every `seq*.toml` of `dir`, by name.
 fn sequence_files(dir: &Path) -> Result<Vec<PathBuf>> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .with_context(|| format!("directory {}: cannot read", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension().is_some_and(|e| e == "toml")
-                && p.file_name()
-                    .and_then(|n| n.to_str())
-                    .is_some_and(|n| n.starts_with("seq"))
-        })
-        .collect();
-    files.sort();
-    Ok(files)
+    toml_files(dir, |n| n.starts_with("seq"))
 }
 
 fn as_sets(phases: &[(f64, Vec<String>)]) -> Vec<(f64, TaskSet)> {
@@ -172,10 +161,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         "--seeds {} : at least one seed per noise level",
         args.seeds
     );
-    let threads = args.jobs.map_or_else(
-        || std::thread::available_parallelism().map_or(1, |n| n.get()),
-        |n| n as usize,
-    );
+    let threads = worker_threads(args.jobs);
     let (cfg, cfg_origin) = match &args.config {
         Some(p) => revctl::ipc::load_config(Some(p))?,
         None => (
