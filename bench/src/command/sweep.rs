@@ -248,6 +248,19 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         }
     }
     let samples = (args.motion_seconds * args.rate).round() as usize;
+    // One engine row's timing: `samples` samples of `motion` at the sweep's
+    // rate through a stream, recorded from sample `skip` on, with the CPU
+    // other processes took meanwhile (`timed`).
+    let time_row = |label: &str,
+                    model: &revctl::model::Model,
+                    pool: Pool,
+                    settings: StreamSettings,
+                    motion: &LoopedMotion,
+                    skip: usize| {
+        timed(label, || {
+            time_stream(model, pool, settings, motion, args.rate, samples, skip)
+        })
+    };
     let paper =
         || LoopedMotion::paper_lasting(&args.scenario, 1.0 / args.rate, args.motion_seconds);
     let hrp2 = Robot::hrp2();
@@ -269,18 +282,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 ..StreamSettings::default()
             };
             let label = format!("window {w} s");
-            let (timing, others) = timed(&label, || {
-                time_stream(
-                    &hrp2.model,
-                    pool,
-                    settings,
-                    &motion,
-                    args.rate,
-                    samples,
-                    skip,
-                )
-            });
-            let mut fields = others;
+            let (timing, mut fields) = time_row(&label, &hrp2.model, pool, settings, &motion, skip);
             fields.insert("window_s".into(), json!(w));
             rows.push(EngineRow {
                 label,
@@ -320,18 +322,14 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             let text = humanoid_pool_of_size(size, &motion.stack)?;
             let pool = load_pool(&text, &hrp2.model, &format!("{size} tasks"))?;
             let dims: usize = pool.tasks.iter().map(|t| t.dim).sum();
-            let (timing, others) = timed(&format!("{size} tasks"), || {
-                time_stream(
-                    &hrp2.model,
-                    pool,
-                    StreamSettings::default(),
-                    &motion,
-                    args.rate,
-                    samples,
-                    skip,
-                )
-            });
-            let mut fields = others;
+            let (timing, mut fields) = time_row(
+                &format!("{size} tasks"),
+                &hrp2.model,
+                pool,
+                StreamSettings::default(),
+                &motion,
+                skip,
+            );
             fields.insert("tasks".into(), json!(size));
             fields.insert("task_rows".into(), json!(dims));
             rows.push(EngineRow {
@@ -415,18 +413,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             let dims: usize = pool.tasks.iter().map(|t| t.dim).sum();
             let n = robot.model.n_actuated();
             let tasks = pool.tasks.len();
-            let (timing, others) = timed(&name, || {
-                time_stream(
-                    &robot.model,
-                    pool,
-                    settings,
-                    &motion,
-                    args.rate,
-                    samples,
-                    skip,
-                )
-            });
-            let mut fields = others;
+            let (timing, mut fields) = time_row(&name, &robot.model, pool, settings, &motion, skip);
             fields.insert("robot".into(), json!(name));
             fields.insert("nq".into(), json!(robot.model.nq));
             fields.insert("actuated".into(), json!(n));
