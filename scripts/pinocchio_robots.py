@@ -48,38 +48,12 @@ import sys
 import tempfile
 from pathlib import Path
 
+from pinocchio_common import ROOT_COORDINATES, ensure_pinocchio, example_robot_data_dir
 
-def _ensure_pinocchio() -> None:
-    try:
-        import pinocchio  # noqa: F401
-        return
-    except ImportError:
-        pass
-    venv = os.environ.get("REVCTL_VENV") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "revctl-ref", "venv"
-    )
-    py = os.path.join(venv, "bin", "python")
-    if os.path.exists(py) and os.environ.get("_REVCTL_REF_REEXEC") != "1":
-        os.environ["_REVCTL_REF_REEXEC"] = "1"
-        os.execv(py, [py, os.path.abspath(__file__), *sys.argv[1:]])
-    sys.exit("error: cannot import pinocchio; run scripts/setup-venv.sh and use its venv's python")
-
-
-_ensure_pinocchio()
+ensure_pinocchio(__file__)
 
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
-
-ROOT_COORDINATES = ["root.x", "root.y", "root.z", "root.qx", "root.qy", "root.qz", "root.qw"]
-
-
-def robots_dir() -> Path:
-    sub = Path("cmeel.prefix", "share", "example-robot-data", "robots")
-    for entry in sys.path:
-        d = Path(entry or ".") / sub
-        if d.is_dir():
-            return d
-    raise SystemExit(f"error: no {sub} under any sys.path entry (is example-robot-data installed?)")
 
 
 def load(urdf: Path):
@@ -187,7 +161,13 @@ def main() -> int:
     ap.add_argument("-v", "--verbose", action="store_true")
     args = ap.parse_intermixed_args()
     revctl = str(Path(args.revctl).resolve()) if os.sep in args.revctl else args.revctl
-    urdfs = args.urdfs or sorted(robots_dir().glob("**/*.urdf"))
+    if args.urdfs:
+        urdfs = args.urdfs
+    else:
+        try:
+            urdfs = sorted(example_robot_data_dir().glob("**/*.urdf"))
+        except FileNotFoundError as e:
+            raise SystemExit(f"error: {e}") from None
     matched, failed, skipped = 0, [], []
     with tempfile.TemporaryDirectory(prefix="revctl-robots-") as tmp:
         for urdf in urdfs:
