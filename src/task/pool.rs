@@ -181,6 +181,39 @@ impl Pool {
         Ok(())
     }
 
+    /// `Ok` if every one of `names` is a task of the pool, else the error
+    /// `unknown(task, pool, known)` for the first that is not: that name,
+    /// the pool's name and its tasks' names (comma-separated).
+    pub fn check_tasks<E>(
+        &self,
+        names: &[String],
+        unknown: impl FnOnce(String, String, String) -> E,
+    ) -> Result<(), E> {
+        match names.iter().find(|t| self.index(t).is_none()) {
+            None => Ok(()),
+            Some(task) => Err(unknown(
+                task.clone(),
+                self.name.clone(),
+                self.tasks
+                    .iter()
+                    .map(|t| t.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            )),
+        }
+    }
+
+    /// The names of the tasks at `indices` (an active set), in name order:
+    /// a set to compare with another whatever their priority orders.
+    pub fn sorted_names(&self, indices: &[usize]) -> Vec<String> {
+        let mut names: Vec<String> = indices
+            .iter()
+            .map(|&i| self.tasks[i].name.clone())
+            .collect();
+        names.sort();
+        names
+    }
+
     /// Index of a task by name.
     pub fn index(&self, name: &str) -> Option<usize> {
         self.tasks.iter().position(|t| t.name == name)
@@ -379,5 +412,35 @@ impl Pool {
             contacts,
             scene,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn check_tasks_names_the_first_unknown_task_the_pool_and_its_tasks() {
+        let pool = Pool::humanoid(&crate::robot::Robot::hrp2().model).unwrap();
+        let names = |v: &[&str]| v.iter().map(|s| (*s).to_owned()).collect::<Vec<_>>();
+        let known = |task, pool, known| (task, pool, known);
+        assert_eq!(pool.check_tasks(&names(&["com", "twofeet"]), known), Ok(()));
+        assert_eq!(pool.check_tasks(&[], known), Ok(()));
+        let (task, name, list) = pool
+            .check_tasks(&names(&["com", "wave", "fly"]), known)
+            .unwrap_err();
+        assert_eq!(task, "wave");
+        assert_eq!(name, pool.name);
+        let all: Vec<&str> = pool.tasks.iter().map(|t| t.name.as_str()).collect();
+        assert_eq!(list, all.join(", "));
+    }
+
+    #[test]
+    fn sorted_names_give_an_active_set_in_name_order() {
+        let pool = Pool::humanoid(&crate::robot::Robot::hrp2().model).unwrap();
+        let (a, b) = (pool.index("twofeet").unwrap(), pool.index("com").unwrap());
+        assert_eq!(pool.sorted_names(&[a, b]), ["com", "twofeet"]);
+        assert_eq!(pool.sorted_names(&[b, a]), ["com", "twofeet"]);
+        assert!(pool.sorted_names(&[]).is_empty());
     }
 }
