@@ -179,7 +179,14 @@ mod tests {
                 prop_assert_eq!(added, theirs);
                 let u = DMatrix::from_fn(n, basis.len() / n, |r, c| basis[c * n + r]);
                 let ours = DMatrix::identity(n, n) - &u * u.transpose();
-                prop_assert!((ours - p.matrix()).norm() < 1e-9);
+                // `Projector` goes through the eigenvectors of `A Aᵀ`, whose
+                // error grows with the square of A's condition number
+                let kept: Vec<f64> = sv.iter().copied().filter(|&x| x > settings.threshold).collect();
+                let cond = kept.iter().copied().fold(0.0, f64::max)
+                    / kept.iter().copied().fold(f64::INFINITY, f64::min);
+                let tolerance = if kept.is_empty() { 1e-9 } else { 1e-9f64.max(1e-14 * cond * cond) };
+                let err = (ours - p.matrix()).norm();
+                prop_assert!(err < tolerance, "level {}: {} against {}", k, err, tolerance);
             }
         }
     }
