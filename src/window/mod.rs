@@ -36,6 +36,11 @@
 //! directions). The restarted window's first outputs are differentiated
 //! off-centre, inside the new segment, as a recording's first samples are.
 //!
+//! While the motion has faded (a converged robot) the stream holds its
+//! hypothesis; a task released then leaves no velocity to see, but its
+//! feature drifts from where the task held it: the release test
+//! ([`release`]) drops it from the held hypothesis.
+//!
 //! Pure: time is passed in with each sample, nothing here reads a clock.
 
 pub(crate) mod fit_sums;
@@ -1402,12 +1407,15 @@ impl Stream {
         Some(h)
     }
 
-    /// A task of the last hypothesis released: its feature has left the
+    /// A task of the held hypothesis released: its feature has left the
     /// behaviour fitted to it ([`release`]) over one of the newest tails of
-    /// the window. The window restarts where that tail starts, and the
-    /// hypothesis is the last one without the task.
+    /// the window. The stream holds its hypothesis while the motion is too
+    /// slow for a new selection (a converged robot, [`STILL`]); there a
+    /// released task leaves no velocity to see, but its feature drifts
+    /// from where it held it. The hypothesis becomes the held one without
+    /// the task; the window goes on.
     fn released(&mut self, fits: &[(f64, f64)]) -> Option<Hypothesis> {
-        let last = self.last.as_ref()?;
+        let last = self.last.as_ref().filter(|h| h.held)?;
         let dt = self.period();
         let nw = self.outs.len();
         let every = ((RELEASE_PERIOD / dt).round() as usize).max(1);
@@ -1424,7 +1432,7 @@ impl Stream {
         }
         let times: Vec<f64> = self.outs.iter().map(|o| o.t).collect();
         let mut found = None;
-        'tasks: for (i, &task) in last.active.iter().enumerate() {
+        for (i, &task) in last.active.iter().enumerate() {
             let (lo, hi) = (self.offsets[task], self.offsets[task + 1]);
             let m = hi - lo;
             let y = &mut self.scratch.task;
@@ -1438,26 +1446,18 @@ impl Stream {
             let rate = fits[task].1;
             let stats =
                 release::statistics(&times, y, m, rate, &tails, rounding, SWITCH_CONFIDENCE);
-            for (&r, st) in tails.iter().zip(stats) {
-                if st.is_some_and(|(s, l)| s > l) {
-                    found = Some((i, nw - r));
-                    break 'tasks;
-                }
+            if stats.iter().flatten().any(|&(s, l)| s > l) {
+                found = Some(i);
+                break;
             }
         }
-        let (i, from) = found?;
+        let i = found?;
         let mut h = last.clone();
         h.active.remove(i);
         h.residues.remove(i);
         h.gains.remove(i);
-        let at = self.outs[from].raw;
-        self.switch_at(at);
         h.stamp = self.last_t?;
-        let t_at = self.raw(at.max(self.raw_base)).t;
-        h.window = match (self.outs.front(), self.outs.back()) {
-            (Some(a), Some(b)) => (a.t, b.t),
-            _ => (t_at, t_at),
-        };
+        h.window = (self.outs.front()?.t, self.outs.back()?.t);
         h.lag = h.stamp - h.window.1;
         h.samples = self.outs.len();
         h.switched = std::mem::take(&mut self.switched);
