@@ -1,0 +1,779 @@
+//! The per-sample caches of the stream: raw samples (Jacobians, chains of
+//! projectors, projected increments), outputs (smoothed terms per level),
+//! the subsets the selection asks for, and the methods that build, extend,
+//! slide and rebuild them.
+
+use std::collections::VecDeque;
+
+use super::fit_sums::GRID;
+use super::levels::LevelTerms;
+use super::Stream;
+use crate::linalg::basis::{self, axpy, dot};
+use crate::model::ModelError;
+use crate::recognize::noise::{with_quantisation, Filter, DEGREE};
+use crate::recognize::samples::fit_signal;
+use crate::recognize::select::LevelStats;
+use crate::recognize::velocity::increment_weights;
+use crate::recognize::EDGE_GAIN;
+use crate::task::place_free_flyer;
+
+/// One raw sample and its caches.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Raw {
+    pub(super) t: f64,
+    /// Configuration as received (normalised).
+    pub(super) q: Vec<f64>,
+    /// Its joints' third differences, once the sample is the fourth of four.
+    pub(super) d3: Vec<f64>,
+    /// Whether the Jacobians and the chain are made.
+    pub(super) evaluated: bool,
+    /// Every task's `Jᵢ`, stacked in pool order, column-major (rows × n).
+    pub(super) jac: Vec<f64>,
+    /// Per task `‖Jᵢ‖²_F`.
+    pub(super) jn2: Vec<f64>,
+    /// Every task's feature (the reference of a segment that starts here).
+    pub(super) features: Vec<crate::task::Feature>,
+    /// Orthonormal basis of the selected rows, level by level (rank × n).
+    pub(super) basis: Vec<f64>,
+    /// Rank after each level (index 0: 0).
+    pub(super) rank: Vec<usize>,
+    /// `J v` for each basis direction (direction-major, rows each).
+    pub(super) jv: Vec<f64>,
+    /// Per level, per task `‖Jᵢ U_ℓ‖²` ((levels + 1) × tasks).
+    pub(super) ju2: Vec<f64>,
+    /// The increment to the next sample (n), once known.
+    pub(super) u: Vec<f64>,
+    /// Per level `P^{A_ℓ} u` (levels × n).
+    pub(super) p: Vec<f64>,
+    /// Per level `J P^{A_ℓ} u` (levels × rows).
+    pub(super) z: Vec<f64>,
+}
+
+impl Raw {
+    /// Levels of the chain built (0: nothing selected).
+    pub(super) fn chain_levels(&self) -> usize {
+        self.rank.len().saturating_sub(1)
+    }
+
+    /// Levels whose projected increment is known.
+    pub(super) fn projected_levels(&self, n: usize) -> usize {
+        self.p.len() / n.max(1)
+    }
+
+    /// Keeps the chain and projections up to level `level`.
+    pub(super) fn truncate(&mut self, level: usize, n: usize, rows: usize, k: usize) {
+        if self.rank.len() > level + 1 {
+            self.rank.truncate(level + 1);
+            let r = self.rank[level];
+            self.basis.truncate(r * n);
+            self.jv.truncate(r * rows);
+            self.ju2.truncate((level + 1) * k);
+        }
+        self.p.truncate((level + 1) * n);
+        self.z.truncate((level + 1) * rows);
+    }
+}
+
+/// One output sample: its raw sample, smoothing and terms.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Out {
+    /// Absolute index of its raw sample.
+    pub(super) raw: usize,
+    pub(super) t: f64,
+    /// Its noise variance relative to the centred filter's.
+    pub(super) weight: f64,
+    /// Where its kernel starts (absolute increment index) and which kernel.
+    pub(super) first: usize,
+    pub(super) before: usize,
+    /// Per level terms.
+    pub(super) levels: Vec<LevelTerms>,
+    /// Fit signal and its `φ` in the fit moments.
+    pub(super) y: Vec<f64>,
+    pub(super) phi: [f64; GRID],
+    /// Per task `‖Jᵢ‖²_F` (the fit's noise exposure).
+    pub(super) jn2: Vec<f64>,
+}
+
+/// Scratch buffers.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Scratch {
+    pub(super) task: Vec<f64>,
+    pub(super) rows: Vec<f64>,
+    pub(super) r: Vec<f64>,
+    pub(super) z: Vec<f64>,
+}
+
+/// A raw sample as a subset sees it: basis (dropped once the increment is
+/// projected), rank, and its projected increment once known.
+pub(super) type SubsetRaw = (Vec<f64>, usize, Option<Vec<f64>>);
+
+/// A subset of the pool's tasks whose motion left the minimal explanation
+/// asks for ([`Evidence::subset`](crate::recognize::select::Evidence::subset)): kept over the window like a level,
+/// each raw sample's projector of the subset and projected increment,
+/// each output's smoothed energy.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Subset {
+    pub(super) tasks: Vec<usize>,
+    /// Absolute raw index of `raws[0]`; per raw sample: basis, rank, and
+    /// its projected increment once known.
+    pub(super) raw_base: usize,
+    pub(super) raws: VecDeque<Option<SubsetRaw>>,
+    /// Per output (aligned with the stream's): its terms, once its
+    /// kernel's raw samples are projected.
+    pub(super) outs: VecDeque<Option<(f64, f64, f64)>>,
+    /// Sums of the outputs' terms, and how many are in.
+    pub(super) energy: f64,
+    pub(super) free: f64,
+    pub(super) rank: f64,
+    pub(super) count: usize,
+    /// Hypotheses since it was last asked for.
+    pub(super) idle: usize,
+}
+
+/// A subset asked for over at most this many outputs is made at once.
+pub(super) const EAGER_OUTPUTS: usize = 64;
+
+/// Subsets kept at most; one not asked for in this many hypotheses goes.
+pub(super) const SUBSETS: usize = 96;
+pub(super) const SUBSET_IDLE: usize = 50;
+
+impl Stream {
+    /// The third differences of the newest sample's joints join the noise
+    /// estimate; the oldest raw samples beyond the window leave it.
+    /// The joint-angle noise: third differences, or the encoder's rounding.
+    pub(super) fn sigma(&self) -> f64 {
+        with_quantisation(self.noise.sigma(), &self.quantisation)
+    }
+
+    pub(super) fn account_noise(&mut self, newest: usize) {
+        if newest > self.raw_base {
+            let (f, i) = (self.first, newest - self.raw_base);
+            let (a, b) = (&self.raws[i - 1].q[f..], &self.raws[i].q[f..]);
+            self.quantisation.observe(a, b);
+        }
+        if newest >= self.raw_base + 3 {
+            let f = self.first;
+            let i = newest - self.raw_base;
+            let d3: Vec<f64> = {
+                let (a, b, c, d) = (
+                    &self.raws[i - 3].q[f..],
+                    &self.raws[i - 2].q[f..],
+                    &self.raws[i - 1].q[f..],
+                    &self.raws[i].q[f..],
+                );
+                (0..a.len())
+                    .map(|j| d[j] - 3.0 * c[j] + 3.0 * b[j] - a[j])
+                    .collect()
+            };
+            for &x in &d3 {
+                self.noise.update(x, 1.0);
+            }
+            self.raws[i].d3 = d3;
+        }
+    }
+
+    /// Makes raw sample `abs`'s Jacobians, features and chain, if not yet.
+    pub(super) fn evaluate(&mut self, abs: usize) -> Result<(), ModelError> {
+        let i = abs - self.raw_base;
+        if self.raws[i].evaluated {
+            return Ok(());
+        }
+        let mut q = std::mem::take(&mut self.raws[i].q);
+        let placed = self.place(&mut q);
+        let result = placed.and_then(|q2| {
+            let q2 = q2.as_deref().unwrap_or(&q);
+            self.ev.update(&self.model, &self.pool, q2, &[])
+        });
+        self.raws[i].q = q;
+        result?;
+        let k = self.dims.len();
+        let rows = self.rows;
+        let raw = &mut self.raws[i];
+        self.ev.take_stacked(&mut raw.jac);
+        raw.jn2.clear();
+        raw.jn2.resize(k, 0.0);
+        for col in raw.jac.chunks_exact(rows.max(1)) {
+            for (t, w) in self.offsets.windows(2).enumerate() {
+                raw.jn2[t] += col[w[0]..w[1]].iter().map(|x| x * x).sum::<f64>();
+            }
+        }
+        raw.features.clear();
+        raw.features.extend((0..k).map(|t| *self.ev.feature(t)));
+        raw.ju2.clear();
+        raw.ju2.resize(k, 0.0);
+        raw.evaluated = true;
+        // its chain for the cached order, and the subsets' projectors
+        let order = self.order.clone();
+        for &task in &order {
+            self.extend_chain(abs, task);
+        }
+        for s in 0..self.subsets.len() {
+            self.subset_raw(s, abs);
+        }
+        Ok(())
+    }
+
+    /// `q` with the free-flyer placed so that the first contact is where
+    /// it was at the session's first sample (`None`: nothing to place).
+    pub(super) fn place(&mut self, q: &mut [f64]) -> Result<Option<Vec<f64>>, ModelError> {
+        if !self.model.has_free_flyer() || self.pool.contacts.is_empty() {
+            return Ok(None);
+        }
+        let frame = self.pool.contacts[0].contact.frame;
+        if self.anchor.is_none() {
+            let kin = crate::model::forward_kinematics(&self.model, &mut self.data, q)?;
+            self.anchor = Some(kin.frame_placement(frame));
+        }
+        let mut placed = q.to_vec();
+        let anchor = self.anchor.expect("anchor");
+        place_free_flyer(
+            &self.model,
+            &self.pool,
+            &mut self.data,
+            &mut placed,
+            &anchor,
+        )?;
+        Ok(Some(placed))
+    }
+
+    /// Adds one level (task `task`) to raw sample `abs`'s chain: the new
+    /// basis directions (eq. 4), `J v` for them, `‖Jᵢ U‖²`, and its
+    /// projected increment at the new level if the increment is known.
+    pub(super) fn extend_chain(&mut self, abs: usize, task: usize) {
+        let (n, rows, k) = (self.n, self.rows, self.dims.len());
+        let threshold = self.settings.recognize.pinv.threshold;
+        let i = abs - self.raw_base;
+        let (a, b) = (self.offsets[task], self.offsets[task + 1]);
+        let raw = &mut self.raws[i];
+        let level = raw.chain_levels();
+        let before = raw.rank[level];
+        // the task's rows, row-major, from the column-major stack
+        let sc = &mut self.scratch;
+        sc.task.clear();
+        sc.task.resize((b - a) * n, 0.0);
+        for (c, col) in raw.jac.chunks_exact(rows.max(1)).enumerate() {
+            for (r, &x) in col[a..b].iter().enumerate() {
+                sc.task[r * n + c] = x;
+            }
+        }
+        let added = basis::add_rows(&mut raw.basis, n, &sc.task, threshold, &mut sc.rows);
+        raw.rank.push(before + added);
+        // J v for the new directions and the level's ‖Jᵢ U‖²
+        raw.jv.resize((before + added) * rows, 0.0);
+        let prev: Vec<f64> = raw.ju2[level * k..(level + 1) * k].to_vec();
+        raw.ju2.extend_from_slice(&prev);
+        for d in before..before + added {
+            let out = &mut raw.jv[d * rows..(d + 1) * rows];
+            out.fill(0.0);
+            let v = &raw.basis[d * n..(d + 1) * n];
+            for (col, &x) in raw.jac.chunks_exact(rows.max(1)).zip(v) {
+                axpy(x, col, out);
+            }
+            for (t, w) in self.offsets.windows(2).enumerate() {
+                raw.ju2[(level + 1) * k + t] += out[w[0]..w[1]].iter().map(|x| x * x).sum::<f64>();
+            }
+        }
+        if raw.projected_levels(n) == level + 1 {
+            project_level(raw, n, rows);
+        }
+    }
+
+    /// The increment from raw sample `abs` to the next, projected at every
+    /// level of its chain.
+    pub(super) fn increment(&mut self, abs: usize) {
+        let (n, rows, f) = (self.n, self.rows, self.first);
+        let dt = self.period();
+        let i = abs - self.raw_base;
+        let Self { raws, scratch, .. } = self;
+        scratch.r.clear();
+        scratch.r.extend_from_slice(&raws[i + 1].q[f..]);
+        let raw = &mut raws[i];
+        raw.u.clear();
+        raw.u
+            .extend(scratch.r.iter().zip(&raw.q[f..]).map(|(b, a)| (b - a) / dt));
+        raw.p.clear();
+        raw.p.extend_from_slice(&raw.u);
+        raw.z.clear();
+        raw.z.resize(rows, 0.0);
+        for (col, &x) in raw.jac.chunks_exact(rows.max(1)).zip(&raw.u) {
+            axpy(x, col, &mut raw.z);
+        }
+        while raw.projected_levels(n) < raw.chain_levels() + 1 {
+            project_level(raw, n, rows);
+        }
+        for s in 0..self.subsets.len() {
+            self.subset_increment(s, abs);
+        }
+    }
+
+    /// Subset `s`'s projector at raw sample `abs` (evaluated), and its
+    /// projected increment if the increment is known.
+    pub(super) fn subset_raw(&mut self, s: usize, abs: usize) {
+        let (n, rows) = (self.n, self.rows);
+        let threshold = self.settings.recognize.pinv.threshold;
+        let sub = &self.subsets[s];
+        let slot = abs - sub.raw_base;
+        if sub.raws[slot].is_some() {
+            return;
+        }
+        let raw = &self.raws[abs - self.raw_base];
+        let mut basis = Vec::new();
+        let sc = &mut self.scratch;
+        for &task in &sub.tasks {
+            let (a, b) = (self.offsets[task], self.offsets[task + 1]);
+            sc.task.clear();
+            sc.task.resize((b - a) * n, 0.0);
+            for (c, col) in raw.jac.chunks_exact(rows.max(1)).enumerate() {
+                for (r, &x) in col[a..b].iter().enumerate() {
+                    sc.task[r * n + c] = x;
+                }
+            }
+            basis::add_rows(&mut basis, n, &sc.task, threshold, &mut sc.rows);
+        }
+        let rank = basis.len() / n.max(1);
+        self.subsets[s].raws[slot] = Some((basis, rank, None));
+        if !self.raws[abs - self.raw_base].u.is_empty() {
+            self.subset_increment(s, abs);
+        }
+    }
+
+    /// Subset `s`'s projected increment at raw sample `abs`.
+    pub(super) fn subset_increment(&mut self, s: usize, abs: usize) {
+        let n = self.n;
+        let u = &self.raws[abs - self.raw_base].u;
+        let sub = &mut self.subsets[s];
+        let slot = abs - sub.raw_base;
+        if let Some((basis, _, p @ None)) = sub.raws[slot].as_mut() {
+            if u.len() == n {
+                let mut v = u.clone();
+                for b in basis.chunks_exact(n) {
+                    let c = dot(b, &v);
+                    axpy(-c, b, &mut v);
+                }
+                *p = Some(v);
+                // the projected increment is all the outputs need
+                *basis = Vec::new();
+            }
+        }
+    }
+
+    /// Subset `s`'s terms of output `idx`, if its kernel is projected.
+    pub(super) fn subset_output(&mut self, s: usize, idx: usize) -> bool {
+        let n = self.n;
+        let o = &self.outs[idx];
+        let sub = &self.subsets[s];
+        if sub.outs[idx].is_some() {
+            return false;
+        }
+        let len = o.before + self.h;
+        let Some(kernel) = self.kernels[o.before].as_ref() else {
+            return false;
+        };
+        let own = match sub.raws.get(o.raw - sub.raw_base) {
+            Some(Some((_, rank, _))) => *rank,
+            _ => return false,
+        };
+        let sc = &mut self.scratch;
+        sc.r.clear();
+        sc.r.resize(n, 0.0);
+        for (c, j) in kernel.1.iter().zip(o.first..o.first + len) {
+            match sub.raws.get(j - sub.raw_base) {
+                Some(Some((_, _, Some(p)))) => axpy(*c, p, &mut sc.r),
+                _ => return false,
+            }
+        }
+        let term = (dot(&sc.r, &sc.r), o.weight * (n - own) as f64, own as f64);
+        let sub = &mut self.subsets[s];
+        sub.energy += term.0;
+        sub.free += term.1;
+        sub.rank += term.2;
+        sub.count += 1;
+        sub.outs[idx] = Some(term);
+        true
+    }
+
+    /// Makes subset `s`'s caches over the window, at most `budget` units
+    /// (0: all); the units spent.
+    pub(super) fn subset_rebuild(&mut self, s: usize, budget: usize) -> usize {
+        let mut spent = 0;
+        let within = |spent: usize| budget == 0 || spent < budget;
+        let Some(newest) = self.newest() else {
+            return 0;
+        };
+        // the raw samples the window's outputs (and the next ones) use
+        let first = self
+            .outs
+            .front()
+            .map_or(self.segment, |o| o.first)
+            .max(self.raw_base);
+        for abs in (first..=newest).rev() {
+            if !within(spent) {
+                return spent;
+            }
+            let sub = &self.subsets[s];
+            if self.raws[abs - self.raw_base].evaluated && sub.raws[abs - sub.raw_base].is_none() {
+                self.subset_raw(s, abs);
+                spent += 1;
+            }
+        }
+        for idx in (0..self.outs.len()).rev() {
+            if !within(spent) {
+                return spent;
+            }
+            if self.subset_output(s, idx) {
+                spent += 1;
+            }
+        }
+        spent
+    }
+
+    /// Subset `tasks`'s motion over the window, if its caches are complete;
+    /// registers it otherwise.
+    pub(super) fn subset_stats(&mut self, tasks: &[usize], dt: f64) -> Option<LevelStats> {
+        let found = self.subsets.iter().position(|s| s.tasks == tasks);
+        let s = match found {
+            Some(s) => s,
+            None => {
+                if self.subsets.len() >= SUBSETS {
+                    // the least recently asked for gives way, unless every
+                    // one is asked for in this hop
+                    let (lru, idle) = self
+                        .subsets
+                        .iter()
+                        .enumerate()
+                        .map(|(i, s)| (i, s.idle))
+                        .max_by_key(|&(_, idle)| idle)
+                        .expect("subsets");
+                    if idle == 0 {
+                        return None;
+                    }
+                    self.subsets.swap_remove(lru);
+                }
+                self.subsets.push(Subset {
+                    tasks: tasks.to_vec(),
+                    raw_base: self.raw_base,
+                    raws: self.raws.iter().map(|_| None).collect(),
+                    outs: self.outs.iter().map(|_| None).collect(),
+                    ..Subset::default()
+                });
+                let s = self.subsets.len() - 1;
+                // at once when there is nothing to hold or little to do
+                if self.last.is_none()
+                    || self.settings.rebuild_budget == 0
+                    || self.outs.len() <= EAGER_OUTPUTS
+                {
+                    self.subset_rebuild(s, 0);
+                }
+                s
+            }
+        };
+        let sub = &mut self.subsets[s];
+        sub.idle = 0;
+        let nw = self.outs.len();
+        (sub.count == nw).then(|| LevelStats {
+            energy: sub.energy.max(0.0) * dt,
+            free: sub.free.max(0.0) * dt,
+            rank: sub.rank / nw.max(1) as f64,
+        })
+    }
+
+    /// Chooses the segment's smoothing from the noise seen so far (the
+    /// batch's rule, within the live lag) and its kernels.
+    pub(super) fn choose_smoothing(&mut self) -> bool {
+        if self.h > 0 {
+            return true;
+        }
+        if self.noise.len() < 4 * self.n as u64 || self.raws.len() < 5 {
+            return false;
+        }
+        let dt = self.period();
+        let h = self.settings.recognize.half_width(self.sigma(), dt);
+        self.h = h.max(1);
+        self.centred = Filter::centred(self.h);
+        self.kernels = vec![None; self.h + 1];
+        true
+    }
+
+    /// The kernel of an output with `before` samples of its segment before
+    /// it (gain, weights on increments); `None` if too noisy.
+    pub(super) fn kernel(&mut self, before: usize) -> Option<&(f64, Vec<f64>)> {
+        let h = self.h;
+        let centred_gain = self.centred.gain;
+        let slot = self.kernels[before].get_or_insert_with(|| {
+            let f = if before == h {
+                Filter::centred(h)
+            } else {
+                Filter::savitzky_golay(DEGREE, before, h)
+            };
+            (f.gain, increment_weights(&f))
+        });
+        (slot.0 <= EDGE_GAIN * centred_gain).then_some(&*slot)
+    }
+
+    /// The output of raw sample `newest − h`, if its kernel is complete
+    /// and quiet enough; then the window slides.
+    pub(super) fn produce(&mut self) {
+        if !self.choose_smoothing() {
+            return;
+        }
+        let Some(newest) = self.newest() else {
+            return;
+        };
+        let h = self.h;
+        let Some(k) = newest.checked_sub(h) else {
+            return;
+        };
+        if k < self.segment || k < self.raw_base {
+            return;
+        }
+        let before = h.min(k - self.segment).min(k - self.raw_base);
+        if self.outs.back().is_some_and(|o| o.raw >= k) {
+            return;
+        }
+        self.make_output(k, before);
+        self.slide();
+    }
+
+    /// Makes and accounts the output of raw sample `k` with `before`.
+    pub(super) fn make_output(&mut self, k: usize, before: usize) {
+        let Some(&(gain, _)) = self.kernel(before) else {
+            return;
+        };
+        if !self.raw(k).evaluated {
+            return;
+        }
+        let mut o = self.spare_outs.pop().unwrap_or_default();
+        o.raw = k;
+        o.t = self.raw(k).t;
+        o.weight = gain / self.centred.gain;
+        o.first = k - before;
+        o.before = before;
+        o.levels.clear();
+        o.jn2.clear();
+        o.jn2.extend_from_slice(&self.raw(k).jn2);
+        // the fit signal, from the segment's reference
+        if self.reference.is_none() {
+            self.reference = Some(self.raw(k).features.clone());
+        }
+        let rows = self.rows;
+        o.y.clear();
+        o.y.resize(rows, 0.0);
+        {
+            let reference = self.reference.as_ref().expect("reference");
+            let raw = &self.raws[k - self.raw_base];
+            for (t, w) in self.offsets.windows(2).enumerate() {
+                fit_signal(&raw.features[t], &reference[t], &mut o.y[w[0]..w[1]]);
+            }
+        }
+        o.phi = self.fits.push(o.t, &o.y);
+        self.weight_sum += o.weight;
+        self.weight_sq += o.weight * o.weight;
+        for (s, x) in self.jn2_sum.iter_mut().zip(&o.jn2) {
+            *s += x;
+        }
+        self.outs.push_back(o);
+        let idx = self.outs.len() - 1;
+        while self.extend_output(idx) {}
+        for s in 0..self.subsets.len() {
+            self.subsets[s].outs.push_back(None);
+            self.subset_output(s, idx);
+        }
+    }
+
+    /// Adds the next level's terms to output `idx` if its kernel's raw
+    /// samples have it; whether it did.
+    pub(super) fn extend_output(&mut self, idx: usize) -> bool {
+        let depth = self.order.len() + 1;
+        let (n, rows) = (self.n, self.rows);
+        let o = &self.outs[idx];
+        let level = o.levels.len();
+        if level >= depth {
+            return false;
+        }
+        let len = o.before + self.h;
+        let (first, own) = (o.first, o.raw);
+        let ready = (first..first + len).all(|j| {
+            let r = &self.raws[j - self.raw_base];
+            r.projected_levels(n) > level && r.chain_levels() >= level
+        });
+        if !ready || self.raws[own - self.raw_base].chain_levels() < level {
+            return false;
+        }
+        let Some(kernel) = self.kernels[o.before].as_ref().map(|k| k.1.clone()) else {
+            return false;
+        };
+        let sc = &mut self.scratch;
+        sc.r.clear();
+        sc.r.resize(n, 0.0);
+        sc.z.clear();
+        sc.z.resize(rows, 0.0);
+        for (c, j) in kernel.iter().zip(first..) {
+            let r = &self.raws[j - self.raw_base];
+            axpy(*c, &r.p[level * n..(level + 1) * n], &mut sc.r);
+            axpy(*c, &r.z[level * rows..(level + 1) * rows], &mut sc.z);
+        }
+        let k = self.dims.len();
+        let raw = &self.raws[own - self.raw_base];
+        let norm = dot(&sc.r, &sc.r);
+        let rank = raw.rank[level] as f64;
+        let w = self.outs[idx].weight;
+        let mut terms = LevelTerms {
+            norm,
+            free: w * (n as f64 - rank),
+            rank,
+            den: Vec::with_capacity(k),
+            trace: Vec::with_capacity(k),
+            iso: Vec::with_capacity(k),
+        };
+        for (t, win) in self.offsets.windows(2).enumerate() {
+            let zt = &sc.z[win[0]..win[1]];
+            terms.den.push(dot(zt, zt));
+            terms
+                .trace
+                .push(w * (raw.jn2[t] - raw.ju2[level * k + t]).max(0.0));
+            terms.iso.push(raw.jn2[t] / n.max(1) as f64 * norm);
+        }
+        self.sums.add(level, &terms, 1.0);
+        self.outs[idx].levels.push(terms);
+        true
+    }
+
+    /// Drops the outputs older than the window, and the raw samples no
+    /// output, switch test or noise estimate needs any more.
+    pub(super) fn slide(&mut self) {
+        let Some(t) = self.outs.back().map(|o| o.t) else {
+            return;
+        };
+        while self
+            .outs
+            .front()
+            .is_some_and(|f| t - f.t > self.settings.window + 1e-9)
+        {
+            let o = self.outs.pop_front().expect("front");
+            self.unaccount(&o);
+            self.spare_outs.push(o);
+            for sub in &mut self.subsets {
+                if let Some(Some((e, f, r))) = sub.outs.pop_front() {
+                    sub.energy -= e;
+                    sub.free -= f;
+                    sub.rank -= r;
+                    sub.count -= 1;
+                }
+            }
+        }
+        let newest = self.newest().expect("a sample");
+        // the raw samples of the window's outputs (of the segment, before
+        // its first output), and those of the velocity-jump test
+        let keep_from = self
+            .outs
+            .front()
+            .map_or(self.segment.max(self.raw_base), |o| o.first)
+            .min(newest.saturating_sub(4 * self.jump_block() + 3));
+        while self.raw_base < keep_from && self.raws.len() > 1 {
+            let r = self.raws.pop_front().expect("front");
+            for &x in &r.d3 {
+                self.noise.update(x, -1.0);
+            }
+            self.spare_raws.push(r);
+            self.raw_base += 1;
+            for sub in &mut self.subsets {
+                if sub.raw_base < self.raw_base {
+                    sub.raws.pop_front();
+                    sub.raw_base += 1;
+                }
+            }
+        }
+    }
+
+    pub(super) fn unaccount(&mut self, o: &Out) {
+        for (l, terms) in o.levels.iter().enumerate() {
+            self.sums.add(l, terms, -1.0);
+        }
+        self.fits.pop(&o.phi, &o.y);
+        self.weight_sum -= o.weight;
+        self.weight_sq -= o.weight * o.weight;
+        for (s, x) in self.jn2_sum.iter_mut().zip(&o.jn2) {
+            *s -= x;
+        }
+    }
+
+    /// Extends raw samples and outputs to the cached order, newest first,
+    /// at most `budget` units (0: all).
+    pub(super) fn rebuild(&mut self, budget: usize) {
+        let depth = self.order.len();
+        let mut spent = 0;
+        let within = |spent: usize| budget == 0 || spent < budget;
+        let order = self.order.clone();
+        let newest = match self.newest() {
+            Some(n) => n,
+            None => return,
+        };
+        for abs in (self.raw_base..=newest).rev() {
+            if !within(spent) {
+                return;
+            }
+            let r = &self.raws[abs - self.raw_base];
+            if !r.evaluated {
+                continue;
+            }
+            let mut l = r.chain_levels();
+            while l < depth && within(spent) {
+                self.extend_chain(abs, order[l]);
+                l += 1;
+                spent += 1;
+            }
+        }
+        for idx in (0..self.outs.len()).rev() {
+            while self.outs[idx].levels.len() <= depth && within(spent) {
+                if !self.extend_output(idx) {
+                    break;
+                }
+                spent += 1;
+            }
+            if !within(spent) {
+                return;
+            }
+        }
+        for s in 0..self.subsets.len() {
+            let left = if budget == 0 { 0 } else { budget - spent };
+            spent += self.subset_rebuild(s, left);
+            if !within(spent) {
+                return;
+            }
+        }
+    }
+
+    /// Replaces the cached levels from `level` on by one level for `task`.
+    pub(super) fn set_level(&mut self, level: usize, task: usize) {
+        let (n, rows, k) = (self.n, self.rows, self.dims.len());
+        self.order.truncate(level);
+        self.order.push(task);
+        self.sums.truncate(level + 1);
+        for r in self.raws.iter_mut() {
+            r.truncate(level, n, rows, k);
+        }
+        for o in self.outs.iter_mut() {
+            o.levels.truncate(level + 1);
+        }
+    }
+}
+
+/// Raw sample's projected increment at its next level, from the level
+/// below: `P^{A_ℓ+1} u = P^{A_ℓ} u − V Vᵀ P^{A_ℓ} u` over the level's new
+/// directions `V`, and `J P^{A_ℓ+1} u` through `J V` (no product by `J`).
+pub(super) fn project_level(raw: &mut Raw, n: usize, rows: usize) {
+    let level = raw.projected_levels(n) - 1;
+    let (from, to) = (raw.rank[level], raw.rank[level + 1]);
+    raw.p.extend_from_within(level * n..(level + 1) * n);
+    raw.z.extend_from_within(level * rows..(level + 1) * rows);
+    let (p, z) = (
+        &mut raw.p[(level + 1) * n..],
+        &mut raw.z[(level + 1) * rows..],
+    );
+    for d in from..to {
+        let v = &raw.basis[d * n..(d + 1) * n];
+        let c = dot(v, p);
+        axpy(-c, v, p);
+        axpy(-c, &raw.jv[d * rows..(d + 1) * rows], z);
+    }
+}

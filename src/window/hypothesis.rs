@@ -1,0 +1,195 @@
+//! The hypothesis of a hop: the selection (Algorithm 1) driven over the
+//! window's caches as its evidence, or the previous hypothesis held.
+
+use super::caches::SUBSET_IDLE;
+use super::fit_sums;
+use super::{Hypothesis, Stream};
+use crate::recognize::noise::NoiseModel;
+use crate::recognize::select::{select, CandidateStats, Evidence, LevelStats, SelectSettings};
+
+impl Stream {
+    /// The noise model of the window.
+    pub(super) fn noise_model(&self) -> NoiseModel {
+        let dt = self.period();
+        let nw = self.outs.len();
+        let mut m = NoiseModel::new(self.sigma(), &self.centred, dt, nw);
+        if self.weight_sq > 0.0 {
+            m.samples = self.weight_sum * self.weight_sum / self.weight_sq;
+        }
+        m
+    }
+
+    /// The previous hypothesis, held at the newest sample.
+    pub(super) fn hold(&mut self) -> Option<Hypothesis> {
+        let mut last = self.last.clone()?;
+        last.stamp = self.last_t?;
+        if let (Some(a), Some(b)) = (self.outs.front(), self.outs.back()) {
+            last.window = (a.t, b.t);
+        }
+        last.lag = last.stamp - last.window.1;
+        last.samples = self.outs.len();
+        last.switched = std::mem::take(&mut self.switched);
+        last.held = true;
+        self.last = Some(last.clone());
+        Some(last)
+    }
+
+    /// Runs the selection over the current window.
+    pub fn hypothesis(&mut self) -> Option<Hypothesis> {
+        let nw = self.outs.len();
+        if nw < self.settings.min_samples.max(3) {
+            return self.hold();
+        }
+        let dt = self.period();
+        let noise = self.noise_model();
+        let grid = fit_sums::rates();
+        let fits: Vec<(f64, f64)> = self
+            .fits
+            .merged()
+            .iter()
+            .map(|f| {
+                f.fit(&grid)
+                    .map_or((f64::INFINITY, 0.0), |g| (g.residual * dt, g.rate))
+            })
+            .collect();
+        if self.settings.detect_switches {
+            if let Some(h) = self.released(&fits) {
+                return Some(h);
+            }
+        }
+        let settings = SelectSettings {
+            hysteresis: self.settings.hysteresis,
+            ..self.settings.recognize.select()
+        };
+        let budget = if self.last.is_none() {
+            0
+        } else {
+            self.settings.rebuild_budget
+        };
+        let sel = {
+            let mut caches = Caches {
+                s: self,
+                noise,
+                fits: &fits,
+                dt,
+                budget,
+            };
+            select(&mut caches, &settings)
+        };
+        for sub in &mut self.subsets {
+            sub.idle += 1;
+        }
+        self.subsets.retain(|s| s.idle <= SUBSET_IDLE);
+        let Some(sel) = sel else {
+            return self.hold();
+        };
+        let (t_start, t_end) = (self.outs.front()?.t, self.outs.back()?.t);
+        // the motion beyond the noise: when it has faded (the robot has
+        // converged), there is nothing new to explain
+        let first = self.sums.level(0, nw, dt);
+        let rate = (first.energy - noise.expected(first.free)) / (t_end - t_start).max(dt);
+        self.peak_rate = self.peak_rate.max(rate);
+        if self.last.is_some() && (sel.iterations.is_empty() || rate < STILL * self.peak_rate) {
+            return self.hold();
+        }
+        let stamp = self.last_t?;
+        // a sub-task that replaced its task (Grab for Screw) has that task's score
+        let contains = &self.contains;
+        let score = |t: usize| {
+            let own = sel.iterations.iter().find(|it| it.task == t);
+            own.or_else(|| sel.iterations.iter().find(|it| contains[it.task][t]))
+                .map_or(f64::NAN, |it| it.score)
+        };
+        let rate = |t: usize| fits[t].1;
+        let h = Hypothesis {
+            stamp,
+            window: (t_start, t_end),
+            residues: sel.detected.iter().map(|&t| score(t)).collect(),
+            gains: sel.detected.iter().map(|&t| rate(t)).collect(),
+            active: sel.detected.clone(),
+            norms_after: sel.iterations.iter().map(|it| it.energy_after).collect(),
+            norm_initial: sel.energy_initial,
+            norm_final: sel.energy_final,
+            samples: nw,
+            switched: std::mem::take(&mut self.switched),
+            held: false,
+            lag: stamp - t_end,
+            noise_sigma: noise.position.sqrt(),
+        };
+        // a switch: motion left unexplained by the hypothesis over the newest outputs
+        if self.settings.detect_switches {
+            self.unexplained_switch(sel.iterations.len(), &noise, sel.energy_initial);
+        }
+        self.last = Some(h.clone());
+        Some(h)
+    }
+}
+
+/// The stream's caches as the selection's evidence, for one hop.
+struct Caches<'a> {
+    s: &'a mut Stream,
+    noise: NoiseModel,
+    fits: &'a [(f64, f64)],
+    dt: f64,
+    budget: usize,
+}
+
+impl Evidence for Caches<'_> {
+    fn dims(&self) -> &[usize] {
+        &self.s.dims
+    }
+
+    fn contains(&self, a: usize, b: usize) -> bool {
+        self.s.contains[a][b]
+    }
+
+    fn joints(&self) -> usize {
+        self.s.n
+    }
+
+    fn noise(&self) -> NoiseModel {
+        self.noise
+    }
+
+    fn level(&mut self, prefix: &[usize]) -> Option<LevelStats> {
+        let common = prefix
+            .iter()
+            .zip(&self.s.order)
+            .take_while(|(a, b)| a == b)
+            .count();
+        if common < prefix.len() {
+            self.s.set_level(common, prefix[common]);
+            self.s.rebuild(self.budget);
+        }
+        let level = prefix.len();
+        let nw = self.s.outs.len();
+        (self.s.sums.count(level) == nw).then(|| self.s.sums.level(level, nw, self.dt))
+    }
+
+    fn candidates(&mut self, prefix: &[usize], out: &mut Vec<CandidateStats>) {
+        let level = prefix.len();
+        out.clear();
+        for t in 0..self.s.dims.len() {
+            let (residual, rate) = self.fits[t];
+            out.push(CandidateStats {
+                residual,
+                rate,
+                residual_trace: self.s.jn2_sum[t] * self.dt,
+                ..self.s.sums.candidate(level, t, self.dt)
+            });
+        }
+    }
+
+    fn subset(&mut self, tasks: &[usize]) -> Option<LevelStats> {
+        self.s.subset_stats(tasks, self.dt)
+    }
+
+    fn preferred(&self) -> &[usize] {
+        &self.s.order
+    }
+}
+
+/// A window whose motion beyond the noise falls below this fraction of its
+/// highest rate since it (re)started holds the previous hypothesis: the
+/// robot has converged, the evidence left is mostly noise.
+pub(super) const STILL: f64 = 0.1;

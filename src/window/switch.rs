@@ -1,0 +1,193 @@
+//! Switch detection: a velocity jump between blocks of increments, motion
+//! left unexplained by the hypothesis, and the release of a held task
+//! (the test itself is [`super::release`]).
+
+use super::{release, Hypothesis, Stream};
+use crate::recognize::noise::{chi_square_upper, NoiseModel};
+
+impl Stream {
+    /// Increments per block of the velocity-jump test.
+    pub(super) fn jump_block(&self) -> usize {
+        self.h.max(3)
+    }
+
+    /// Whether the velocity jumped within the newest blocks: the third
+    /// difference of four consecutive block means of `m` joint-angle
+    /// samples (`(B₃ − 3B₂ + 3B₁ − B₀)/(m dt)` per joint; zero on any
+    /// quadratic motion) above what the noise gives (`20 (σ²/m + δ²/12) /
+    /// (m dt)²` per joint: white noise σ, rounding of quantum δ, at
+    /// [`SWITCH_CONFIDENCE`]) and above
+    /// [`JUMP`] of the motion's own speed (the curvature of a fast motion).
+    pub(super) fn jumped(&self) -> bool {
+        if self.h == 0 {
+            return false;
+        }
+        let m = self.jump_block();
+        let Some(newest) = self.newest() else {
+            return false;
+        };
+        if newest + 1 < self.raw_base + 4 * m || newest + 1 < self.segment + 4 * m {
+            return false;
+        }
+        let dt = self.period();
+        let f = self.first;
+        let start = newest + 1 - 4 * m;
+        let joints = self.raw(start).q.len() - f;
+        let mut means = [0.0f64; 4];
+        let md = m as f64 * dt;
+        let (mut t, mut speed) = (0.0, 0.0);
+        for j in 0..joints {
+            for (b, mean) in means.iter_mut().enumerate() {
+                let first = start + b * m;
+                *mean = (first..first + m)
+                    .map(|k| self.raw(k).q[f + j])
+                    .sum::<f64>()
+                    / m as f64;
+            }
+            let [a, b, c, d] = means;
+            let x = (d - 3.0 * c + 3.0 * b - a) / md;
+            t += x * x;
+            let v = ((d - c) / md).abs().max(((c - b) / md).abs());
+            speed += v * v;
+        }
+        let n = joints as f64;
+        // white noise averages down in a block mean; an encoder's rounding
+        // of a slow joint (a staircase) does not
+        let white = self.noise.sigma().powi(2);
+        let rounding = self.quantisation.variance();
+        let noise = 20.0 * n * (white / m as f64 + rounding) / (md * md);
+        t > chi_square_upper(noise, noise * (2.0 / n).sqrt(), SWITCH_CONFIDENCE)
+            + JUMP * JUMP * speed
+    }
+
+    /// A task switch at raw sample `at`: the window restarts there, and the
+    /// outputs of the new segment so far are made (off-centre near its start).
+    pub(super) fn switch_at(&mut self, at: usize) {
+        let at = at.max(self.raw_base);
+        self.restart_window(at);
+        self.switched = true;
+        self.switches += 1;
+        if !self.choose_smoothing() {
+            return;
+        }
+        let Some(newest) = self.newest() else {
+            return;
+        };
+        let h = self.h;
+        for k in at..=newest.saturating_sub(h) {
+            let before = h.min(k - at);
+            if self.raw(k).evaluated {
+                self.make_output(k, before);
+            }
+        }
+        self.slide();
+    }
+
+    /// A task of the held hypothesis released: its feature has left the
+    /// behaviour fitted to it ([`release`]) over one of the newest tails of
+    /// the window. The stream holds its hypothesis while the motion is too
+    /// slow for a new selection (a converged robot, [`STILL`](super::hypothesis::STILL)); there a
+    /// released task leaves no velocity to see, but its feature drifts
+    /// from where it held it. The hypothesis becomes the held one without
+    /// the task; the window goes on.
+    pub(super) fn released(&mut self, fits: &[(f64, f64)]) -> Option<Hypothesis> {
+        let last = self.last.as_ref().filter(|h| h.held)?;
+        let dt = self.period();
+        let nw = self.outs.len();
+        let every = ((RELEASE_PERIOD / dt).round() as usize).max(1);
+        if self.outs.back()?.raw % every != 0 {
+            return None;
+        }
+        let tails: Vec<usize> = RELEASE_TAILS
+            .iter()
+            .map(|s| ((s / dt).round() as usize).max(self.settings.min_samples))
+            .filter(|&r| 3 * r <= nw)
+            .collect();
+        if tails.is_empty() {
+            return None;
+        }
+        let times: Vec<f64> = self.outs.iter().map(|o| o.t).collect();
+        let mut found = None;
+        for (i, &task) in last.active.iter().enumerate() {
+            let (lo, hi) = (self.offsets[task], self.offsets[task + 1]);
+            let m = hi - lo;
+            let y = &mut self.scratch.task;
+            y.clear();
+            for o in &self.outs {
+                y.extend_from_slice(&o.y[lo..hi]);
+            }
+            // rounding per coordinate: ‖Jᵢ‖² shared over its m rows
+            let jn2 = self.jn2_sum[task] / nw as f64;
+            let rounding = self.quantisation.variance() * jn2 / m as f64;
+            let rate = fits[task].1;
+            let stats =
+                release::statistics(&times, y, m, rate, &tails, rounding, SWITCH_CONFIDENCE);
+            if stats.iter().flatten().any(|&(s, l)| s > l) {
+                found = Some(i);
+                break;
+            }
+        }
+        let i = found?;
+        let mut h = last.clone();
+        h.active.remove(i);
+        h.residues.remove(i);
+        h.gains.remove(i);
+        h.stamp = self.last_t?;
+        h.window = (self.outs.front()?.t, self.outs.back()?.t);
+        h.lag = h.stamp - h.window.1;
+        h.samples = self.outs.len();
+        h.switched = std::mem::take(&mut self.switched);
+        h.held = false;
+        self.last = Some(h.clone());
+        Some(h)
+    }
+
+    /// Restarts the window when the newest outputs' motion left at `level`
+    /// is significantly more than the noise there and the numerical floor.
+    pub(super) fn unexplained_switch(&mut self, level: usize, noise: &NoiseModel, energy: f64) {
+        let nw = self.outs.len();
+        let recent = self.settings.min_samples.max(3);
+        if nw < 2 * recent || level == 0 {
+            return;
+        }
+        let dt = self.period();
+        let (mut e, mut free, mut rank) = (0.0, 0.0, 0.0);
+        for o in self.outs.iter().rev().take(recent) {
+            let Some(t) = o.levels.get(level) else {
+                return;
+            };
+            e += t.norm * dt;
+            free += t.free * dt;
+            rank += t.rank;
+        }
+        let n = self.n as f64;
+        let dims = (n - rank / recent as f64).max(1.0);
+        let tail = NoiseModel {
+            samples: recent as f64,
+            ..*noise
+        };
+        let floor = self.settings.recognize.epsilon_relative * energy * recent as f64 / nw as f64;
+        if e > floor + tail.upper(free, dims, SWITCH_CONFIDENCE) {
+            let at = self.outs[nw - recent].raw;
+            self.switch_at(at);
+        }
+    }
+}
+
+/// The normal deviate of the switch tests' false-alarm probability
+/// ([`chi_square_upper`]): 3·10⁻⁷ per test, tested at every sample, noise
+/// alone restarts the window about once an hour at 1 kHz.
+const SWITCH_CONFIDENCE: f64 = 5.0;
+
+/// The tails of the window the release test tries (s).
+const RELEASE_TAILS: [f64; 4] = [0.05, 0.1, 0.2, 0.3];
+
+/// The release test runs once in this period (s): its cost is the
+/// window's length times the tasks', its evidence grows slowly.
+const RELEASE_PERIOD: f64 = 0.01;
+
+/// A velocity jump between blocks of increments counts as a task switch
+/// above this fraction of the motion's speed (an exponential motion's
+/// third difference over three blocks is `(λ m dt)²` of its speed: 2 % at
+/// λ = 3/s and 50 ms blocks).
+const JUMP: f64 = 0.3;
