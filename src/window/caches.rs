@@ -777,3 +777,70 @@ pub(super) fn project_level(raw: &mut Raw, n: usize, rows: usize) {
         axpy(-c, &raw.jv[d * rows..(d + 1) * rows], z);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two levels of orthonormal directions over `n = 4` joints: `project_level`
+    /// gives `u − V Vᵀ u` over every direction so far, and `J` of it through
+    /// the cached `J v`.
+    #[test]
+    fn project_level_matches_a_direct_projection() {
+        let (n, rows) = (4, 3);
+        let s2 = 0.5f64.sqrt();
+        let s3 = (1.0f64 / 3.0).sqrt();
+        let basis = vec![
+            s2, s2, 0.0, 0.0, // level 1
+            0.0, 0.0, 1.0, 0.0, // level 1
+            s3, -s3, 0.0, s3, // level 2
+        ];
+        // J column-major (rows × n)
+        let jac: Vec<f64> = (0..rows * n)
+            .map(|i| (i as f64 * 0.7).sin() + 0.3)
+            .collect();
+        let j_times = |x: &[f64]| {
+            let mut out = vec![0.0; rows];
+            for (col, &c) in jac.chunks_exact(rows).zip(x) {
+                axpy(c, col, &mut out);
+            }
+            out
+        };
+        let jv: Vec<f64> = basis.chunks_exact(n).flat_map(j_times).collect();
+        let u = vec![0.4, -1.3, 2.0, 0.9];
+        let mut raw = Raw {
+            jac: jac.clone(),
+            basis: basis.clone(),
+            rank: vec![0, 2, 3],
+            jv,
+            u: u.clone(),
+            p: u.clone(),
+            z: j_times(&u),
+            ..Raw::default()
+        };
+        project_level(&mut raw, n, rows);
+        project_level(&mut raw, n, rows);
+        assert_eq!(raw.projected_levels(n), 3);
+        for (level, directions) in [(1, 2), (2, 3)] {
+            let mut direct = u.clone();
+            for v in basis.chunks_exact(n).take(directions) {
+                let c = dot(v, &u);
+                axpy(-c, v, &mut direct);
+            }
+            let p = &raw.p[level * n..(level + 1) * n];
+            let z = &raw.z[level * rows..(level + 1) * rows];
+            for (a, b) in p.iter().zip(&direct) {
+                assert!((a - b).abs() < 1e-12, "level {level}: {p:?} vs {direct:?}");
+            }
+            for (a, b) in z.iter().zip(&j_times(&direct)) {
+                assert!((a - b).abs() < 1e-12, "level {level}: {z:?}");
+            }
+        }
+        // the level-0 projection is untouched, and the last one is orthogonal
+        assert_eq!(&raw.p[..n], &u[..]);
+        let last = &raw.p[2 * n..];
+        for v in basis.chunks_exact(n) {
+            assert!(dot(v, last).abs() < 1e-12);
+        }
+    }
+}

@@ -193,3 +193,47 @@ impl Evidence for Caches<'_> {
 /// highest rate since it (re)started holds the previous hypothesis: the
 /// robot has converged, the evidence left is mostly noise.
 pub(super) const STILL: f64 = 0.1;
+
+#[cfg(test)]
+mod tests {
+    use crate::task::Pool;
+    use crate::window::{Hypothesis, Stream, StreamSettings};
+
+    #[test]
+    fn hold_repeats_the_last_hypothesis_held_at_the_newest_sample() {
+        let model = crate::robot::Robot::hrp2().model;
+        let pool = Pool::humanoid(&model).unwrap();
+        let mut s = Stream::new(model, pool, StreamSettings::default());
+        assert_eq!(s.hold(), None, "nothing to hold");
+        let h = Hypothesis {
+            stamp: 1.0,
+            window: (0.5, 0.95),
+            residues: vec![0.1, 0.2],
+            gains: vec![3.0, 1.6],
+            active: vec![0, 2],
+            norms_after: vec![1.0, 0.5],
+            norm_initial: 2.0,
+            norm_final: 0.5,
+            samples: 90,
+            switched: false,
+            held: false,
+            lag: 0.05,
+            noise_sigma: 1e-3,
+        };
+        s.last = Some(h.clone());
+        s.last_t = Some(1.5);
+        s.switched = true;
+        let held = s.hold().expect("held");
+        assert!(held.held);
+        assert_eq!(held.stamp, 1.5);
+        assert_eq!(held.lag, 1.5 - 0.95);
+        assert!(held.switched, "a pending switch is reported once");
+        assert!(!s.switched);
+        assert_eq!(held.active, h.active);
+        assert_eq!(held.residues, h.residues);
+        assert_eq!(held.samples, 0, "no outputs in the window");
+        assert_eq!(s.last.as_ref(), Some(&held));
+        let again = s.hold().expect("held");
+        assert!(!again.switched);
+    }
+}

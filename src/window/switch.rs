@@ -191,3 +191,64 @@ const RELEASE_PERIOD: f64 = 0.01;
 /// third difference over three blocks is `(λ m dt)²` of its speed: 2 % at
 /// λ = 3/s and 50 ms blocks).
 const JUMP: f64 = 0.3;
+
+#[cfg(test)]
+mod tests {
+    use crate::task::Pool;
+    use crate::window::{Stream, StreamSettings};
+
+    /// A stream of the shipped humanoid that does not act on its switch
+    /// tests (so that `jumped` can be asked sample by sample).
+    fn stream() -> (Stream, Vec<f64>) {
+        let model = crate::robot::Robot::hrp2().model;
+        let q0 = crate::model::neutral(&model);
+        let pool = Pool::humanoid(&model).unwrap();
+        let settings = StreamSettings {
+            detect_switches: false,
+            ..StreamSettings::default()
+        };
+        (Stream::new(model, pool, settings), q0)
+    }
+
+    /// Pushes joint motion `x(t)` (the same on every actuated joint) from
+    /// the start for `count` samples of 5 ms; whether `jumped` said so at each.
+    fn run(s: &mut Stream, q0: &[f64], x: impl Fn(f64) -> f64, count: usize) -> Vec<bool> {
+        let f = s.first;
+        (0..count)
+            .map(|i| {
+                let t = i as f64 * 0.005;
+                let mut q = q0.to_vec();
+                for v in &mut q[f..] {
+                    *v += x(t);
+                }
+                s.push(t, &q).expect("a valid sample");
+                s.jumped()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn no_jump_on_a_quadratic_motion() {
+        let (mut s, q0) = stream();
+        let jumps = run(&mut s, &q0, |t| 0.1 * t + 0.2 * t * t, 100);
+        assert!(s.h > 0, "the smoothing was chosen");
+        assert!(jumps.iter().all(|j| !j), "{jumps:?}");
+    }
+
+    #[test]
+    fn a_velocity_step_is_a_jump() {
+        let (mut s, q0) = stream();
+        let step = 0.3;
+        let x = |t: f64| {
+            if t < step {
+                0.1 * t
+            } else {
+                0.1 * step - 0.9 * (t - step)
+            }
+        };
+        let jumps = run(&mut s, &q0, x, 100);
+        let at = (step / 0.005) as usize;
+        assert!(jumps[..at].iter().all(|j| !j), "before the step: {jumps:?}");
+        assert!(jumps[at..].iter().any(|&j| j), "after the step: {jumps:?}");
+    }
+}
