@@ -223,31 +223,6 @@ impl FitSums {
         }
         res
     }
-
-    /// Best residual over the grid (sum of squares, unweighted) with a
-    /// parabolic refinement of the rate in log λ: (residual, rate).
-    pub fn best(&self, rates: &[f64; GRID]) -> (f64, f64) {
-        if self.count < 3.0 {
-            return (f64::INFINITY, 0.0);
-        }
-        let res = self.residuals();
-        let (g, &r) = res
-            .iter()
-            .enumerate()
-            .min_by(|a, b| a.1.total_cmp(b.1))
-            .expect("grid");
-        let mut rate = rates[g];
-        if g > 0 && g + 1 < GRID {
-            let (a, b, c) = (res[g - 1], r, res[g + 1]);
-            let denom = a - 2.0 * b + c;
-            if denom > 0.0 {
-                let shift = 0.5 * (a - c) / denom;
-                let step = (rates[g + 1] / rates[g]).ln();
-                rate = (rates[g].ln() + shift * step).exp();
-            }
-        }
-        (r, rate)
-    }
 }
 
 /// The best fit of one task on the grid.

@@ -3,9 +3,9 @@
 //! no scene point keeps its camera's placement and Jacobian instead, for the
 //! point to be estimated.
 
-use nalgebra::{DMatrix, Matrix2x3, Matrix3, Vector3};
+use nalgebra::{DMatrix, Matrix3, Vector3};
 
-use crate::model::se3::{log3, skew};
+use crate::model::se3::log3;
 use crate::model::{Model, ModelError};
 use crate::task::{Evaluator, Feature, Pool, TaskKind};
 
@@ -75,14 +75,7 @@ pub fn gaze_from_camera(
     jc: &DMatrix<f64>,
     p: &Vector3<f64>,
 ) -> (DMatrix<f64>, [f64; 2]) {
-    let d = p - c;
-    let rt = r.transpose();
-    let xc = rt * d;
-    let z = if xc.z.abs() < 1e-9 { 1e-9 } else { xc.z };
-    let (u, v) = (xc.x / z, xc.y / z);
-    let proj = Matrix2x3::new(1.0 / z, 0.0, -u / z, 0.0, 1.0 / z, -v / z);
-    let a = proj * (-rt);
-    let b = proj * rt * skew(&d);
+    let (a, b, [u, v]) = crate::task::image_point(r, c, p);
     let n = jc.ncols();
     let mut j = DMatrix::zeros(2, n);
     for k in 0..n {

@@ -1,7 +1,7 @@
 //! `Gaze`: the image coordinates `(x/z, y/z)` of a 3-D point in the head
 //! camera frame (2); driven to 0 the camera looks at the point.
 
-use nalgebra::{Matrix2x3, Matrix6xX, Vector3};
+use nalgebra::{Matrix2x3, Matrix3, Matrix6xX, Vector3};
 
 use super::{TaskEval, TaskFunction};
 use crate::model::se3::skew;
@@ -16,6 +16,24 @@ pub struct Gaze {
     pub point: Vector3<f64>,
 }
 
+/// The image point `(u, v)` of world point `point` for a camera at
+/// `(r, c)`, and the maps of the camera's linear and angular velocities to
+/// its rate, `(u̇, v̇) = A ṗ + B ω` (2 × 3 each; see [`Gaze`]'s
+/// `evaluate`).
+pub fn image_point(
+    r: &Matrix3<f64>,
+    c: &Vector3<f64>,
+    point: &Vector3<f64>,
+) -> (Matrix2x3<f64>, Matrix2x3<f64>, [f64; 2]) {
+    let d = point - c;
+    let rt = r.transpose();
+    let xc = rt * d;
+    let z = if xc.z.abs() < 1e-9 { 1e-9 } else { xc.z };
+    let (u, v) = (xc.x / z, xc.y / z);
+    let proj = Matrix2x3::new(1.0 / z, 0.0, -u / z, 0.0, 1.0 / z, -v / z);
+    (proj * (-rt), proj * rt * skew(&d), [u, v])
+}
+
 impl TaskFunction for Gaze {
     fn kind(&self) -> super::TaskKind {
         super::TaskKind::Gaze
@@ -27,14 +45,7 @@ impl TaskFunction for Gaze {
     fn evaluate(&self, kin: &Kinematics<'_>, scratch: &mut Matrix6xX<f64>, out: &mut TaskEval) {
         let m = kin.frame_placement(self.camera);
         kin.frame_jacobian(self.camera, scratch);
-        let d = self.point - m.translation;
-        let rt = m.rotation.transpose();
-        let xc = rt * d;
-        let z = if xc.z.abs() < 1e-9 { 1e-9 } else { xc.z };
-        let (u, v) = (xc.x / z, xc.y / z);
-        let proj = Matrix2x3::new(1.0 / z, 0.0, -u / z, 0.0, 1.0 / z, -v / z);
-        let a = proj * (-rt);
-        let b = proj * rt * skew(&d);
+        let (a, b, [u, v]) = image_point(&m.rotation, &m.translation, &self.point);
         // column by column, no temporary matrices
         for c in 0..scratch.ncols() {
             let col = scratch.column(c);

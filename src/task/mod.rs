@@ -32,7 +32,7 @@ pub use com::Com;
 pub use contact::{place_free_flyer, Contact};
 pub use evaluator::Evaluator;
 pub use feature::{so3_left_jacobian_inverse, Feature, TaskEval};
-pub use gaze::Gaze;
+pub use gaze::{image_point, Gaze};
 pub use grab::Grab;
 pub use head::Head;
 pub use kind::TaskKind;
