@@ -275,7 +275,7 @@ pub fn recognize(
             max: pmax,
         });
     }
-    let first = if model.has_free_flyer() { 7 } else { 0 };
+    let first = model.actuated_idx_q();
     let sigma = estimate_noise(&traj.q, first);
     // Velocities: the recording's columns, or the smoothed increments.
     let (filter, increments, outputs): (Filter, Vec<DVector<f64>>, Vec<velocity::Output>) =

@@ -221,7 +221,7 @@ impl Stream {
     pub fn new(model: Model, pool: Pool, settings: StreamSettings) -> Self {
         let ev = Evaluator::new(&model, &pool);
         let n = ev.n();
-        let first = if model.has_free_flyer() { 7 } else { 0 };
+        let first = model.actuated_idx_q();
         let dims: Vec<usize> = pool.tasks.iter().map(|t| t.dim).collect();
         let offsets = ev.row_offsets().to_vec();
         let rows = *offsets.last().unwrap_or(&0);

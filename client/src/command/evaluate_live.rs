@@ -280,7 +280,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         let c = conditions[job.condition];
         let mut q = case.q.clone();
         if let Some(seed) = job.seed {
-            let first = if model.has_free_flyer() { 7 } else { 0 };
+            let first = model.actuated_idx_q();
             revctl::noise::add_joint_noise(&mut q, first, c.sigma, seed);
         }
         if let Some(bits) = c.bits {
