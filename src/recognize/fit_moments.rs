@@ -29,14 +29,16 @@ pub fn rates() -> [f64; GRID] {
 
 /// `e^(−λ_g x)`, 0 below e^(−300) (no subnormals).
 pub fn decay(rates: &[f64; GRID], x: f64) -> [f64; GRID] {
-    std::array::from_fn(|g| {
-        let e = rates[g] * x;
-        if e > 300.0 {
-            0.0
-        } else {
-            (-e).exp()
-        }
-    })
+    std::array::from_fn(|g| decay_one(rates[g] * x))
+}
+
+/// `e^(−e)`, 0 beyond e^(−300) (no subnormals).
+pub fn decay_one(e: f64) -> f64 {
+    if e > 300.0 {
+        0.0
+    } else {
+        (-e).exp()
+    }
 }
 
 /// Count, means and centred co-moments of one task (m dimensions) over a

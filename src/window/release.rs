@@ -27,6 +27,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::recognize::fit_moments::decay_one;
+
 #[cfg(doc)]
 use crate::recognize::noise::chi_square_upper;
 
@@ -84,7 +86,7 @@ pub fn statistics(
         }
         let yk = &y[k * m..(k + 1) * m];
         for (g, &lambda) in rates.iter().enumerate() {
-            let p = decay(lambda * (t[k] - t0));
+            let p = decay_one(lambda * (t[k] - t0));
             let b = g * (2 + m);
             sums[b] += p;
             sums[b + 1] += p * p;
@@ -181,15 +183,6 @@ const VALIDATION_Z: f64 = 2.0;
 /// for a test (Hotelling's T² has a long tail below).
 const MIN_DOF: usize = 12;
 
-/// `e^(−x)`, 0 beyond e^(−300).
-fn decay(x: f64) -> f64 {
-    if x > 300.0 {
-        0.0
-    } else {
-        (-x).exp()
-    }
-}
-
 /// The model before a tail: `None` for a constant, or a rate.
 fn choose(s: &[f64], rates: &[f64], m: usize, nb: usize) -> Option<f64> {
     let nbf = nb as f64;
@@ -235,7 +228,7 @@ fn tail_statistic(
     let n = t.len();
     let tail = n - nb;
     let t0 = t[0];
-    let phi = |k: usize| rate.map_or(0.0, |l| decay(l * (t[k] - t0)));
+    let phi = |k: usize| rate.map_or(0.0, |l| decay_one(l * (t[k] - t0)));
     // the fit before the tail: per coordinate y = c + a φ
     let mean_phi = (0..nb).map(phi).sum::<f64>() / nb as f64;
     let cpp: f64 = (0..nb).map(|k| (phi(k) - mean_phi).powi(2)).sum();
