@@ -25,9 +25,16 @@ fn main() -> Result<()> {
     // The motion: q(t) of a scenario's stack of tasks, every dt.
     let l = revctl::load::scenario(Path::new(&file))?;
     let (model, scenario) = (&l.robot.model, &l.scenario);
-    let q0 = l.robot.posture(&scenario.posture)?;
+    let q0 = l.robot.posture(&scenario.header.posture)?;
     let settings = PinvSettings::default();
-    let motion = simulate(model, &l.pool, scenario, q0, scenario.duration, settings)?;
+    let motion = simulate(
+        model,
+        &l.pool,
+        scenario,
+        q0,
+        scenario.header.duration,
+        settings,
+    )?;
 
     ipc::init_iceoryx_log();
     let (cfg, _) = ipc::load_config(None)?;
@@ -37,7 +44,7 @@ fn main() -> Result<()> {
     }
     // The daemon refuses samples of another robot: the layout hash says which.
     let hash = layout_hash(model);
-    let period_ns = (scenario.dt * 1e9).round() as u64;
+    let period_ns = (scenario.header.dt * 1e9).round() as u64;
     let start = ipc::now_ns();
     for (k, q) in motion.q.iter().enumerate() {
         let due = start + k as u64 * period_ns;
@@ -48,6 +55,6 @@ fn main() -> Result<()> {
         let sample = JointState::new(k as u64, due, hash, q, None).context("nq too large")?;
         ports.send(sample)?;
     }
-    println!("{}: {} samples sent", scenario.name, motion.q.len());
+    println!("{}: {} samples sent", scenario.header.name, motion.q.len());
     Ok(())
 }

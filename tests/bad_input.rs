@@ -493,7 +493,7 @@ fn issue13_a_held_task_that_drifts_is_refused() {
         &pool,
         &sc,
         q0,
-        sc.duration,
+        sc.header.duration,
         PinvSettings::default(),
     )
     .unwrap();

@@ -59,17 +59,20 @@ fn random_draws_are_deterministic_and_acceptable() {
     assert_eq!(again.attempts, cases[0].attempts);
     for (i, a) in cases.iter().enumerate() {
         let sc = &a.scenario;
-        assert_eq!(sc.name, format!("random-{i}"));
+        assert_eq!(sc.header.name, format!("random-{i}"));
         assert_eq!(a.attempts, a.rejected.len() + 1);
         // Replaying the case's own stream gives the same draws.
         let mut rng = case_rng(11, i);
         let mut replay = None;
         for _ in 0..a.attempts {
-            replay = Some(draw_stack(&mut rng, &pool, q0, &sc.name).unwrap());
+            replay = Some(draw_stack(&mut rng, &pool, q0, &sc.header.name).unwrap());
         }
         let replay = replay.unwrap();
         assert_eq!(replay.stack, sc.stack, "case {i} differs on replay");
-        assert_eq!((replay.duration, replay.dt), (sc.duration, sc.dt));
+        assert_eq!(
+            (replay.header.duration, replay.header.dt),
+            (sc.header.duration, sc.header.dt)
+        );
 
         // Composition.
         let names: Vec<&str> = sc.stack.iter().map(|e| e.name.as_str()).collect();
@@ -89,12 +92,19 @@ fn random_draws_are_deterministic_and_acceptable() {
             "{names:?}"
         );
         for e in &sc.stack {
-            assert!(e.gain * sc.duration >= 4.7 && e.gain <= 4.0, "{}", e.gain);
+            assert!(
+                e.gain * sc.header.duration >= 4.7 && e.gain <= 4.0,
+                "{}",
+                e.gain
+            );
         }
 
         // Acceptance, on the case's simulation.
         let sim = &a.simulation;
-        assert_eq!(sim.q.len(), (sc.duration / sc.dt).round() as usize + 1);
+        assert_eq!(
+            sim.q.len(),
+            (sc.header.duration / sc.header.dt).round() as usize + 1
+        );
         check(&robot, &pool, sc, sim).unwrap();
         for q in &sim.q {
             for (c, &x) in q.iter().enumerate().skip(7) {

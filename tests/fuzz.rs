@@ -290,10 +290,10 @@ fn scenario_reader() {
         let Ok(s) = Scenario::from_toml(&text, pool()) else {
             return false;
         };
-        let steps = revctl::sot::check_timing(s.duration, s.dt).unwrap();
+        let steps = revctl::sot::check_timing(s.header.duration, s.header.dt).unwrap();
         assert!(steps <= limits::STEPS.max as usize);
         for e in &s.stack {
-            revctl::sot::check_gain(e.gain, s.dt).unwrap();
+            revctl::sot::check_gain(e.gain, s.header.dt).unwrap();
             if let Some(p) = e.point {
                 assert!(p.iter().all(|x| limits::POSITION.contains(*x)));
             }

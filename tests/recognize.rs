@@ -20,13 +20,13 @@ fn run(name: &str) -> (Robot, Pool, Vec<String>, Trajectory) {
     let mut sc = Scenario::from_toml(&text, &pool).unwrap();
     let mut read = |p: &str| std::fs::read_to_string(dir.join(p)).map_err(|e| e.to_string());
     resolve_targets(&robot, &pool, &mut sc, &mut read).unwrap();
-    let q0 = robot.posture(&sc.posture).unwrap().to_vec();
+    let q0 = robot.posture(&sc.header.posture).unwrap().to_vec();
     let sim = simulate(
         &robot.model,
         &pool,
         &sc,
         &q0,
-        sc.duration,
+        sc.header.duration,
         PinvSettings::default(),
     )
     .unwrap();

@@ -93,14 +93,14 @@ fn generate(name: &str) -> Run {
     let started = Instant::now();
     let path = scenario_dir().join(format!("{name}.toml"));
     let (robot, pool, scenario) = load(&path);
-    assert_eq!(scenario.name, name, "{}", path.display());
-    let q0 = robot.posture(&scenario.posture).unwrap().to_vec();
+    assert_eq!(scenario.header.name, name, "{}", path.display());
+    let q0 = robot.posture(&scenario.header.posture).unwrap().to_vec();
     let sim = simulate(
         &robot.model,
         &pool,
         &scenario,
         &q0,
-        scenario.duration,
+        scenario.header.duration,
         PinvSettings::default(),
     )
     .unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -574,7 +574,7 @@ fn all_nine_are_generated_in_bounded_time() {
             r.sim.q.len(),
             r.seconds * 1e3
         );
-        let steps = (r.scenario.duration / r.scenario.dt).round() as usize;
+        let steps = (r.scenario.header.duration / r.scenario.header.dt).round() as usize;
         assert_eq!(r.sim.q.len(), steps + 1, "{name}: samples");
     }
     eprintln!(

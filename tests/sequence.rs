@@ -69,8 +69,8 @@ fn shipped() -> &'static Run {
     static RUN: OnceLock<Run> = OnceLock::new();
     RUN.get_or_init(|| {
         let (robot, pool, sequence) = load(&scenario_dir().join(format!("{SHIPPED}.toml")));
-        assert_eq!(sequence.name, SHIPPED);
-        let q0 = robot.posture(&sequence.posture).unwrap().to_vec();
+        assert_eq!(sequence.header.name, SHIPPED);
+        let q0 = robot.posture(&sequence.header.posture).unwrap().to_vec();
         let sim = simulate_sequence(&robot.model, &pool, &sequence, &q0, PinvSettings::default())
             .unwrap_or_else(|e| panic!("{SHIPPED}: {e}"));
         Run {
@@ -629,4 +629,44 @@ fn simulate_refuses_an_edited_invalid_sequence() {
         matches!(&e, SimError::Sequence(m) if m.contains("phase 1")),
         "{e}"
     );
+}
+
+/// Scenarios and sequences share one file schema (header, then a body): a
+/// sequence needs its phases and its duration, and a scenario's `[[stack]]`
+/// in a sequence (or a sequence's `[[phase]]` in a scenario) is refused by
+/// name, as is a field of neither.
+#[test]
+fn a_sequence_has_phases_and_a_duration_a_scenario_a_stack() {
+    let robot = Robot::hrp2();
+    let pool = Pool::humanoid(&robot.model).unwrap();
+    let message = |r: Result<Sequence, SequenceError>| r.expect_err("refused").to_string();
+    let m = message(Sequence::from_toml("name = \"bad\"\n", &pool));
+    assert!(m.contains("missing field `phase`"), "{m}");
+    let m = message(Sequence::from_toml(
+        &format!("name = \"bad\"\n{PHASE0}"),
+        &pool,
+    ));
+    assert!(m.contains("missing field `duration`"), "{m}");
+    let m = message(Sequence::from_toml(
+        &format!("{HEAD}[[stack]]\ntask = \"twofeet\"\n{PHASE0}"),
+        &pool,
+    ));
+    assert!(m.contains("'stack'") && m.contains("scenario"), "{m}");
+    let m = message(Sequence::from_toml(
+        &format!("{HEAD}phases = 2\n{PHASE0}"),
+        &pool,
+    ));
+    assert!(m.contains("unknown field `phases`"), "{m}");
+    let scenario = |text: &str| {
+        Scenario::from_toml(text, &pool)
+            .expect_err("refused")
+            .to_string()
+    };
+    let m = scenario("name = \"bad\"\n");
+    assert!(m.contains("missing field `stack`"), "{m}");
+    let m = scenario(&format!("{HEAD}[[stack]]\ntask = \"twofeet\"\n{PHASE0}"));
+    assert!(m.contains("'phase'") && m.contains("sequence"), "{m}");
+    // a scenario's duration has its default; a sequence's does not
+    let s = Scenario::from_toml("name = \"ok\"\n[[stack]]\ntask = \"twofeet\"\n", &pool).unwrap();
+    assert_eq!(s.header.duration, revctl::sot::DEFAULT_DURATION);
 }

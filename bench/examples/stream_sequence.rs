@@ -32,7 +32,7 @@ fn main() {
         let mut seq = Sequence::from_toml(&text, &pool).unwrap();
         let mut read = |p: &str| std::fs::read_to_string(dir.join(p)).map_err(|e| e.to_string());
         resolve_sequence_targets(&robot, &pool, &mut seq, &mut read).unwrap();
-        let q0 = robot.posture(&seq.posture).unwrap().to_vec();
+        let q0 = robot.posture(&seq.header.posture).unwrap().to_vec();
         simulate_sequence(&robot.model, &pool, &seq, &q0, PinvSettings::default()).unwrap()
     };
     let mut q = sim.q.clone();

@@ -37,17 +37,17 @@ impl Fixture {
             std::fs::read_to_string(dir.join(format!("{name}.toml"))).expect("scenario file");
         let mut sc = Scenario::from_toml(&text, &pool).expect("scenario");
         if let Some(dt) = dt {
-            sc.dt = dt;
+            sc.header.dt = dt;
         }
         let mut read = |p: &str| std::fs::read_to_string(dir.join(p)).map_err(|e| e.to_string());
         resolve_targets(&robot, &pool, &mut sc, &mut read).expect("targets");
-        let q0 = robot.posture(&sc.posture).expect("posture").to_vec();
+        let q0 = robot.posture(&sc.header.posture).expect("posture").to_vec();
         let sim = simulate(
             &robot.model,
             &pool,
             &sc,
             &q0,
-            sc.duration,
+            sc.header.duration,
             PinvSettings::default(),
         )
         .expect("simulation");

@@ -38,24 +38,24 @@ impl Generated {
     /// The scenario's or sequence's name.
     pub fn name(&self) -> &str {
         match &self.program {
-            Program::Scenario(s, _) => &s.name,
-            Program::Sequence(s, _) => &s.name,
+            Program::Scenario(s, _) => &s.header.name,
+            Program::Sequence(s, _) => &s.header.name,
         }
     }
 
     /// Control period (s).
     pub fn dt(&self) -> f64 {
         match &self.program {
-            Program::Scenario(s, _) => s.dt,
-            Program::Sequence(s, _) => s.dt,
+            Program::Scenario(s, _) => s.header.dt,
+            Program::Sequence(s, _) => s.header.dt,
         }
     }
 
     /// Duration (s).
     pub fn duration(&self) -> f64 {
         match &self.program {
-            Program::Scenario(s, _) => s.duration,
-            Program::Sequence(s, _) => s.duration,
+            Program::Scenario(s, _) => s.header.duration,
+            Program::Sequence(s, _) => s.header.duration,
         }
     }
 
@@ -89,8 +89,8 @@ impl Generated {
                     .collect();
                 vec![
                     ("robot".to_owned(), model.name.clone()),
-                    ("scenario".to_owned(), seq.name.clone()),
-                    ("dt".to_owned(), seq.dt.to_string()),
+                    ("scenario".to_owned(), seq.header.name.clone()),
+                    ("dt".to_owned(), seq.header.dt.to_string()),
                     ("phases".to_owned(), phases.join("; ")),
                 ]
             }
@@ -116,7 +116,7 @@ impl Generated {
 pub fn scenario_metadata(robot: &str, sc: &Scenario) -> Vec<(String, String)> {
     let mut meta = vec![
         ("robot".to_owned(), robot.to_owned()),
-        ("scenario".to_owned(), sc.name.clone()),
+        ("scenario".to_owned(), sc.header.name.clone()),
         (
             "stack".to_owned(),
             sc.stack
@@ -133,7 +133,7 @@ pub fn scenario_metadata(robot: &str, sc: &Scenario) -> Vec<(String, String)> {
                 .collect::<Vec<_>>()
                 .join(", "),
         ),
-        ("dt".to_owned(), sc.dt.to_string()),
+        ("dt".to_owned(), sc.header.dt.to_string()),
     ];
     for e in &sc.stack {
         if let Some(p) = e.point {
@@ -186,7 +186,10 @@ fn generate_sequence(path: &Path, args: &SimulateArgs) -> Result<Generated> {
         seq.set_dt(dt)
             .with_context(|| format!("file {} with --dt {dt}", path.display()))?;
     }
-    let q0 = robot.posture(&seq.posture).with_context(ctx)?.to_vec();
+    let q0 = robot
+        .posture(&seq.header.posture)
+        .with_context(ctx)?
+        .to_vec();
     let s = revctl::sot::simulate_sequence(&robot.model, &pool, &seq, &q0, PinvSettings::default())
         .with_context(ctx)?;
     if !args.allow_unphysical {
@@ -223,10 +226,17 @@ pub fn generate(path: &Path, args: &SimulateArgs) -> Result<Generated> {
     let (robot, pool, sc) = (&l.robot, &l.pool, &l.scenario);
     let model = &robot.model;
     let q0 = robot
-        .posture(&sc.posture)
+        .posture(&sc.header.posture)
         .with_context(|| format!("file {}", path.display()))?;
-    let sim = simulate(model, pool, sc, q0, sc.duration, PinvSettings::default())
-        .with_context(|| format!("file {}", path.display()))?;
+    let sim = simulate(
+        model,
+        pool,
+        sc,
+        q0,
+        sc.header.duration,
+        PinvSettings::default(),
+    )
+    .with_context(|| format!("file {}", path.display()))?;
     if !args.allow_unphysical {
         revctl::sot::check_simulation(model, sc, &sim).map_err(|e| unphysical(path, e))?;
     }

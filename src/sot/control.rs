@@ -306,7 +306,7 @@ mod tests {
             &robot.model,
             &pool,
             &Timeline::constant(&s.stack),
-            s.dt,
+            s.header.dt,
             200,
             q0,
             PinvSettings::default(),

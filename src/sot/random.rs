@@ -38,7 +38,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-use super::scenario::{Entry, LinearSpec, RotationSpec, Scenario, Target};
+use super::scenario::{Entry, Header, LinearSpec, RotationSpec, Scenario, Target};
 use super::simulate::{simulate, SimError, Simulation};
 use super::PinvSettings;
 use crate::model::se3::axis_angle;
@@ -382,13 +382,15 @@ pub fn draw_stack(
         stack.push(draw_entry(rng, pool, base, n, true)?);
     }
     Ok(Scenario {
-        name: name.into(),
-        description: None,
-        pool: None,
-        robot: None,
-        posture: POSTURE.into(),
-        duration: DURATION,
-        dt: DT,
+        header: Header {
+            name: name.into(),
+            description: None,
+            pool: None,
+            robot: None,
+            posture: POSTURE.into(),
+            duration: DURATION,
+            dt: DT,
+        },
         stack,
     })
 }
@@ -484,7 +486,7 @@ pub fn random_case(
     let mut rejected = Vec::new();
     for attempt in 1..=MAX_ATTEMPTS {
         let mut scenario = draw_stack(&mut rng, pool, q0, &name)?;
-        scenario.description = Some(format!(
+        scenario.header.description = Some(format!(
             "random stack {index} of seed {seed} (draw {attempt})"
         ));
         let sim = match simulate(
@@ -492,7 +494,7 @@ pub fn random_case(
             pool,
             &scenario,
             q0,
-            scenario.duration,
+            scenario.header.duration,
             PinvSettings::default(),
         ) {
             Ok(s) => s,

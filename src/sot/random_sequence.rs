@@ -32,7 +32,7 @@ use super::random::{
     compatible, draw_entry, gain, RandomError, Rejection, BASE_TASKS, DT, EXTRA_TASKS,
     HELD_INITIAL, MAX_ATTEMPTS, MAX_EXTRA, POSTURE,
 };
-use super::scenario::{Entry, Target};
+use super::scenario::{Entry, Header, Target};
 use super::sequence::{simulate_sequence, Phase, Sequence, SequenceSimulation};
 use super::simulate::SimError;
 use super::PinvSettings;
@@ -147,13 +147,15 @@ pub fn draw_sequence(
         at += rng.random_range(steps.0..=steps.1);
     }
     Ok(Sequence {
-        name: name.into(),
-        description: None,
-        pool: None,
-        robot: None,
-        posture: POSTURE.into(),
-        dt: DT,
-        duration: at as f64 * PHASE_STEP,
+        header: Header {
+            name: name.into(),
+            description: None,
+            pool: None,
+            robot: None,
+            posture: POSTURE.into(),
+            duration: at as f64 * PHASE_STEP,
+            dt: DT,
+        },
         phases: out,
     })
 }
@@ -215,7 +217,7 @@ pub fn random_sequence(
     let mut rejected = Vec::new();
     for attempt in 1..=MAX_ATTEMPTS {
         let mut sequence = draw_sequence(&mut rng, pool, q0, &name)?;
-        sequence.description = Some(format!(
+        sequence.header.description = Some(format!(
             "random sequence {index} of seed {seed} (draw {attempt})"
         ));
         if let Some(dt) = dt {
@@ -267,7 +269,7 @@ mod tests {
             assert!((PHASES.0..=PHASES.1).contains(&n));
             let stacks = seq.stacks().unwrap();
             let mut ends: Vec<f64> = seq.phases.iter().skip(1).map(|p| p.at).collect();
-            ends.push(seq.duration);
+            ends.push(seq.header.duration);
             for (p, end) in seq.phases.iter().zip(&ends) {
                 assert!(end - p.at >= PHASE_LENGTH.0 - 1e-9, "{seq:?}");
                 assert!(end - p.at <= PHASE_LENGTH.1 + 1e-9, "{seq:?}");
@@ -311,7 +313,7 @@ mod tests {
         }
         // at 1 kHz too
         let c = random_sequence(&robot, &pool, 1, 0, Some(0.001)).unwrap();
-        assert_eq!(c.sequence.dt, 0.001);
+        assert_eq!(c.sequence.header.dt, 0.001);
         check(&robot, &pool, &c.simulation).unwrap();
     }
 }

@@ -48,14 +48,14 @@ fn resolve_depth(
             Scenario::from_toml(&text, pool).map_err(|e| err(format!("final_of '{path}': {e}")))?;
         resolve_depth(robot, pool, &mut other, read, depth + 1)?;
         let q0 = robot
-            .posture(&other.posture)
+            .posture(&other.header.posture)
             .map_err(|e| err(format!("final_of '{path}': {e}")))?;
         let sim = simulate(
             &robot.model,
             pool,
             &other,
             q0,
-            other.duration,
+            other.header.duration,
             PinvSettings::default(),
         )
         .map_err(|e| err(format!("final_of '{path}': {e}")))?;

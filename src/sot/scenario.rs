@@ -2,6 +2,7 @@
 //! gains and targets, run from a named posture (paper Table I).
 
 use nalgebra::{Matrix3, Vector3};
+use serde::de::IgnoredAny;
 use serde::Deserialize;
 
 use crate::limits::{self, Limit};
@@ -76,27 +77,56 @@ struct EntryToml {
     point: Option<[f64; 3]>,
 }
 
+/// The TOML of a scenario or a sequence file: the [`Header`]'s fields,
+/// then the body, a scenario's `[[stack]]` (`S`) or a sequence's
+/// `[[phase]]` (`P`), the other reader's body being [`IgnoredAny`] (and
+/// refused). One struct for both, so one list of the header's fields under
+/// `deny_unknown_fields` (which serde's `flatten` does not combine with).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct ScenarioToml {
+pub(super) struct MotionToml<S, P> {
     name: String,
     description: Option<String>,
     pool: Option<String>,
     robot: Option<String>,
     #[serde(default = "default_posture")]
     posture: String,
-    #[serde(default = "default_duration")]
-    duration: f64,
+    /// Required in a sequence; [`DEFAULT_DURATION`] in a scenario.
+    pub(super) duration: Option<f64>,
     #[serde(default = "default_dt")]
-    dt: f64,
-    stack: Vec<EntryToml>,
+    pub(super) dt: f64,
+    pub(super) stack: Option<S>,
+    #[serde(rename = "phase")]
+    pub(super) phases: Option<P>,
 }
+
+impl<S, P> MotionToml<S, P> {
+    /// The header, with the duration the reader settled on.
+    pub(super) fn header(&self, duration: f64) -> Header {
+        Header {
+            name: self.name.clone(),
+            description: self.description.clone(),
+            pool: self.pool.clone(),
+            robot: self.robot.clone(),
+            posture: self.posture.clone(),
+            duration,
+            dt: self.dt,
+        }
+    }
+
+    /// The robot and pool paths.
+    pub(super) fn paths(&self) -> (Option<String>, Option<String>) {
+        (self.robot.clone(), self.pool.clone())
+    }
+}
+
+type ScenarioToml = MotionToml<Vec<EntryToml>, IgnoredAny>;
+
+/// A scenario's duration where the file gives none (s).
+pub const DEFAULT_DURATION: f64 = 3.0;
 
 fn default_posture() -> String {
     "half_sitting".into()
-}
-fn default_duration() -> f64 {
-    3.0
 }
 fn default_dt() -> f64 {
     0.005
@@ -154,10 +184,11 @@ pub struct Entry {
     pub point: Option<Vector3<f64>>,
 }
 
-/// A parsed scenario, resolved against a pool.
+/// What a scenario or sequence file says besides its stack: its name, the
+/// files it runs on, where it starts and its timing.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Scenario {
-    /// Name (`"2a"`).
+pub struct Header {
+    /// Name (`"2a"`, `"seq_reach_release"`).
     pub name: String,
     /// Free text.
     pub description: Option<String>,
@@ -171,6 +202,13 @@ pub struct Scenario {
     pub duration: f64,
     /// Control period (s).
     pub dt: f64,
+}
+
+/// A parsed scenario, resolved against a pool.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Name, files, start and timing.
+    pub header: Header,
     /// The stack in priority order, highest first.
     pub stack: Vec<Entry>,
 }
@@ -249,7 +287,10 @@ impl Scenario {
         duration: Option<f64>,
         dt: Option<f64>,
     ) -> Result<(), ScenarioError> {
-        let (duration, dt) = (duration.unwrap_or(self.duration), dt.unwrap_or(self.dt));
+        let (duration, dt) = (
+            duration.unwrap_or(self.header.duration),
+            dt.unwrap_or(self.header.dt),
+        );
         check_timing(duration, dt)
             .map_err(|(field, problem)| ScenarioError::Field { field, problem })?;
         for (k, e) in self.stack.iter().enumerate() {
@@ -260,8 +301,8 @@ impl Scenario {
                 problem,
             })?;
         }
-        self.duration = duration;
-        self.dt = dt;
+        self.header.duration = duration;
+        self.header.dt = dt;
         Ok(())
     }
 
@@ -269,23 +310,34 @@ impl Scenario {
     pub fn header(text: &str) -> Result<(Option<String>, Option<String>), ScenarioError> {
         let raw: ScenarioToml = toml::from_str(text)
             .map_err(|e| ScenarioError::Toml(crate::text::one_line(&e.to_string())))?;
-        Ok((raw.robot, raw.pool))
+        Ok(raw.paths())
     }
 
     /// Parses a scenario and checks it against the pool.
     pub fn from_toml(text: &str, pool: &Pool) -> Result<Scenario, ScenarioError> {
         let raw: ScenarioToml = toml::from_str(text)
             .map_err(|e| ScenarioError::Toml(crate::text::one_line(&e.to_string())))?;
-        check_timing(raw.duration, raw.dt)
+        if raw.phases.is_some() {
+            return Err(ScenarioError::Field {
+                field: "phase",
+                problem: "a scenario has a [[stack]]; [[phase]]s make a sequence".into(),
+            });
+        }
+        let entries = raw
+            .stack
+            .as_deref()
+            .ok_or_else(|| ScenarioError::Toml("missing field `stack`".into()))?;
+        let duration = raw.duration.unwrap_or(DEFAULT_DURATION);
+        check_timing(duration, raw.dt)
             .map_err(|(field, problem)| ScenarioError::Field { field, problem })?;
-        if raw.stack.is_empty() {
+        if entries.is_empty() {
             return Err(ScenarioError::Field {
                 field: "stack",
                 problem: "the stack is empty".into(),
             });
         }
         let mut stack = Vec::new();
-        for (k, e) in raw.stack.iter().enumerate() {
+        for (k, e) in entries.iter().enumerate() {
             let err = |field: &'static str, problem: String| ScenarioError::Entry {
                 index: k + 1,
                 task: e.task.clone(),
@@ -494,13 +546,7 @@ impl Scenario {
             });
         }
         Ok(Scenario {
-            name: raw.name,
-            description: raw.description,
-            pool: raw.pool,
-            robot: raw.robot,
-            posture: raw.posture,
-            duration: raw.duration,
-            dt: raw.dt,
+            header: raw.header(duration),
             stack,
         })
     }

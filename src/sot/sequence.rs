@@ -28,12 +28,14 @@
 //! goes to the bottom, so the tasks of the first phase (balance, feet) stay
 //! on top.
 
+use serde::de::IgnoredAny;
 use serde::Deserialize;
 
 use super::control::{self, Activation, Timeline};
 use super::resolve::{resolve_targets, ReadScenario};
 use super::scenario::{
-    check_gain, check_timing, Entry, Scenario, ScenarioError, TargetTable, TargetToml,
+    check_gain, check_timing, Entry, Header, MotionToml, Scenario, ScenarioError, TargetTable,
+    TargetToml,
 };
 use super::simulate::SimError;
 use super::stack::LevelReport;
@@ -107,28 +109,7 @@ struct PhaseToml {
     remove: Vec<String>,
 }
 
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SequenceToml {
-    name: String,
-    description: Option<String>,
-    pool: Option<String>,
-    robot: Option<String>,
-    #[serde(default = "default_posture")]
-    posture: String,
-    #[serde(default = "default_dt")]
-    dt: f64,
-    duration: f64,
-    #[serde(rename = "phase")]
-    phases: Vec<PhaseToml>,
-}
-
-fn default_posture() -> String {
-    "half_sitting".into()
-}
-fn default_dt() -> f64 {
-    0.005
-}
+type SequenceToml = MotionToml<IgnoredAny, Vec<PhaseToml>>;
 
 /// One phase: from `at` on, the stack loses `remove` and gains `add`.
 #[derive(Debug, Clone, PartialEq)]
@@ -144,20 +125,8 @@ pub struct Phase {
 /// A parsed sequence, resolved against a pool.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sequence {
-    /// Name (`"seq_reach_release"`).
-    pub name: String,
-    /// Free text.
-    pub description: Option<String>,
-    /// Pool path, if not the shipped one.
-    pub pool: Option<String>,
-    /// Robot TOML path, if not the shipped one.
-    pub robot: Option<String>,
-    /// Posture name of the start.
-    pub posture: String,
-    /// Control period (s).
-    pub dt: f64,
-    /// Total duration (s).
-    pub duration: f64,
+    /// Name, files, start and total duration.
+    pub header: Header,
     /// The phases, in time order.
     pub phases: Vec<Phase>,
 }
@@ -245,7 +214,7 @@ impl Sequence {
     /// Parses the robot and pool paths only (to know what to load first).
     pub fn header(text: &str) -> Result<(Option<String>, Option<String>), SequenceError> {
         let raw = parse(text)?;
-        Ok((raw.robot, raw.pool))
+        Ok(raw.paths())
     }
 
     /// Parses a sequence and checks it against the pool: the first phase at
@@ -253,10 +222,19 @@ impl Sequence {
     /// scenario's stack, only active tasks removed, no task added while active.
     pub fn from_toml(text: &str, pool: &Pool) -> Result<Sequence, SequenceError> {
         let raw = parse(text)?;
-        check_timing(raw.duration, raw.dt)
+        if raw.stack.is_some() {
+            return Err(SequenceError::Field {
+                field: "stack",
+                problem: "a sequence has [[phase]]s; a [[stack]] makes a scenario".into(),
+            });
+        }
+        let missing = |field: &str| SequenceError::Toml(format!("missing field `{field}`"));
+        let raw_phases = raw.phases.as_deref().ok_or_else(|| missing("phase"))?;
+        let duration = raw.duration.ok_or_else(|| missing("duration"))?;
+        check_timing(duration, raw.dt)
             .map_err(|(field, problem)| SequenceError::Field { field, problem })?;
-        let mut phases = Vec::with_capacity(raw.phases.len());
-        for (k, p) in raw.phases.iter().enumerate() {
+        let mut phases = Vec::with_capacity(raw_phases.len());
+        for (k, p) in raw_phases.iter().enumerate() {
             for r in &p.remove {
                 if pool.index(r).is_none() {
                     return Err(SequenceError::Phase {
@@ -276,7 +254,7 @@ impl Sequence {
                 .iter()
                 .enumerate()
                 .map(|(i, a)| {
-                    parse_entry(a, pool, raw.duration, raw.dt).map_err(|(field, problem)| {
+                    parse_entry(a, pool, duration, raw.dt).map_err(|(field, problem)| {
                         SequenceError::Entry {
                             phase: k + 1,
                             at: p.at,
@@ -295,13 +273,7 @@ impl Sequence {
             });
         }
         let sequence = Sequence {
-            name: raw.name,
-            description: raw.description,
-            pool: raw.pool,
-            robot: raw.robot,
-            posture: raw.posture,
-            dt: raw.dt,
-            duration: raw.duration,
+            header: raw.header(duration),
             phases,
         };
         plan(&sequence)?;
@@ -312,15 +284,15 @@ impl Sequence {
     /// stack from then on, in priority order (highest first).
     pub fn stacks(&self) -> Result<Vec<(f64, Vec<String>)>, SequenceError> {
         let plan = plan(self)?;
-        Ok(plan.named(self.dt))
+        Ok(plan.named(self.header.dt))
     }
 
     /// Sets another control period (`revctl simulate --dt`) and checks the
     /// sequence again (timing, phase steps, gains); unchanged on error.
     pub fn set_dt(&mut self, dt: f64) -> Result<(), SequenceError> {
-        let old = std::mem::replace(&mut self.dt, dt);
+        let old = std::mem::replace(&mut self.header.dt, dt);
         if let Err(e) = plan(self) {
-            self.dt = old;
+            self.header.dt = old;
             return Err(e);
         }
         Ok(())
@@ -328,7 +300,7 @@ impl Sequence {
 
     /// Number of control steps (`duration / dt`, rounded).
     pub fn steps(&self) -> usize {
-        (self.duration / self.dt).round() as usize
+        (self.header.duration / self.header.dt).round() as usize
     }
 }
 
@@ -342,13 +314,10 @@ pub fn resolve_sequence_targets(
 ) -> Result<(), SequenceError> {
     for (k, phase) in sequence.phases.iter_mut().enumerate() {
         let mut s = Scenario {
-            name: sequence.name.clone(),
-            description: None,
-            pool: sequence.pool.clone(),
-            robot: sequence.robot.clone(),
-            posture: sequence.posture.clone(),
-            duration: sequence.duration,
-            dt: sequence.dt,
+            header: Header {
+                description: None,
+                ..sequence.header.clone()
+            },
             stack: std::mem::take(&mut phase.add),
         };
         let r = resolve_targets(robot, pool, &mut s, read);
@@ -391,7 +360,7 @@ fn step_of(at: f64, dt: f64) -> usize {
 
 /// The sequence checked and laid out as the stack over time.
 fn plan(seq: &Sequence) -> Result<Timeline, SequenceError> {
-    check_timing(seq.duration, seq.dt)
+    check_timing(seq.header.duration, seq.header.dt)
         .map_err(|(field, problem)| SequenceError::Field { field, problem })?;
     if seq.phases.is_empty() {
         return Err(SequenceError::Field {
@@ -431,22 +400,22 @@ fn plan(seq: &Sequence) -> Result<Timeline, SequenceError> {
                 ));
             }
         }
-        if p.at >= seq.duration {
+        if p.at >= seq.header.duration {
             return Err(err(
                 "at",
                 format!(
                     "{} s is not before the end (duration {} s)",
-                    p.at, seq.duration
+                    p.at, seq.header.duration
                 ),
             ));
         }
-        let step = step_of(p.at, seq.dt);
+        let step = step_of(p.at, seq.header.dt);
         if step >= steps {
             return Err(err(
                 "at",
                 format!(
                     "{} s leaves no control step before the end (duration {} s, dt {} s)",
-                    p.at, seq.duration, seq.dt
+                    p.at, seq.header.duration, seq.header.dt
                 ),
             ));
         }
@@ -459,7 +428,7 @@ fn plan(seq: &Sequence) -> Result<Timeline, SequenceError> {
                         p.at,
                         k,
                         seq.phases[k - 1].at,
-                        seq.dt
+                        seq.header.dt
                     ),
                 ));
             }
@@ -498,7 +467,7 @@ fn plan(seq: &Sequence) -> Result<Timeline, SequenceError> {
             activations[a].removed = Some(k);
         }
         for (i, e) in p.add.iter().enumerate() {
-            check_gain(e.gain, seq.dt).map_err(|problem| SequenceError::Entry {
+            check_gain(e.gain, seq.header.dt).map_err(|problem| SequenceError::Entry {
                 phase: k + 1,
                 at: p.at,
                 index: i + 1,
@@ -620,7 +589,7 @@ pub fn simulate_sequence(
             )));
         }
     }
-    let dt = sequence.dt;
+    let dt = sequence.header.dt;
     let r = control::run(model, pool, &plan, dt, sequence.steps(), q0, settings)?;
     let spans = plan
         .activations

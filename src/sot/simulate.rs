@@ -93,10 +93,18 @@ pub fn simulate(
     duration: f64,
     settings: PinvSettings,
 ) -> Result<Simulation, SimError> {
-    let steps = super::scenario::check_timing(duration, scenario.dt)
+    let steps = super::scenario::check_timing(duration, scenario.header.dt)
         .map_err(|(field, problem)| SimError::Timing { field, problem })?;
     let timeline = Timeline::constant(&scenario.stack);
-    let r = control::run(model, pool, &timeline, scenario.dt, steps, q0, settings)?;
+    let r = control::run(
+        model,
+        pool,
+        &timeline,
+        scenario.header.dt,
+        steps,
+        q0,
+        settings,
+    )?;
     Ok(Simulation {
         times: r.times,
         q: r.q,

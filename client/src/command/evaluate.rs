@@ -45,7 +45,7 @@ struct Case {
 
 impl Case {
     fn name(&self) -> &str {
-        &self.scenario.name
+        &self.scenario.header.name
     }
     fn stack(&self) -> Vec<String> {
         self.scenario.stack.iter().map(|e| e.name.clone()).collect()
@@ -267,14 +267,14 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
             let l = load::scenario(path)?;
             let q0 = l
                 .robot
-                .posture(&l.scenario.posture)
+                .posture(&l.scenario.header.posture)
                 .with_context(|| format!("file {}", path.display()))?;
             let sim = simulate(
                 &l.robot.model,
                 &l.pool,
                 &l.scenario,
                 q0,
-                l.scenario.duration,
+                l.scenario.header.duration,
                 PinvSettings::default(),
             )
             .with_context(|| format!("file {}", path.display()))?;

@@ -188,7 +188,10 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
                 .with_context(|| format!("file {} with --dt {dt}", path.display()))?;
         }
         let ctx = || format!("file {}", path.display());
-        let q0 = robot.posture(&seq.posture).with_context(ctx)?.to_vec();
+        let q0 = robot
+            .posture(&seq.header.posture)
+            .with_context(ctx)?
+            .to_vec();
         let sim =
             revctl::sot::simulate_sequence(&robot.model, &pool, &seq, &q0, PinvSettings::default())
                 .with_context(ctx)?;
@@ -200,7 +203,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
             pool_text: pool_text_of(path)?,
         });
         cases.push(Case {
-            name: seq.name.clone(),
+            name: seq.header.name.clone(),
             context: contexts.len() - 1,
             times: sim.times,
             q: sim.q,
@@ -225,7 +228,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
                 rejections.add(r.kind().to_owned());
             }
             cases.push(Case {
-                name: d.sequence.name.clone(),
+                name: d.sequence.header.name.clone(),
                 context: contexts.len() - 1,
                 times: d.simulation.times,
                 q: d.simulation.q,
