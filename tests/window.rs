@@ -42,7 +42,7 @@ fn reach_and_release_at(robot: &Robot, dt: Option<f64>) -> SequenceSimulation {
         &robot.model,
         &pool,
         &seq,
-        robot.posture(&seq.posture).unwrap(),
+        robot.posture(&seq.header.posture).unwrap(),
         PinvSettings::default(),
     )
     .unwrap()
@@ -58,8 +58,8 @@ fn paper_motion(robot: &Robot, pool: &Pool, name: &str) -> (Scenario, Simulation
         &robot.model,
         pool,
         &sc,
-        robot.posture(&sc.posture).unwrap(),
-        sc.duration,
+        robot.posture(&sc.header.posture).unwrap(),
+        sc.header.duration,
         PinvSettings::default(),
     )
     .unwrap();
@@ -338,5 +338,47 @@ fn the_stream_and_analyze_agree_on_the_same_window() {
     assert_eq!(
         same, total,
         "same detected set on {same} of {total} windows"
+    );
+}
+
+/// A week into a session at 1 kHz (6.048e8 samples, t = 604 800 s) the
+/// stamps keep 1.2e-10 s of resolution: the same motion and noise stamped
+/// from there give the same hypotheses as stamped from 0 (issue 13: long
+/// runs stay exact; the counters are u64, 3e10 weeks at 1 kHz).
+#[test]
+fn a_week_into_a_session_the_hypotheses_are_the_same() {
+    const WEEK: f64 = 7.0 * 24.0 * 3600.0;
+    let robot = Robot::hrp2();
+    let pool = Pool::humanoid(&robot.model).unwrap();
+    let (_, mut sim) = paper_motion(&robot, &pool, "2b");
+    revctl::noise::add_joint_noise(&mut sim.q, 7, 1e-3, 5);
+    let run = |offset: f64| {
+        let mut s = stream(&robot);
+        let mut hyps = Vec::new();
+        for (t, q) in sim.times.iter().zip(&sim.q) {
+            if let Some(h) = s.push(offset + t, q).unwrap() {
+                hyps.push(h);
+            }
+        }
+        hyps
+    };
+    let (a, b) = (run(0.0), run(WEEK));
+    assert_eq!(a.len(), b.len());
+    let rel = |x: f64, y: f64| (x - y).abs() / x.abs().max(y.abs()).max(1e-300);
+    let mut worst = 0.0f64;
+    for (ha, hb) in a.iter().zip(&b) {
+        assert_eq!(ha.active, hb.active, "at t = {}", ha.stamp);
+        assert_eq!(ha.held, hb.held, "at t = {}", ha.stamp);
+        assert!((hb.stamp - WEEK - ha.stamp).abs() < 1e-9);
+        for (ga, gb) in ha.gains.iter().zip(&hb.gains) {
+            worst = worst.max(rel(*ga, *gb));
+        }
+        for (ra, rb) in ha.residues.iter().zip(&hb.residues) {
+            worst = worst.max(rel(*ra, *rb));
+        }
+    }
+    assert!(
+        worst <= 1e-6,
+        "gains or residues differ by {worst:e} relative"
     );
 }

@@ -1,20 +1,31 @@
 //! The long-run soak of the streaming recogniser (issue 13, "Long runs stay
 //! exact"): paper motion 2a simulated at 1 kHz with 1 mrad joint noise,
-//! looped (each loop start is a jump back to the initial posture) and fed
-//! sample after sample into one [`Stream`] for a given duration of motion,
-//! times increasing continuously. Memory (VmRSS) is read after the first
-//! loop and at the end; at the end, the raw samples the long stream holds
-//! for its last window are fed into a fresh stream with the same settings
-//! and the two final hypotheses are compared (task set, gains, residues).
-//! Diagnostics beside it: a fresh stream fed from the start of the last
-//! loop (where the long stream's window restarts); a fresh stream over the
-//! last window with the long stream's smoothing half-width imposed (not
-//! the same settings: it isolates the smoothing); and the long stream
-//! against itself, its hypothesis at the same point of an earlier loop with
-//! the same window restarts (the motion and its noise repeat exactly, so
-//! any difference there is rounding grown with the samples seen).
-//! `SOAK_NO_SWITCHES=1` turns the switch detection off (memory diagnostic),
-//! `SOAK_EVERY_LOOP=1` prints memory at every loop.
+//! looped as `revctl simulate --loop` loops (a 0.5 s pause between loops,
+//! so the stream restarts at every loop) and fed sample after sample into
+//! one [`Stream`], times increasing continuously. The run is whole loops
+//! for the given duration of motion, then the last loop up to 1.5 s, where
+//! 2a still moves (so the final hypothesis is made from the last window,
+//! not held from before it). Memory (VmRSS) is read after the first loop
+//! and at the end.
+//!
+//! At the end the long stream's final hypothesis is compared (task set,
+//! gains, residues) with:
+//! - a fresh stream fed the samples the long stream's last window was made
+//!   from: those since its last restart, the start of the last loop. This is
+//!   the check: nothing of the millions of samples before may remain;
+//! - the long stream itself at the same point of an earlier loop (the
+//!   motion and its noise repeat exactly, so a difference there is rounding
+//!   grown with the absolute times);
+//! - diagnostics: a fresh stream fed only the last window's samples (its
+//!   smoothing half-width is chosen from the noise of its own first samples,
+//!   so it may differ by one from the long stream's), and the same with the
+//!   long stream's half-width imposed.
+//!
+//! `SOAK_PAUSE=0` loops without a pause (each loop start a jump back to the
+//! initial posture, the stream restarting at the velocity jump);
+//! `SOAK_END=T` ends the last loop at T s; `SOAK_NO_SWITCHES=1` turns the
+//! switch detection off (memory diagnostic); `SOAK_EVERY_LOOP=1` prints
+//! memory at every loop.
 //!
 //! `cargo build --release -p revctl-bench --example soak &&
 //!  target/release/examples/soak [SECONDS_OF_MOTION=3600] [SIGMA=1e-3]`
@@ -26,6 +37,15 @@ use revctl::window::{Hypothesis, Stream, StreamSettings};
 use revctl_bench::recognize_fixture::Fixture;
 
 const DT: f64 = 0.001;
+
+/// The pause between loops (s), as `revctl simulate --loop` makes: more
+/// than the stream's 0.5 s gap, so every loop is a restart of the stream.
+const PAUSE: f64 = 0.5;
+
+/// Where the run ends in its last loop (s after the loop's start): 2a still
+/// moves there (its hypotheses are held from about 1.6 s on), so the final
+/// hypothesis is made from the last window, not held from before it.
+const END_TK: f64 = 1.5;
 
 /// Resident set size (MiB), from /proc/self/status.
 fn rss_mib() -> f64 {
@@ -41,12 +61,13 @@ fn rss_mib() -> f64 {
 }
 
 /// The looped motion: sample `i` is the motion's sample `i mod len` of loop
-/// `i / len`, at `loop·duration + t_k + loop·dt` (one period after the
-/// previous loop's last sample, at `t_k = duration`).
+/// `i / len`, at `loop·(duration + dt + pause) + t_k`: one period and the
+/// pause after the previous loop's last sample (at `t_k = duration`).
 struct Looped {
     times: Vec<f64>,
     q: Vec<Vec<f64>>,
     duration: f64,
+    pause: f64,
 }
 
 impl Looped {
@@ -55,7 +76,7 @@ impl Looped {
     }
     fn t(&self, i: usize) -> f64 {
         let (l, k) = (i / self.len(), i % self.len());
-        l as f64 * self.duration + self.times[k] + l as f64 * DT
+        l as f64 * (self.duration + DT + self.pause) + self.times[k]
     }
     fn q(&self, i: usize) -> &[f64] {
         &self.q[i % self.len()]
@@ -142,6 +163,10 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let seconds: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(3600.0);
     let sigma: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1e-3);
+    let pause: f64 = std::env::var("SOAK_PAUSE")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(PAUSE);
 
     // motion 2a at 1 kHz, 1 mrad joint noise
     let f = Fixture::with_dt("2a", sigma, Some(DT));
@@ -151,8 +176,20 @@ fn main() {
         times: f.traj.times,
         q: f.traj.q,
         duration,
+        pause,
     };
-    let total = ((seconds / DT).round() as usize).max(m.len() + 1);
+    // whole loops, then the last one up to END_TK: the end is in motion,
+    // where the hypothesis is the window's own (not one held from before)
+    let end_tk: f64 = std::env::var("SOAK_END")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(END_TK);
+    let k_end = m
+        .times
+        .iter()
+        .position(|&t| t >= end_tk - 1e-9)
+        .unwrap_or(m.len() - 1);
+    let total = ((seconds / DT).round() as usize / m.len()).max(1) * m.len() + k_end + 1;
     println!(
         "soak: motion 2a ({} samples, {} s per loop), {} samples, sigma {sigma}",
         m.len(),
@@ -169,7 +206,6 @@ fn main() {
     let mut last_unheld = f64::NAN;
     // per loop: where its window restarted (t_k index) and its hypothesis
     // at the final sample's t_k (the motion repeats exactly, noise too)
-    let k_end = (total - 1) % m.len();
     let mut per_loop: Vec<(Vec<usize>, Option<Hypothesis>)> = Vec::new();
     let mut rss_start = f64::NAN;
     let (mut rss_lo, mut rss_hi) = (f64::INFINITY, 0.0f64);
@@ -262,7 +298,7 @@ fn main() {
     let fh = feed(&mut fresh, &m, from, end).expect("a fresh hypothesis");
     let (same, g, r) = compare(&long, &fh);
     println!(
-        "fresh over the last window: samples {}..={} ({:.3}..{:.3} s), switches inside {}",
+        "diagnostic: fresh over the last window only: samples {}..={} ({:.3}..{:.3} s), switches inside {}",
         from,
         end,
         m.t(from),
@@ -276,12 +312,13 @@ fn main() {
         if same { "yes" } else { "no" }
     );
 
-    // a fresh stream from the last loop's start (the jump), for comparison
+    // the check: a fresh stream fed the samples since the long stream's
+    // last restart (the last loop's start, after the pause)
     let mut fresh2 = stream(&robot);
     let fh2 = feed(&mut fresh2, &m, loop_start, end).expect("a fresh hypothesis");
     let (same2, g2, r2) = compare(&long, &fh2);
     println!(
-        "fresh from the last loop start ({:.3} s), switches inside {}:",
+        "check: fresh from the last loop start ({:.3} s), switches inside {}:",
         m.t(loop_start),
         fresh2.switches()
     );
@@ -342,10 +379,19 @@ fn main() {
     }
 
     println!(
-        "soak: {total} samples, {:.0} s of motion, switches {}, hypotheses {hyps}, {:.1} us/sample, RSS {rss_start:.1} MiB -> {rss_end:.1} MiB, same set {}, max rel diff gains {g:.3e} residues {r:.3e}",
+        "soak: {total} samples, {:.0} s of motion, {} loops, switches {}, hypotheses {hyps}, {:.1} us/sample, RSS {rss_start:.1} MiB -> {rss_end:.1} MiB; against a fresh stream since the last restart: same set {}, max rel diff gains {g2:.3e} residues {r2:.3e}",
         total as f64 * DT,
+        last_loop + 1,
         s.switches(),
         wall / total as f64 * 1e6,
-        if same { "yes" } else { "no" }
+        if same2 { "yes" } else { "no" }
     );
+    let exact = same2 && g2 <= 1e-6 && r2 <= 1e-6;
+    println!(
+        "soak: {} (same set, gains and residues within 1e-6 relative)",
+        if exact { "pass" } else { "FAIL" }
+    );
+    if !exact {
+        std::process::exit(1);
+    }
 }

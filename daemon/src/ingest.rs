@@ -276,7 +276,8 @@ impl Ingest {
     }
 
     /// Does the next sample's work that does not need it (its Jacobians,
-    /// projector chain, window slide: `Stream::prepare`), while waiting.
+    /// projector chain, bounded rebuild, fit-block merge: `Stream::prepare`),
+    /// while waiting.
     pub fn prepare(&mut self) {
         self.stream.prepare();
     }
@@ -512,5 +513,31 @@ mod tests {
         assert_eq!(i.push(8, &s), Verdict::Accepted { new_session: true });
         assert_eq!(i.counters().sessions, 4);
         assert_eq!(i.counters().dropped, 3);
+    }
+
+    /// A week at 1 kHz: 6.048e8 samples, stamps 6.048e14 ns after boot.
+    /// Sequence numbers, stamps and counters are u64 (3e10 weeks at 1 kHz);
+    /// a controller a week into its run, or one that skipped a week of
+    /// sequence numbers, is counted exactly and starts no session.
+    #[test]
+    fn a_week_at_1_khz_neither_wraps_nor_saturates() {
+        const WEEK_SAMPLES: u64 = 7 * 24 * 3600 * 1000;
+        const WEEK_NS: u64 = WEEK_SAMPLES * 1_000_000;
+        let (mut i, q) = ingest();
+        let s = sample(&i, WEEK_SAMPLES, WEEK_NS, &q);
+        assert_eq!(i.push(1, &s), Verdict::Accepted { new_session: true });
+        let s = sample(&i, WEEK_SAMPLES + 1, WEEK_NS + 1_000_000, &q);
+        assert_eq!(i.push(1, &s), Verdict::Accepted { new_session: false });
+        // a week of sequence numbers lost, within the session's time gap
+        let s = sample(&i, 2 * WEEK_SAMPLES + 2, WEEK_NS + 2_000_000, &q);
+        assert_eq!(i.push(1, &s), Verdict::Accepted { new_session: false });
+        assert_eq!(i.counters().dropped, WEEK_SAMPLES);
+        // the largest sequence number and stamp still count
+        let s = sample(&i, u64::MAX, WEEK_NS + 3_000_000, &q);
+        assert_eq!(i.push(1, &s), Verdict::Accepted { new_session: false });
+        assert_eq!(i.counters().dropped, u64::MAX - WEEK_SAMPLES - 3);
+        assert_eq!(i.counters().accepted, 4);
+        assert_eq!(i.counters().sessions, 1);
+        assert_eq!(i.newest_stamp_ns(), WEEK_NS + 3_000_000);
     }
 }
