@@ -228,7 +228,12 @@ fn tail_statistic(
     let n = t.len();
     let tail = n - nb;
     let t0 = t[0];
-    let phi = |k: usize| rate.map_or(0.0, |l| decay_one(l * (t[k] - t0)));
+    // the model's shape per sample, once (each is used 2 + 2m times)
+    let shape: Vec<f64> = t
+        .iter()
+        .map(|&tk| rate.map_or(0.0, |l| decay_one(l * (tk - t0))))
+        .collect();
+    let phi = |k: usize| shape[k];
     // the fit before the tail: per coordinate y = c + a φ
     let mean_phi = (0..nb).map(phi).sum::<f64>() / nb as f64;
     let cpp: f64 = (0..nb).map(|k| (phi(k) - mean_phi).powi(2)).sum();
@@ -246,33 +251,45 @@ fn tail_statistic(
         c[d] = mean_y - a[d] * mean_phi;
     }
     let deviation = |k: usize, d: usize| y[k * m + d] - c[d] - a[d] * phi(k);
-    // the residuals' scatter and their first differences' (the white part)
-    let mut scatter = DMatrix::<f64>::zeros(m, m);
+    // the residuals' scatter (its trace) and their first differences'
+    // (the white part; symmetric, its lower triangle made)
+    let mut scatter = vec![0.0; m];
     let mut white = DMatrix::<f64>::zeros(m, m);
     let mut prev = vec![0.0; m];
     let mut dev = vec![0.0; m];
+    let mut step = vec![0.0; m];
     for k in 0..nb {
         for (d, x) in dev.iter_mut().enumerate() {
             *x = deviation(k, d);
         }
-        for i in 0..m {
+        for (s, x) in scatter.iter_mut().zip(&dev) {
+            *s += x * x;
+        }
+        if k > 0 {
+            for d in 0..m {
+                step[d] = dev[d] - prev[d];
+            }
             for j in 0..m {
-                scatter[(i, j)] += dev[i] * dev[j];
-                if k > 0 {
-                    white[(i, j)] += (dev[i] - prev[i]) * (dev[j] - prev[j]);
+                for i in j..m {
+                    white[(i, j)] += step[i] * step[j];
                 }
             }
         }
         prev.copy_from_slice(&dev);
     }
-    scatter /= (nb - 1 - if exponential { 2 } else { 0 }) as f64;
+    for j in 0..m {
+        for i in j + 1..m {
+            white[(j, i)] = white[(i, j)];
+        }
+    }
+    let dof = (nb - 1 - if exponential { 2 } else { 0 }) as f64;
     white /= 2.0 * (nb - 1) as f64;
     // a smooth misfit (the scatter beyond the white part, by more than the
     // white part's own estimation error): the behaviour does not describe
     // the task here to within its noise (a lower-priority task is only
     // nearly exponential, and without noise its misfit shows), so a
     // deviation from it tells nothing of a release
-    let (ts, tw) = (scatter.trace(), white.trace());
+    let (ts, tw) = (scatter.iter().map(|s| s / dof).sum::<f64>(), white.trace());
     if ts > tw * (1.0 + ESTIMATION_Z * (2.0 / (m * nb) as f64).sqrt()) {
         return None;
     }
