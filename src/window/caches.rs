@@ -138,13 +138,14 @@ pub(super) const SUBSETS: usize = 96;
 pub(super) const SUBSET_IDLE: usize = 50;
 
 impl Stream {
-    /// The third differences of the newest sample's joints join the noise
-    /// estimate; the oldest raw samples beyond the window leave it.
     /// The joint-angle noise: third differences, or the encoder's rounding.
     pub(super) fn sigma(&self) -> f64 {
         with_quantisation(self.noise.sigma(), &self.quantisation)
     }
 
+    /// The third differences of the newest sample's joints join the noise
+    /// estimate (the oldest raw samples beyond the window leave it when
+    /// they go), and its step joins the quantisation's.
     pub(super) fn account_noise(&mut self, newest: usize) {
         if newest > self.raw_base {
             let (f, i) = (self.first, newest - self.raw_base);

@@ -75,7 +75,10 @@ pub struct StreamSettings {
     pub recognize: Settings,
     /// Restart the window where the active task set changes.
     pub detect_switches: bool,
-    /// Fewest output samples in the window for a hypothesis.
+    /// Fewest output samples in the window for a new selection (with fewer,
+    /// the held hypothesis, if any, is repeated); also the shortest tail of
+    /// the release test and the newest outputs of the unexplained-motion
+    /// test.
     pub min_samples: usize,
     /// A time step this many times the previous one (or > 0.5 s) restarts the stream.
     pub gap_factor: f64,
@@ -456,7 +459,8 @@ impl Stream {
     /// Does ahead, between samples, the work the next sample does not
     /// change: the newest sample's Jacobians, features and projector chain
     /// (they depend on its configuration only), the bounded rebuild after
-    /// an order change, the window's slide. A real-time caller (the daemon)
+    /// an order change, the merge of the fits' running blocks. A real-time
+    /// caller (the daemon)
     /// calls it after publishing a hypothesis, while it waits for the next
     /// sample. The hypotheses are the same with or without it.
     pub fn prepare(&mut self) {

@@ -16,8 +16,8 @@ impl Stream {
     /// samples (`(B₃ − 3B₂ + 3B₁ − B₀)/(m dt)` per joint; zero on any
     /// quadratic motion) above what the noise gives (`20 (σ²/m + δ²/12) /
     /// (m dt)²` per joint: white noise σ, rounding of quantum δ, at
-    /// [`SWITCH_CONFIDENCE`]) and above
-    /// [`JUMP`] of the motion's own speed (the curvature of a fast motion).
+    /// [`SWITCH_CONFIDENCE`]) plus the square of [`JUMP`] of the motion's
+    /// own speed (the curvature of a fast motion), the two summed.
     pub(super) fn jumped(&self) -> bool {
         if self.h == 0 {
             return false;
