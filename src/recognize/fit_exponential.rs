@@ -4,7 +4,9 @@
 //!
 //! Variable projection: at fixed λ the amplitudes and offsets are a linear
 //! least-squares problem (a 2×2 solve per dimension); λ is found by a bounded
-//! 1-D search over log λ (grid, then golden section).
+//! 1-D search over log λ ([`grid_golden`]: a grid, then golden section).
+
+use crate::linalg::minimize::grid_golden;
 
 /// Result of a fit.
 #[derive(Debug, Clone, PartialEq)]
@@ -93,45 +95,15 @@ pub fn fit_exponential(tau: &[f64], y: &[&[f64]], dt: f64) -> ExponentialFit {
         syy: y.iter().map(|r| r.iter().map(|v| v * v).sum()).collect(),
     };
     let mut phi = vec![0.0; tau.len()];
-    let (lo, hi) = (RATE_MIN.ln(), RATE_MAX.ln());
-    const GRID: usize = 24;
-    let mut best = (f64::INFINITY, lo);
-    let mut values = [0.0; GRID + 1];
-    for (k, v) in values.iter_mut().enumerate() {
-        let x = lo + (hi - lo) * k as f64 / GRID as f64;
-        *v = residual_at(tau, y, &sums, x.exp(), &mut phi, None);
-        if *v < best.0 {
-            best = (*v, x);
-        }
-    }
-    // golden section on the bracket around the best grid point
-    let step = (hi - lo) / GRID as f64;
-    let (mut a, mut b) = ((best.1 - step).max(lo), (best.1 + step).min(hi));
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let mut x1 = b - g * (b - a);
-    let mut x2 = a + g * (b - a);
-    let mut f1 = residual_at(tau, y, &sums, x1.exp(), &mut phi, None);
-    let mut f2 = residual_at(tau, y, &sums, x2.exp(), &mut phi, None);
-    for _ in 0..40 {
-        if f1 < f2 {
-            b = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = b - g * (b - a);
-            f1 = residual_at(tau, y, &sums, x1.exp(), &mut phi, None);
-        } else {
-            a = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = a + g * (b - a);
-            f2 = residual_at(tau, y, &sums, x2.exp(), &mut phi, None);
-        }
-        if b - a < 1e-7 {
-            break;
-        }
-    }
-    let x = if f1 < f2 { x1 } else { x2 };
-    let x = if best.0 < f1.min(f2) { best.1 } else { x };
+    // over log λ: 24 grid steps, then at most 40 golden-section steps to 1e-7
+    let (x, _) = grid_golden(
+        |x| residual_at(tau, y, &sums, x.exp(), &mut phi, None),
+        RATE_MIN.ln(),
+        RATE_MAX.ln(),
+        24,
+        40,
+        1e-7,
+    );
     let mut amplitude = vec![0.0; m];
     let mut offset = vec![0.0; m];
     let r = residual_at(

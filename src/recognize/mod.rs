@@ -120,7 +120,7 @@ impl Settings {
 pub const STAMP_JITTER: f64 = 0.5;
 
 /// Edge samples whose differentiator is noisier than this many times the
-/// centred one are left out (the first and last few of a one-sided cubic).
+/// centred one are left out (the first and last few of a one-sided parabola).
 pub const EDGE_GAIN: f64 = 4.0;
 
 /// Default of [`Settings::max_lag`] (s).
@@ -469,7 +469,8 @@ pub fn recognize(
 }
 
 /// Noise of measured velocities: robust first differences,
-/// `σ_v = 1.4826 MAD(Δv) / √2`, pooled over the joints.
+/// `σ_v = 1.4826 median|Δv| / √2`, pooled over the joints (the median
+/// absolute deviation about zero, the differences' expectation).
 fn measured_velocity_noise(qdot: &[DVector<f64>]) -> f64 {
     let mut d: Vec<f64> = qdot
         .windows(2)

@@ -23,7 +23,7 @@
 //! - a candidate is **eligible** only if `D` is significantly more than the
 //!   noise in its dimensions (`z` deviations above its expectation): on
 //!   noise alone every candidate explains something, most of all the one
-//!   with the most parameters in the noisiest directions (NOISE.md);
+//!   with the most parameters in the noisiest directions (docs/algorithm.md);
 //! - the best eligible candidate joins `A`; projection, eq. (4):
 //!   `Pᴬ ← Pᴬ − (Jᵢ Pᴬ)⁺ (Jᵢ Pᴬ)`;
 //! - **stop** when no candidate is eligible, or when `∫‖Pᴬ q̇‖² dt` is not

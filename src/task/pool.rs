@@ -370,11 +370,7 @@ impl Pool {
                     |x: FrameId, y: FrameId| model.frame(x).joint == model.frame(y).joint;
                 let sub = match (a.kind, b.kind) {
                     (TaskKind::Screw, TaskKind::Grab) => a.frames[0] == b.frames[0],
-                    (TaskKind::Head, TaskKind::Gaze)
-                    | (TaskKind::Head, TaskKind::Chest)
-                    | (TaskKind::Screw, TaskKind::Chest) => {
-                        b.kind != TaskKind::Chest && same_joint(a.frames[0], b.frames[0])
-                    }
+                    (TaskKind::Head, TaskKind::Gaze) => same_joint(a.frames[0], b.frames[0]),
                     _ => false,
                 };
                 if sub {
