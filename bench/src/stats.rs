@@ -49,7 +49,7 @@ impl Recorder {
     }
 
     /// The summary, with `drops` as given by the caller.
-    pub fn summary(&self, drops: u64) -> Summary {
+    pub fn summary(&self, drops: u64) -> Percentiles {
         let us = |q: f64| {
             if self.hist.is_empty() {
                 f64::NAN
@@ -57,7 +57,7 @@ impl Recorder {
                 self.hist.value_at_quantile(q) as f64 * 1e-3
             }
         };
-        Summary {
+        Percentiles {
             p50_us: us(0.5),
             p90_us: us(0.9),
             p99_us: us(0.99),
@@ -76,7 +76,7 @@ impl Recorder {
 
 /// Percentiles of one measure, in µs.
 #[derive(Debug, Clone)]
-pub struct Summary {
+pub struct Percentiles {
     /// Median.
     pub p50_us: f64,
     /// 90th percentile.
@@ -95,9 +95,9 @@ pub struct Summary {
     pub extra: Map<String, Value>,
 }
 
-impl Summary {
+impl Percentiles {
     /// Adds a field to the JSON object.
-    pub fn with(mut self, key: &str, v: impl Into<Value>) -> Summary {
+    pub fn with(mut self, key: &str, v: impl Into<Value>) -> Percentiles {
         self.extra.insert(key.to_owned(), v.into());
         self
     }
@@ -130,7 +130,7 @@ pub fn header(label: &str, width: usize) -> String {
 }
 
 /// One line of a table: the label, the percentiles, count and drops.
-pub fn row(label: &str, width: usize, s: &Summary) -> String {
+pub fn row(label: &str, width: usize, s: &Percentiles) -> String {
     let f = |x: f64| {
         if !x.is_finite() {
             "-".to_owned()

@@ -31,7 +31,7 @@ use crate::linalg::{PinvSettings, Projector};
 
 /// A recording as the selection reads it.
 #[derive(Debug, Clone, Copy)]
-pub struct Motion<'a> {
+pub struct SampledMotion<'a> {
     /// Per sample: every pool task's velocity Jacobian (dim × n).
     pub jacobians: &'a [Vec<DMatrix<f64>>],
     /// Per increment `j`: the joint velocity from sample `j` (its
@@ -57,7 +57,7 @@ struct Level {
 
 /// The batch evidence.
 pub struct BatchEvidence<'a> {
-    motion: Motion<'a>,
+    motion: SampledMotion<'a>,
     dims: Vec<usize>,
     contains: &'a dyn Fn(usize, usize) -> bool,
     noise: NoiseModel,
@@ -82,7 +82,7 @@ impl<'a> BatchEvidence<'a> {
     /// `contains(a, b)`: task `a` contains task `b`; `weights[k]`: output
     /// `k`'s velocity noise variance relative to `noise`'s.
     pub fn new(
-        motion: Motion<'a>,
+        motion: SampledMotion<'a>,
         dims: Vec<usize>,
         contains: &'a dyn Fn(usize, usize) -> bool,
         noise: NoiseModel,

@@ -388,7 +388,7 @@ pub fn recognize(
             y
         })
         .collect();
-    let motion = batch::Motion {
+    let motion = batch::SampledMotion {
         jacobians: &jacobians,
         increments: &increments,
         outputs: &outputs,

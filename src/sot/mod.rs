@@ -20,8 +20,8 @@ pub use random::{random_case, random_cases, RandomCase, RandomError, Rejection};
 pub use random_sequence::{random_sequence, RandomSequence};
 pub use resolve::{resolve_targets, ReadScenario};
 pub use scenario::{
-    check_gain, check_timing, Entry, Header, LinearSpec, RotationSpec, Scenario, ScenarioError,
-    Target, TargetTable, TargetToml, DEFAULT_DURATION, DEFAULT_GAIN,
+    check_gain, check_timing, Entry, LinearSpec, RotationSpec, Scenario, ScenarioError,
+    ScenarioHeader, Target, TargetTable, TargetToml, DEFAULT_DURATION, DEFAULT_GAIN,
 };
 pub use sequence::{
     is_sequence, resolve_sequence_targets, simulate_sequence, Phase, Sequence, SequenceError,

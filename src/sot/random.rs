@@ -38,7 +38,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-use super::scenario::{Entry, Header, LinearSpec, RotationSpec, Scenario, Target};
+use super::scenario::{Entry, LinearSpec, RotationSpec, Scenario, ScenarioHeader, Target};
 use super::simulate::{simulate, SimError, Simulation};
 use super::PinvSettings;
 use crate::model::se3::axis_angle;
@@ -382,7 +382,7 @@ pub fn draw_stack(
         stack.push(draw_entry(rng, pool, base, n, true)?);
     }
     Ok(Scenario {
-        header: Header {
+        header: ScenarioHeader {
             name: name.into(),
             description: None,
             pool: None,

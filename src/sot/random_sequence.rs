@@ -32,7 +32,7 @@ use super::random::{
     compatible, draw_entry, gain, RandomError, Rejection, BASE_TASKS, DT, EXTRA_TASKS,
     HELD_INITIAL, MAX_ATTEMPTS, MAX_EXTRA, POSTURE,
 };
-use super::scenario::{Entry, Header, Target};
+use super::scenario::{Entry, ScenarioHeader, Target};
 use super::sequence::{simulate_sequence, Phase, Sequence, SequenceSimulation};
 use super::simulate::SimError;
 use super::PinvSettings;
@@ -147,7 +147,7 @@ pub fn draw_sequence(
         at += rng.random_range(steps.0..=steps.1);
     }
     Ok(Sequence {
-        header: Header {
+        header: ScenarioHeader {
             name: name.into(),
             description: None,
             pool: None,

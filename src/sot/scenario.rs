@@ -77,7 +77,7 @@ struct EntryToml {
     point: Option<[f64; 3]>,
 }
 
-/// The TOML of a scenario or a sequence file: the [`Header`]'s fields,
+/// The TOML of a scenario or a sequence file: the [`ScenarioHeader`]'s fields,
 /// then the body, a scenario's `[[stack]]` (`S`) or a sequence's
 /// `[[phase]]` (`P`), the other reader's body being [`IgnoredAny`] (and
 /// refused). One struct for both, so one list of the header's fields under
@@ -102,8 +102,8 @@ pub(super) struct MotionToml<S, P> {
 
 impl<S, P> MotionToml<S, P> {
     /// The header, with the duration the reader settled on.
-    pub(super) fn header(&self, duration: f64) -> Header {
-        Header {
+    pub(super) fn header(&self, duration: f64) -> ScenarioHeader {
+        ScenarioHeader {
             name: self.name.clone(),
             description: self.description.clone(),
             pool: self.pool.clone(),
@@ -187,7 +187,7 @@ pub struct Entry {
 /// What a scenario or sequence file says besides its stack: its name, the
 /// files it runs on, where it starts and its timing.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Header {
+pub struct ScenarioHeader {
     /// Name (`"2a"`, `"seq_reach_release"`).
     pub name: String,
     /// Free text.
@@ -208,7 +208,7 @@ pub struct Header {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
     /// Name, files, start and timing.
-    pub header: Header,
+    pub header: ScenarioHeader,
     /// The stack in priority order, highest first.
     pub stack: Vec<Entry>,
 }

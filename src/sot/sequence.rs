@@ -34,8 +34,8 @@ use serde::Deserialize;
 use super::control::{self, Activation, Timeline};
 use super::resolve::{resolve_targets, ReadScenario};
 use super::scenario::{
-    check_gain, check_timing, Entry, Header, MotionToml, Scenario, ScenarioError, TargetTable,
-    TargetToml,
+    check_gain, check_timing, Entry, MotionToml, Scenario, ScenarioError, ScenarioHeader,
+    TargetTable, TargetToml,
 };
 use super::simulate::SimError;
 use super::stack::LevelReport;
@@ -126,7 +126,7 @@ pub struct Phase {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sequence {
     /// Name, files, start and total duration.
-    pub header: Header,
+    pub header: ScenarioHeader,
     /// The phases, in time order.
     pub phases: Vec<Phase>,
 }
@@ -314,7 +314,7 @@ pub fn resolve_sequence_targets(
 ) -> Result<(), SequenceError> {
     for (k, phase) in sequence.phases.iter_mut().enumerate() {
         let mut s = Scenario {
-            header: Header {
+            header: ScenarioHeader {
                 description: None,
                 ..sequence.header.clone()
             },

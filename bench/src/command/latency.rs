@@ -14,7 +14,7 @@ use revctl_bench::live::{self, wake_name, LivePlan, StagePublisher};
 use revctl_bench::machine::{pin_current_thread, provenance, Interfered};
 use revctl_bench::motion::LoopedMotion;
 use revctl_bench::pools::HUMANOID_POOL;
-use revctl_bench::stats::{header, row, Summary};
+use revctl_bench::stats::{header, row, Percentiles};
 use serde_json::{json, Map, Value};
 
 use super::{find_daemon, write_json, CpuArgs, ModeArg};
@@ -98,7 +98,7 @@ impl Drop for Spinner {
 
 /// Warns when other processes took, or the hypervisor stole, more than 5 %
 /// of a CPU during a measured period; returns whether it warned.
-pub fn warn_interference(what: &str, s: &Summary) -> bool {
+pub fn warn_interference(what: &str, s: &Percentiles) -> bool {
     let get = |k: &str| s.extra.get(k).and_then(Value::as_f64);
     if let (Some(others), Some(steal)) = (get("other_processes_cpus"), get("steal_cpus")) {
         if let Some(w) = (Interfered { others, steal }).warning(what) {
@@ -110,7 +110,7 @@ pub fn warn_interference(what: &str, s: &Summary) -> bool {
 }
 
 /// The stage histograms as summaries, with what each covers.
-pub fn stage_summaries(s: &Stages) -> Vec<(&'static str, Summary, &'static str)> {
+pub fn stage_summaries(s: &Stages) -> Vec<(&'static str, Percentiles, &'static str)> {
     vec![
         ("validation", s.validation.summary(s.rejected), "Stream::validate: time order + forward kinematics (finite, size, unit quaternion)"),
         ("kinematics", s.kinematics.summary(0), "Evaluator::update: forward kinematics, contact elimination, every task's Jacobian on the actuated joints (in prepare, for the next sample)"),
@@ -215,7 +215,7 @@ pub fn run(args: &LatencyArgs) -> Result<()> {
         stage_rows = stage_summaries(&stages);
     }
 
-    let mut runs: Vec<(Wake, Summary, Summary)> = Vec::new();
+    let mut runs: Vec<(Wake, Percentiles, Percentiles)> = Vec::new();
     for wake in args.mode.wakes() {
         let plan = LivePlan {
             rate: args.rate,
@@ -305,7 +305,7 @@ pub fn run(args: &LatencyArgs) -> Result<()> {
             out.insert("end_to_end".into(), e2e.to_json());
             out.insert("transport".into(), floor.to_json());
         } else {
-            let by_mode = |pick: &dyn Fn(&(Wake, Summary, Summary)) -> Value| {
+            let by_mode = |pick: &dyn Fn(&(Wake, Percentiles, Percentiles)) -> Value| {
                 Value::Object(
                     runs.iter()
                         .map(|r| (wake_name(r.0).to_owned(), pick(r)))

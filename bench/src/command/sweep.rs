@@ -17,7 +17,7 @@ use revctl_bench::live::{self, wake_name, LivePlan};
 use revctl_bench::machine::{pin_current_thread, provenance, Interfered, Interference};
 use revctl_bench::motion::LoopedMotion;
 use revctl_bench::pools::{chain_pool, chain_urdf, humanoid_pool_of_size, load_pool, talos_pool};
-use revctl_bench::stats::{header, row, Summary};
+use revctl_bench::stats::{header, row, Percentiles};
 use revctl_bench::talos_urdf;
 use serde_json::{json, Map, Value};
 
@@ -169,8 +169,8 @@ fn print_engine(title: &str, rows: &[EngineRow]) {
 /// geometric bisection steps (rounded to 100 Hz) between the last passing
 /// and the first failing rate. Returns (highest passing, lowest failing).
 fn highest(
-    run_at: &mut impl FnMut(f64) -> Result<Summary>,
-    ok: &impl Fn(f64, &Summary) -> bool,
+    run_at: &mut impl FnMut(f64) -> Result<Percentiles>,
+    ok: &impl Fn(f64, &Percentiles) -> bool,
 ) -> Result<(Option<f64>, Option<f64>)> {
     let (mut good, mut bad) = (None, None);
     let mut rate: f64 = 1000.0;
@@ -452,7 +452,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         let motion = LoopedMotion::paper(&args.scenario, MOTION_DT, 1.0);
         let defaults = DaemonConfig::default();
         let wake = args.mode.wakes()[0];
-        let trial = |rate: f64| -> Result<Summary> {
+        let trial = |rate: f64| -> Result<Percentiles> {
             let plan = LivePlan {
                 rate,
                 warmup: args.warmup,
@@ -505,8 +505,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         }
         if all || args.what == Sweep::MaxRate {
             // Every trial run once, kept by rate; both criteria are judged on them.
-            let mut trials: Vec<(f64, Summary)> = Vec::new();
-            let mut run_at = |rate: f64| -> Result<Summary> {
+            let mut trials: Vec<(f64, Percentiles)> = Vec::new();
+            let mut run_at = |rate: f64| -> Result<Percentiles> {
                 if let Some((_, s)) = trials.iter().find(|(r, _)| *r == rate) {
                     return Ok(s.clone());
                 }
@@ -515,17 +515,18 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 trials.push((rate, s.clone()));
                 Ok(s)
             };
-            let kept_rate = |rate: f64, s: &Summary| {
+            let kept_rate = |rate: f64, s: &Percentiles| {
                 s.extra
                     .get("achieved_rate_hz")
                     .and_then(Value::as_f64)
                     .is_some_and(|a| a >= 0.97 * rate)
             };
-            let count = |s: &Summary, k: &str| s.extra.get(k).and_then(Value::as_u64).unwrap_or(0);
+            let count =
+                |s: &Percentiles, k: &str| s.extra.get(k).and_then(Value::as_u64).unwrap_or(0);
             // No drops: every sample answered by its own hypothesis.
-            let strict = |rate: f64, s: &Summary| s.drops == 0 && kept_rate(rate, s);
+            let strict = |rate: f64, s: &Percentiles| s.drops == 0 && kept_rate(rate, s);
             // No loss: the daemon may batch samples, but loses none.
-            let lossless = |rate: f64, s: &Summary| {
+            let lossless = |rate: f64, s: &Percentiles| {
                 kept_rate(rate, s)
                     && count(s, "dropped_at_daemon") == 0
                     && count(s, "unanswered") == 0

@@ -24,7 +24,7 @@ use super::session::Session;
 use super::{LivePlan, LiveResult};
 use crate::machine::pin_self_raw;
 use crate::motion::LoopedMotion;
-use crate::stats::Summary;
+use crate::stats::Percentiles;
 
 /// Starts a run: its far end (the daemon or the echo) `program args` as
 /// `what`, its log `log` in the session's folder, pinned to the plan's first
@@ -287,7 +287,7 @@ impl Sent {
     /// The run's result: `summary` (latencies and drops) with the sending
     /// side's figures added (samples sent, achieved rate, late slots, the CPU
     /// other processes took and the steal).
-    pub(super) fn result(&self, summary: Summary) -> LiveResult {
+    pub(super) fn result(&self, summary: Percentiles) -> LiveResult {
         let (others, steal) = crate::machine::Interfered::json(self.others);
         LiveResult {
             summary: summary

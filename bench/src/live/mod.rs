@@ -37,7 +37,7 @@ pub use stages::StagePublisher;
 
 use revctl::config::Wake;
 
-use crate::stats::Summary;
+use crate::stats::Percentiles;
 
 /// What a live run is asked to do.
 #[derive(Debug, Clone)]
@@ -62,7 +62,7 @@ pub struct LivePlan {
 #[derive(Debug)]
 pub struct LiveResult {
     /// Latency summary with drops and their breakdown.
-    pub summary: Summary,
+    pub summary: Percentiles,
     /// Samples sent in the measured period.
     pub sent: u64,
     /// Achieved send rate over the measured period (Hz).
