@@ -137,6 +137,16 @@ impl WindowConfig {
     }
 }
 
+impl std::fmt::Display for Smoothing {
+    /// As the file spells it: `auto`, or the width in seconds.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Smoothing::Auto => f.write_str("auto"),
+            Smoothing::Seconds(s) => write!(f, "{s}"),
+        }
+    }
+}
+
 /// `window.smoothing`: `"auto"` or a width in seconds.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum Smoothing {
@@ -451,6 +461,12 @@ mod tests {
             assert!(e.starts_with(&format!("key '{key}'")), "{e}");
             assert!(e.contains("outside") || e.contains("finite"), "{e}");
         }
+    }
+
+    #[test]
+    fn smoothing_is_shown_as_the_file_spells_it() {
+        assert_eq!(Smoothing::Auto.to_string(), "auto");
+        assert_eq!(Smoothing::Seconds(0.05).to_string(), "0.05");
     }
 
     #[test]

@@ -129,8 +129,11 @@ pub fn run(cfg: DaemonConfig, origin: &str, served: Served) -> Result<()> {
         wake = ?cfg.wake,
         window_s = cfg.window.seconds,
         hop = cfg.window.hop,
-        smoothing = ?cfg.window.smoothing,
-        epsilon = ?cfg.window.epsilon,
+        smoothing = %cfg.window.smoothing,
+        epsilon = %cfg
+            .window
+            .epsilon
+            .map_or_else(|| "noise-test".to_owned(), |e| e.to_string()),
         layout_hash = format_args!("{:#018x}", ingest.layout_hash()),
         pool_hash = format_args!("{:#018x}", ingest.pool_hash()),
         "revctld up"
