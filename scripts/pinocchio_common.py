@@ -51,29 +51,33 @@ def example_robot_data_dir() -> Path:
     raise FileNotFoundError(f"no {sub} under any sys.path entry (is example-robot-data installed?)")
 
 
+def pool_frames(pool: Path) -> list[str]:
+    """The frames a pool's contacts and tasks use, in the order they first appear
+    (as the bench's ``pool_frames``): the task frames checked and timed."""
+    import tomllib
+
+    with open(pool, "rb") as f:
+        table = tomllib.load(f)
+    frames: list[str] = []
+    for key in ("contact", "task"):
+        for item in table.get(key, []):
+            for frame in ([item["frame"]] if "frame" in item else []) + item.get("frames", []):
+                if frame not in frames:
+                    frames.append(frame)
+    return frames
+
+
 def default_robots() -> dict[str, tuple[Path, list[str]]]:
-    """Name -> (URDF, frames) for the robots checked or timed by default."""
+    """Name -> (URDF, frames) for the robots checked or timed by default: the
+    shipped humanoid and Talos, each with the frames of its pool."""
     try:
         talos = example_robot_data_dir() / "talos_data" / "robots" / "talos_reduced.urdf"
     except FileNotFoundError:
         talos = Path("<example-robot-data missing>/talos_reduced.urdf")
+    pools = REPO_ROOT / "config" / "pools"
     return {
-        "hrp2": (
-            REPO_ROOT / "config" / "robots" / "hrp2.urdf",
-            ["left_sole", "right_sole", "left_hand", "right_hand", "head", "chest", "head_camera"],
-        ),
-        "talos": (
-            talos,
-            [
-                "left_sole_link",
-                "right_sole_link",
-                "gripper_left_base_link",
-                "gripper_right_base_link",
-                "head_2_link",
-                "torso_2_link",
-                "rgbd_rgb_optical_frame",
-            ],
-        ),
+        "hrp2": (REPO_ROOT / "config" / "robots" / "hrp2.urdf", pool_frames(pools / "humanoid.toml")),
+        "talos": (talos, pool_frames(pools / "talos.toml")),
     }
 
 

@@ -14,32 +14,13 @@ use anyhow::{bail, Context, Result};
 use nalgebra::{Matrix3xX, Matrix6xX};
 use revctl::model::{forward_kinematics, random_configuration, Data, FrameId, Model, Se3};
 use revctl::robot::Robot;
+use revctl::task::HUMANOID_POOL;
+
+use crate::pools::{pool_frames, TALOS_POOL};
 
 /// Number of distinct random configurations a workload cycles through, so
 /// that the same few inputs staying in cache do not flatter the timings.
 pub const POOL_SIZE: usize = 64;
-
-/// The task frames of the shipped humanoid.
-pub const HRP2_FRAMES: [&str; 7] = [
-    "left_sole",
-    "right_sole",
-    "left_hand",
-    "right_hand",
-    "head",
-    "chest",
-    "head_camera",
-];
-
-/// The corresponding frames of Talos (example-robot-data's `talos_reduced`).
-pub const TALOS_FRAMES: [&str; 7] = [
-    "left_sole_link",
-    "right_sole_link",
-    "gripper_left_base_link",
-    "gripper_right_base_link",
-    "head_2_link",
-    "torso_2_link",
-    "rgbd_rgb_optical_frame",
-];
 
 /// Talos' URDF, relative to a `sys.path` entry of the reference venv.
 const TALOS_SUBPATH: &str =
@@ -189,7 +170,9 @@ impl Workload {
 
     /// The shipped humanoid with its task frames.
     pub fn hrp2() -> Workload {
-        Workload::new("hrp2", Robot::hrp2().model, &HRP2_FRAMES).expect("hrp2 has its task frames")
+        let frames = pool_frames(HUMANOID_POOL);
+        let frames: Vec<&str> = frames.iter().map(String::as_str).collect();
+        Workload::new("hrp2", Robot::hrp2().model, &frames).expect("hrp2 has its pool's frames")
     }
 
     /// Talos with its task frames, from the URDF found by [`talos_urdf`].
@@ -198,7 +181,9 @@ impl Workload {
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("cannot read {}", path.display()))?;
         let robot = Robot::from_urdf(&text, true).with_context(|| format!("{}", path.display()))?;
-        Workload::new("talos", robot.model, &TALOS_FRAMES)
+        let frames = pool_frames(TALOS_POOL);
+        let frames: Vec<&str> = frames.iter().map(String::as_str).collect();
+        Workload::new("talos", robot.model, &frames)
     }
 
     /// The shipped humanoid, and Talos when its URDF can be found (otherwise

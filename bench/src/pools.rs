@@ -8,10 +8,34 @@ use revctl::model::Model;
 use revctl::task::Pool;
 use toml::{Table, Value};
 
-use crate::{HRP2_FRAMES, TALOS_FRAMES};
+pub use revctl::task::HUMANOID_POOL;
 
-/// The shipped pool (`config/pools/humanoid.toml`, what `Pool::humanoid` and revctld load).
-pub const HUMANOID_POOL: &str = include_str!("../../config/pools/humanoid.toml");
+/// The shipped pool on Talos (`config/pools/talos.toml`): the humanoid
+/// pool's tasks on Talos' corresponding frames.
+pub const TALOS_POOL: &str = include_str!("../../config/pools/talos.toml");
+
+/// The frames a pool's contacts and tasks use, in the order they first
+/// appear (the task frames the kinematics benches time).
+pub fn pool_frames(pool_toml: &str) -> Vec<String> {
+    let t: Table = pool_toml.parse().expect("a shipped pool is TOML");
+    let mut out: Vec<String> = Vec::new();
+    for key in ["contact", "task"] {
+        for item in t.get(key).and_then(Value::as_array).into_iter().flatten() {
+            let one = item.get("frame").into_iter();
+            let many = item
+                .get("frames")
+                .and_then(Value::as_array)
+                .into_iter()
+                .flatten();
+            for f in one.chain(many).filter_map(Value::as_str) {
+                if !out.iter().any(|x| x == f) {
+                    out.push(f.to_owned());
+                }
+            }
+        }
+    }
+    out
+}
 
 fn shipped() -> Table {
     HUMANOID_POOL
@@ -76,32 +100,9 @@ pub fn humanoid_pool_of_size(size: usize, first: &[String]) -> Result<String> {
     Ok(with_tasks(t, out))
 }
 
-/// The shipped pool with every frame renamed to Talos' corresponding frame
-/// (`HRP2_FRAMES[i]` → `TALOS_FRAMES[i]`): contact on `left_sole_link`.
+/// The shipped pool on Talos ([`TALOS_POOL`]).
 pub fn talos_pool() -> String {
-    let mut t = shipped();
-    let rename = |v: &mut Value| {
-        if let Some(s) = v.as_str() {
-            if let Some(i) = HRP2_FRAMES.iter().position(|f| *f == s) {
-                *v = Value::String(TALOS_FRAMES[i].to_owned());
-            }
-        }
-    };
-    for key in ["task", "contact"] {
-        if let Some(Value::Array(items)) = t.get_mut(key) {
-            for item in items.iter_mut() {
-                if let Some(tab) = item.as_table_mut() {
-                    if let Some(v) = tab.get_mut("frame") {
-                        rename(v);
-                    }
-                    if let Some(Value::Array(fs)) = tab.get_mut("frames") {
-                        fs.iter_mut().for_each(rename);
-                    }
-                }
-            }
-        }
-    }
-    toml::to_string(&t).expect("a pool serialises")
+    TALOS_POOL.to_owned()
 }
 
 /// URDF text of a fixed-base serial chain of `dof` revolute joints
@@ -229,5 +230,27 @@ mod tests {
             let pool = load_pool(&chain_pool(dof), &robot.model, "chain").unwrap();
             assert_eq!(pool.tasks.len(), 9);
         }
+    }
+
+    #[test]
+    fn the_pools_give_their_task_frames_once_each_in_order() {
+        assert_eq!(
+            pool_frames(HUMANOID_POOL),
+            [
+                "left_sole",
+                "head_camera",
+                "right_sole",
+                "left_hand",
+                "right_hand",
+                "head",
+                "chest"
+            ]
+        );
+        let talos = pool_frames(TALOS_POOL);
+        assert_eq!(talos.len(), 7);
+        assert_eq!(talos[0], "left_sole_link");
+        assert!(talos.iter().any(|f| f == "rgbd_rgb_optical_frame"));
+        // a pool's frames need not exist: they are names, checked by the loader
+        assert!(pool_frames("name = \"empty\"\n").is_empty());
     }
 }
