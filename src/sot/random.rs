@@ -382,17 +382,23 @@ pub fn draw_stack(
         stack.push(draw_entry(rng, pool, base, n, true)?);
     }
     Ok(Scenario {
-        header: ScenarioHeader {
-            name: name.into(),
-            description: None,
-            pool: None,
-            robot: None,
-            posture: POSTURE.into(),
-            duration: DURATION,
-            dt: DT,
-        },
+        header: drawn_header(name, DURATION),
         stack,
     })
+}
+
+/// The header of a drawn stack or sequence: the shipped robot and pool,
+/// [`POSTURE`], [`DT`].
+pub(super) fn drawn_header(name: &str, duration: f64) -> ScenarioHeader {
+    ScenarioHeader {
+        name: name.into(),
+        description: None,
+        pool: None,
+        robot: None,
+        posture: POSTURE.into(),
+        duration,
+        dt: DT,
+    }
 }
 
 /// The acceptance conditions of a draw: some task driven (a stack of held

@@ -29,10 +29,10 @@ use rand_chacha::ChaCha8Rng;
 
 use super::physical::{check_sequence, Unphysical};
 use super::random::{
-    compatible, draw_entry, gain, RandomError, Rejection, BASE_TASKS, DT, EXTRA_TASKS,
+    compatible, draw_entry, drawn_header, gain, RandomError, Rejection, BASE_TASKS, EXTRA_TASKS,
     HELD_INITIAL, MAX_ATTEMPTS, MAX_EXTRA, POSTURE,
 };
-use super::scenario::{Entry, ScenarioHeader, Target};
+use super::scenario::{Entry, Target};
 use super::sequence::{simulate_sequence, Phase, Sequence, SequenceSimulation};
 use super::simulate::SimError;
 use super::PinvSettings;
@@ -147,15 +147,7 @@ pub fn draw_sequence(
         at += rng.random_range(steps.0..=steps.1);
     }
     Ok(Sequence {
-        header: ScenarioHeader {
-            name: name.into(),
-            description: None,
-            pool: None,
-            robot: None,
-            posture: POSTURE.into(),
-            duration: at as f64 * PHASE_STEP,
-            dt: DT,
-        },
+        header: drawn_header(name, at as f64 * PHASE_STEP),
         phases: out,
     })
 }
