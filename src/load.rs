@@ -331,7 +331,7 @@ pub fn scenario(path: &Path) -> Result<LoadedScenario> {
     let text = read_text(path)?;
     let ctx = || format!("file {}", path.display());
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let (robot_path, pool_path) = crate::sot::Scenario::header(&text).with_context(ctx)?;
+    let (robot_path, pool_path) = crate::sot::Scenario::paths(&text).with_context(ctx)?;
     let (robot, pool) = named_robot_and_pool(path, robot_path.as_deref(), pool_path.as_deref())?;
     let mut scenario = crate::sot::Scenario::from_toml(&text, &pool).with_context(ctx)?;
     let mut read = |rel: &str| read_named(&base, rel);
@@ -349,7 +349,7 @@ pub fn sequence(path: &Path) -> Result<(Robot, Pool, crate::sot::Sequence)> {
     let text = read_text(path)?;
     let ctx = || format!("file {}", path.display());
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let (robot_path, pool_path) = crate::sot::Sequence::header(&text).with_context(ctx)?;
+    let (robot_path, pool_path) = crate::sot::Sequence::paths(&text).with_context(ctx)?;
     let (robot, pool) = named_robot_and_pool(path, robot_path.as_deref(), pool_path.as_deref())?;
     let mut seq = crate::sot::Sequence::from_toml(&text, &pool).with_context(ctx)?;
     let mut read = |rel: &str| read_named(&base, rel);

@@ -286,7 +286,7 @@ const SCENARIOS: &[&str] = &[
 #[test]
 fn scenario_reader() {
     fuzz("scenario", cases(CASES), mutated(SCENARIOS), |text| {
-        let _ = Scenario::header(&text);
+        let _ = Scenario::paths(&text);
         let Ok(s) = Scenario::from_toml(&text, pool()) else {
             return false;
         };
@@ -308,7 +308,7 @@ const SEQUENCES: &[&str] = &[include_str!("../config/scenarios/seq_reach_release
 fn sequence_reader() {
     fuzz("sequence", cases(CASES), mutated(SEQUENCES), |text| {
         let _ = revctl::sot::is_sequence(&text);
-        let _ = Sequence::header(&text);
+        let _ = Sequence::paths(&text);
         let Ok(s) = Sequence::from_toml(&text, pool()) else {
             return false;
         };

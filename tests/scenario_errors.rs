@@ -189,9 +189,9 @@ fn malformed_toml_names_the_line() {
         ScenarioError::Toml(m) => assert_mentions(m, &["line 3"]),
         other => panic!("expected ScenarioError::Toml, got {other:?}"),
     }
-    // Scenario::header (what the CLI parses first) refuses it the same way
+    // Scenario::paths (what the CLI parses first) refuses it the same way
     assert!(matches!(
-        Scenario::header(MALFORMED),
+        Scenario::paths(MALFORMED),
         Err(ScenarioError::Toml(_))
     ));
 }

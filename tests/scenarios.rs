@@ -59,7 +59,7 @@ fn load(path: &Path) -> (Robot, Pool, Scenario) {
     let text = read(path);
     let base = path.parent().unwrap().to_path_buf();
     let (robot_path, pool_path) =
-        Scenario::header(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        Scenario::paths(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let robot = match robot_path {
         None => Robot::hrp2(),
         Some(r) => {

@@ -50,7 +50,7 @@ fn load(path: &Path) -> (Robot, Pool, Sequence) {
     let text = read(path);
     assert!(is_sequence(&text), "{}: not a sequence", path.display());
     let (robot_path, pool_path) =
-        Sequence::header(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        Sequence::paths(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     assert!(robot_path.is_none() && pool_path.is_none());
     let robot = Robot::hrp2();
     let pool = Pool::humanoid(&robot.model).unwrap();

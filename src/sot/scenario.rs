@@ -307,7 +307,7 @@ impl Scenario {
     }
 
     /// Parses the pool and robot paths only (to know what to load first).
-    pub fn header(text: &str) -> Result<(Option<String>, Option<String>), ScenarioError> {
+    pub fn paths(text: &str) -> Result<(Option<String>, Option<String>), ScenarioError> {
         let raw: ScenarioToml = toml::from_str(text)
             .map_err(|e| ScenarioError::Toml(crate::text::one_line(&e.to_string())))?;
         Ok(raw.paths())

@@ -212,7 +212,7 @@ fn parse_entry(
 
 impl Sequence {
     /// Parses the robot and pool paths only (to know what to load first).
-    pub fn header(text: &str) -> Result<(Option<String>, Option<String>), SequenceError> {
+    pub fn paths(text: &str) -> Result<(Option<String>, Option<String>), SequenceError> {
         let raw = parse(text)?;
         Ok(raw.paths())
     }

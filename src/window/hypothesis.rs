@@ -21,17 +21,23 @@ impl Stream {
 
     /// The previous hypothesis, held at the newest sample.
     pub(super) fn hold(&mut self) -> Option<Hypothesis> {
-        let mut last = self.last.clone()?;
-        last.stamp = self.last_t?;
+        let last = self.last.clone()?;
+        self.republish(last, true)
+    }
+
+    /// `h` (the previous hypothesis, or what is left of it) at the newest
+    /// sample and over the current window: the last hypothesis from now on.
+    pub(super) fn republish(&mut self, mut h: Hypothesis, held: bool) -> Option<Hypothesis> {
+        h.stamp = self.last_t?;
         if let (Some(a), Some(b)) = (self.outs.front(), self.outs.back()) {
-            last.window = (a.t, b.t);
+            h.window = (a.t, b.t);
         }
-        last.lag = last.stamp - last.window.1;
-        last.samples = self.outs.len();
-        last.switched = std::mem::take(&mut self.switched);
-        last.held = true;
-        self.last = Some(last.clone());
-        Some(last)
+        h.lag = h.stamp - h.window.1;
+        h.samples = self.outs.len();
+        h.switched = std::mem::take(&mut self.switched);
+        h.held = held;
+        self.last = Some(h.clone());
+        Some(h)
     }
 
     /// Runs the selection over the current window.

@@ -62,6 +62,12 @@ pub fn statistics(
     rates.extend(crate::recognize::fit_moments::rates().iter().step_by(3));
     let r = rates.len();
     let t0 = t[0];
+    // each rate's shape per sample (rate-major): the running sums' and
+    // every tail statistic's
+    let shapes: Vec<f64> = rates
+        .iter()
+        .flat_map(|&lambda| t.iter().map(move |&tk| decay_one(lambda * (tk - t0))))
+        .collect();
     let y0 = &y[..m];
     // running sums over the samples before each tail: per rate Σφ, Σφ²,
     // per rate and coordinate Σφ y; per coordinate Σ y, Σ y²; Σ |Δy|²
@@ -85,8 +91,8 @@ pub fn statistics(
             break;
         }
         let yk = &y[k * m..(k + 1) * m];
-        for (g, &lambda) in rates.iter().enumerate() {
-            let p = decay_one(lambda * (t[k] - t0));
+        for g in 0..r {
+            let p = shapes[g * n + k];
             let b = g * (2 + m);
             sums[b] += p;
             sums[b + 1] += p * p;
@@ -115,18 +121,19 @@ pub fn statistics(
         if nu < (m + MIN_DOF) as f64 {
             return None;
         }
-        let (t, y) = (&t[..len], &y[..len * m]);
+        let y = &y[..len * m];
+        let shape = |g: usize| &shapes[g * n..g * n + len];
         let s = &at.iter().find(|a| a.0 == nb)?.1;
-        let model = choose(s, &rates, m, nb);
-        let statistic = tail_statistic(t, y, m, nb, model, correlated)?;
+        let model = choose(s, r, m, nb);
+        let statistic = tail_statistic(y, m, nb, model.map(shape), correlated)?;
         let limit = hotelling_upper(m as f64, nu, z);
-        if model == Some(rates[0]) || statistic <= limit {
+        if model.is_some_and(|g| rates[g] == rates[0]) || statistic <= limit {
             return Some((statistic, limit));
         }
         // a converging task's slow motion is not worth its parameters
         // before the tail and carries on in it: a release must also
         // leave the whole window's behaviour, at a lower confidence
-        let fitted = tail_statistic(t, y, m, nb, Some(rates[0]), correlated)?;
+        let fitted = tail_statistic(y, m, nb, Some(shape(0)), correlated)?;
         let confirm = hotelling_upper(m as f64, nu, z - CONFIRM_MARGIN);
         Some(if fitted > confirm {
             (statistic, limit)
@@ -183,10 +190,11 @@ const VALIDATION_Z: f64 = 2.0;
 /// for a test (Hotelling's T² has a long tail below).
 const MIN_DOF: usize = 12;
 
-/// The model before a tail: `None` for a constant, or a rate.
-fn choose(s: &[f64], rates: &[f64], m: usize, nb: usize) -> Option<f64> {
+/// The model before a tail, from the running sums `s` over `r` rates:
+/// `None` for a constant, or a rate's index.
+fn choose(s: &[f64], r: usize, m: usize, nb: usize) -> Option<usize> {
     let nbf = nb as f64;
-    let b = rates.len() * (2 + m);
+    let b = r * (2 + m);
     let cyy: f64 = (0..m)
         .map(|d| s[b + m + d] - s[b + d] * s[b + d] / nbf)
         .sum();
@@ -195,7 +203,7 @@ fn choose(s: &[f64], rates: &[f64], m: usize, nb: usize) -> Option<f64> {
     // Schwarz's criterion: the residual against the noise, plus ln(n) per parameter
     let criterion = |rss: f64, params: usize| rss / noise + params as f64 * nbf.ln();
     let mut best = (criterion(cyy, m), None);
-    for (g, &lambda) in rates.iter().enumerate() {
+    for g in 0..r {
         let o = g * (2 + m);
         let cpp = s[o + 1] - s[o] * s[o] / nbf;
         if cpp <= 1e-12 * nbf {
@@ -209,35 +217,29 @@ fn choose(s: &[f64], rates: &[f64], m: usize, nb: usize) -> Option<f64> {
             .sum();
         let c = criterion((cyy - explained).max(0.0), 2 * m + 1);
         if c < best.0 {
-            best = (c, Some(lambda));
+            best = (c, Some(g));
         }
     }
     best.1
 }
 
-/// The statistic of the tail after `nb` samples, the model before it
-/// fitted at `rate` (or a constant).
+/// The statistic of the tail after `nb` samples of `y` (`m` coordinates per
+/// sample), the model before it fitted with `shape`, a rate's decay per
+/// sample (or `None`: a constant).
 fn tail_statistic(
-    t: &[f64],
     y: &[f64],
     m: usize,
     nb: usize,
-    rate: Option<f64>,
+    shape: Option<&[f64]>,
     correlated: f64,
 ) -> Option<f64> {
-    let n = t.len();
+    let n = y.len() / m;
     let tail = n - nb;
-    let t0 = t[0];
-    // the model's shape per sample, once (each is used 2 + 2m times)
-    let shape: Vec<f64> = t
-        .iter()
-        .map(|&tk| rate.map_or(0.0, |l| decay_one(l * (tk - t0))))
-        .collect();
-    let phi = |k: usize| shape[k];
+    let phi = |k: usize| shape.map_or(0.0, |s| s[k]);
     // the fit before the tail: per coordinate y = c + a φ
     let mean_phi = (0..nb).map(phi).sum::<f64>() / nb as f64;
     let cpp: f64 = (0..nb).map(|k| (phi(k) - mean_phi).powi(2)).sum();
-    let exponential = rate.is_some() && cpp > 1e-12 * nb as f64;
+    let exponential = shape.is_some() && cpp > 1e-12 * nb as f64;
     let mut a = vec![0.0; m];
     let mut c = vec![0.0; m];
     for d in 0..m {

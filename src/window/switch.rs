@@ -132,14 +132,7 @@ impl Stream {
         h.active.remove(i);
         h.residues.remove(i);
         h.gains.remove(i);
-        h.stamp = self.last_t?;
-        h.window = (self.outs.front()?.t, self.outs.back()?.t);
-        h.lag = h.stamp - h.window.1;
-        h.samples = self.outs.len();
-        h.switched = std::mem::take(&mut self.switched);
-        h.held = false;
-        self.last = Some(h.clone());
-        Some(h)
+        self.republish(h, false)
     }
 
     /// Restarts the window when the newest outputs' motion left at `level`

@@ -112,7 +112,7 @@ fn without_gaze_points(text: &str) -> Result<String> {
 fn pool_text_of(path: &Path) -> Result<String> {
     let text = load::read_text(path)?;
     let (_, pool) =
-        revctl::sot::Sequence::header(&text).with_context(|| format!("file {}", path.display()))?;
+        revctl::sot::Sequence::paths(&text).with_context(|| format!("file {}", path.display()))?;
     match pool {
         None => Ok(revctl::task::HUMANOID_POOL.to_owned()),
         Some(p) => {
