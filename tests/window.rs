@@ -139,15 +139,13 @@ fn sequence_switches_are_followed_within_300_ms_without_flicker() {
     }
 }
 
-/// The release of the right hand at 4 s, under 1 mrad of noise at 1 kHz:
-/// the hand hardly moves (1 mm in the first 0.3 s), no velocity test sees
-/// it; the release test does (src/window/release.rs), and the hypothesis
-/// then stays right.
-#[test]
-fn a_released_task_leaves_the_hypothesis_under_noise() {
+/// After the release of the right hand at 4 s in `seq_reach_release` at
+/// control period `dt`, under 1 mrad of noise (seed `seed`): the delay to
+/// the first right hypothesis, and the share of right ones from there on.
+fn release_under_noise(dt: Option<f64>, seed: u64) -> (f64, f64) {
     let robot = Robot::hrp2();
-    let mut sim = reach_and_release_at(&robot, Some(0.001));
-    revctl::noise::add_joint_noise(&mut sim.q, 7, 1e-3, 3);
+    let mut sim = reach_and_release_at(&robot, dt);
+    revctl::noise::add_joint_noise(&mut sim.q, 7, 1e-3, seed);
     let mut s = stream(&robot);
     let (start, stack) = sim.phases[2].clone();
     let mut want = stack;
@@ -163,15 +161,47 @@ fn a_released_task_leaves_the_hypothesis_under_noise() {
     let first = inside
         .iter()
         .position(|(_, n)| *n == want)
-        .unwrap_or_else(|| panic!("never {want:?} after the release"));
-    let delay = inside[first].0 - start;
-    assert!(delay <= 0.3, "right {delay} s after the release");
+        .unwrap_or_else(|| panic!("never {want:?} after the release (seed {seed})"));
     let right = inside[first..].iter().filter(|(_, n)| *n == want).count();
-    let share = right as f64 / (inside.len() - first) as f64;
+    (
+        inside[first].0 - start,
+        right as f64 / (inside.len() - first) as f64,
+    )
+}
+
+/// The release of the right hand at 4 s, under 1 mrad of noise at 1 kHz:
+/// the hand hardly moves (1 mm in the first 0.3 s), no velocity test sees
+/// it; the release test does (src/window/release.rs), and the hypothesis
+/// then stays right.
+#[test]
+fn a_released_task_leaves_the_hypothesis_under_noise() {
+    let (delay, share) = release_under_noise(Some(0.001), 3);
+    assert!(delay <= 0.3, "right {delay} s after the release");
     assert!(
         share >= 0.98,
         "right {share} of the hypotheses after the first right one"
     );
+}
+
+/// The same at the sequence's 200 Hz, where the hand's drift over the
+/// first 0.3 s (0.3 mm on average) is within a sample's noise (0.8 mm):
+/// the release test, with the behaviour the converged hand was recognised
+/// with (its window fit bends to follow the drift), finds the release
+/// within 0.45 s for every seed.
+#[test]
+fn a_released_task_leaves_the_hypothesis_under_noise_at_200_hz() {
+    for seed in 1..=4 {
+        let (delay, share) = release_under_noise(None, seed);
+        eprintln!("seed {seed}: delay {delay:.3} s, right {share:.3}");
+        assert!(
+            delay <= 0.45,
+            "seed {seed}: right {delay} s after the release"
+        );
+        assert!(
+            share >= 0.98,
+            "seed {seed}: right {share} after the first right one"
+        );
+    }
 }
 
 #[test]

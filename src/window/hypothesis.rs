@@ -96,8 +96,10 @@ impl Stream {
         let rate = (first.energy - noise.expected(first.free)) / (t_end - t_start).max(dt);
         self.peak_rate = self.peak_rate.max(rate);
         if self.last.is_some() && (sel.iterations.is_empty() || rate < STILL * self.peak_rate) {
+            self.converged = true;
             return self.hold();
         }
+        self.converged = false;
         let stamp = self.last_t?;
         // a sub-task that replaced its task (Grab for Screw) has that task's score
         let contains = &self.contains;

@@ -209,6 +209,10 @@ pub struct Stream {
     /// The window's motion beyond the noise per second, at its highest
     /// since the window (re)started.
     peak_rate: f64,
+    /// The held hypothesis is held because the robot has converged: its
+    /// gains are those it was recognised with while it moved, which the
+    /// window's own fit no longer determines (the release test's behaviour).
+    converged: bool,
     since_hop: usize,
     switched: bool,
     switches: u64,
@@ -278,6 +282,7 @@ impl Stream {
             last_t: None,
             last_step: None,
             peak_rate: 0.0,
+            converged: false,
             since_hop: 0,
             switched: false,
             switches: 0,
@@ -355,6 +360,7 @@ impl Stream {
         self.segment = segment;
         self.reference = None;
         self.peak_rate = 0.0;
+        self.converged = false;
         let (n, rows, k) = (self.n, self.rows, self.dims.len());
         for r in self.raws.iter_mut() {
             r.truncate(0, n, rows, k);

@@ -119,7 +119,15 @@ impl Stream {
             // rounding per coordinate: ‖Jᵢ‖² shared over its m rows
             let jn2 = self.jn2_sum[task] / nw as f64;
             let rounding = self.quantisation.variance() * jn2 / m as f64;
-            let rate = fits[task].1;
+            // the behaviour: once the robot has converged, the rate the
+            // task was recognised with; a converged task's window fit is
+            // ill-determined, and a drift after its release bends it (to
+            // the slowest rate, a trend that follows the drift)
+            let rate = if self.converged {
+                last.gains[i]
+            } else {
+                fits[task].1
+            };
             let stats =
                 release::statistics(&times, y, m, rate, &tails, rounding, SWITCH_CONFIDENCE);
             if stats.iter().flatten().any(|&(s, l)| s > l) {
