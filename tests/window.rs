@@ -139,34 +139,54 @@ fn sequence_switches_are_followed_within_300_ms_without_flicker() {
     }
 }
 
-/// After the release of the right hand at 4 s in `seq_reach_release` at
-/// control period `dt`, under 1 mrad of noise (seed `seed`): the delay to
-/// the first right hypothesis, and the share of right ones from there on.
-fn release_under_noise(dt: Option<f64>, seed: u64) -> (f64, f64) {
+/// Phase `phase` of `seq_reach_release` at control period `dt` (its own
+/// if `None`), under `sigma` rad of joint noise (seed `seed`): the delay
+/// from the phase's start to its first right hypothesis, and the share of
+/// right ones from there to the phase's end; `None` if never right.
+fn phase_under_noise(dt: Option<f64>, sigma: f64, seed: u64, phase: usize) -> Option<(f64, f64)> {
     let robot = Robot::hrp2();
     let mut sim = reach_and_release_at(&robot, dt);
-    revctl::noise::add_joint_noise(&mut sim.q, 7, 1e-3, seed);
+    revctl::noise::add_joint_noise(&mut sim.q, 7, sigma, seed);
     let mut s = stream(&robot);
-    let (start, stack) = sim.phases[2].clone();
+    let (start, stack) = sim.phases[phase].clone();
+    let end = sim.phases.get(phase + 1).map_or(f64::INFINITY, |p| p.0);
     let mut want = stack;
     want.sort();
     let mut inside = Vec::new();
     for (t, q) in sim.times.iter().zip(&sim.q) {
         if let Some(h) = s.push(*t, q).unwrap() {
-            if h.stamp >= start {
+            if h.stamp >= start && h.stamp < end {
                 inside.push((h.stamp, names(&s, &h.active)));
             }
         }
     }
-    let first = inside
-        .iter()
-        .position(|(_, n)| *n == want)
-        .unwrap_or_else(|| panic!("never {want:?} after the release (seed {seed})"));
+    let first = inside.iter().position(|(_, n)| *n == want)?;
     let right = inside[first..].iter().filter(|(_, n)| *n == want).count();
-    (
+    Some((
         inside[first].0 - start,
         right as f64 / (inside.len() - first) as f64,
-    )
+    ))
+}
+
+/// After the release of the right hand at 4 s, under 1 mrad of noise.
+fn release_under_noise(dt: Option<f64>, seed: u64) -> (f64, f64) {
+    phase_under_noise(dt, 1e-3, seed, 2)
+        .unwrap_or_else(|| panic!("never right after the release (seed {seed})"))
+}
+
+/// Under 5 mrad at 200 Hz the left reach joining at 2 s is found: the
+/// selection over a noise-fitted window changes its order and subsets
+/// every hop, and within the hop's rebuild budget it never completed (the
+/// phase-0 hypothesis was held through the whole phase for seed 2); a
+/// stream now completes one after 50 ms without.
+#[test]
+fn a_task_joining_under_5_mrad_is_found() {
+    for seed in 1..=2 {
+        let found = phase_under_noise(None, 5e-3, seed, 1);
+        eprintln!("seed {seed}: {found:?}");
+        let (delay, _) = found.unwrap_or_else(|| panic!("seed {seed}: the left reach never found"));
+        assert!(delay <= 1.0, "seed {seed}: found {delay} s after it joined");
+    }
 }
 
 /// The release of the right hand at 4 s, under 1 mrad of noise at 1 kHz:

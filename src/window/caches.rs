@@ -430,7 +430,13 @@ impl Stream {
 
     /// Subset `tasks`'s motion over the window, if its caches are complete;
     /// registers it otherwise.
-    pub(super) fn subset_stats(&mut self, tasks: &[usize], dt: f64) -> Option<LevelStats> {
+    /// `budget`: the hop's rebuild budget (0: all at once).
+    pub(super) fn subset_stats(
+        &mut self,
+        tasks: &[usize],
+        dt: f64,
+        budget: usize,
+    ) -> Option<LevelStats> {
         let found = self.subsets.iter().position(|s| s.tasks == tasks);
         let s = match found {
             Some(s) => s,
@@ -459,10 +465,7 @@ impl Stream {
                 });
                 let s = self.subsets.len() - 1;
                 // at once when there is nothing to hold or little to do
-                if self.last.is_none()
-                    || self.settings.rebuild_budget == 0
-                    || self.outs.len() <= EAGER_OUTPUTS
-                {
+                if budget == 0 || self.outs.len() <= EAGER_OUTPUTS {
                     self.subset_rebuild(s, 0);
                 }
                 s

@@ -67,7 +67,11 @@ impl Stream {
             hysteresis: self.settings.hysteresis,
             ..self.settings.recognize.select()
         };
-        let budget = if self.last.is_none() {
+        // bounded rebuilds keep a hop's cost small, but a selection whose
+        // caches change faster than they are made (noise-fitted orders
+        // and subsets, every hop different) would never end: after
+        // `STARVED` s without one, the hop makes what it asks for at once
+        let budget = if self.last.is_none() || self.unanswered as f64 * dt >= STARVED {
             0
         } else {
             self.settings.rebuild_budget
@@ -87,8 +91,10 @@ impl Stream {
         }
         self.subsets.retain(|s| s.idle <= SUBSET_IDLE);
         let Some(sel) = sel else {
+            self.unanswered += 1;
             return self.hold();
         };
+        self.unanswered = 0;
         let (t_start, t_end) = (self.outs.front()?.t, self.outs.back()?.t);
         // the motion beyond the noise: when it has faded (the robot has
         // converged), there is nothing new to explain
@@ -189,7 +195,7 @@ impl Evidence for Caches<'_> {
     }
 
     fn subset(&mut self, tasks: &[usize]) -> Option<LevelStats> {
-        self.s.subset_stats(tasks, self.dt)
+        self.s.subset_stats(tasks, self.dt, self.budget)
     }
 
     fn preferred(&self) -> &[usize] {
@@ -201,6 +207,10 @@ impl Evidence for Caches<'_> {
 /// highest rate since it (re)started holds the previous hypothesis: the
 /// robot has converged, the evidence left is mostly noise.
 pub(super) const STILL: f64 = 0.1;
+
+/// The longest a stream goes without a completed selection (s), holding
+/// its hypothesis while its caches are rebuilt within the hop's budget.
+const STARVED: f64 = 0.05;
 
 #[cfg(test)]
 mod tests {

@@ -213,6 +213,8 @@ pub struct Stream {
     /// gains are those it was recognised with while it moved, which the
     /// window's own fit no longer determines (the release test's behaviour).
     converged: bool,
+    /// Hops since the last completed selection.
+    unanswered: usize,
     since_hop: usize,
     switched: bool,
     switches: u64,
@@ -283,6 +285,7 @@ impl Stream {
             last_step: None,
             peak_rate: 0.0,
             converged: false,
+            unanswered: 0,
             since_hop: 0,
             switched: false,
             switches: 0,
@@ -361,6 +364,7 @@ impl Stream {
         self.reference = None;
         self.peak_rate = 0.0;
         self.converged = false;
+        self.unanswered = 0;
         let (n, rows, k) = (self.n, self.rows, self.dims.len());
         for r in self.raws.iter_mut() {
             r.truncate(0, n, rows, k);
