@@ -432,3 +432,36 @@ fn a_week_into_a_session_the_hypotheses_are_the_same() {
         "gains or residues differ by {worst:e} relative"
     );
 }
+
+/// A motion looped back to its start posture (the bench's and `simulate
+/// --loop`'s, without the pause) jumps in joint angle: the window restarts
+/// there, and its smoothing is chosen from the noise over the most values
+/// seen, not from the few samples after the restart of which a fifth are
+/// the jump's third differences (noise-free 2b at 200 Hz: half-width 1;
+/// without that, the restarted windows took up to 9).
+#[test]
+fn a_loop_back_to_the_start_posture_keeps_the_smoothing() {
+    let robot = Robot::hrp2();
+    let pool = Pool::humanoid(&robot.model).unwrap();
+    let (sc, sim) = paper_motion(&robot, &pool, "2b");
+    let period = sc.header.duration + sc.header.dt;
+    let mut s = stream(&robot);
+    let mut widths = vec![Vec::new(); 3];
+    for (k, w) in widths.iter_mut().enumerate() {
+        for (t, q) in sim.times.iter().zip(&sim.q) {
+            s.push(k as f64 * period + t, q).unwrap();
+            if s.half_width() > 0 {
+                w.push(s.half_width());
+            }
+        }
+    }
+    assert!(s.switches() >= 2, "the loops restart the window");
+    let first = *widths[0].iter().max().expect("a smoothing");
+    for (k, w) in widths.iter().enumerate().skip(1) {
+        let most = *w.iter().max().expect("a smoothing");
+        assert!(
+            most <= first,
+            "loop {k}: half-width up to {most}, against {first} in the first"
+        );
+    }
+}

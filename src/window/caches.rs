@@ -491,7 +491,17 @@ impl Stream {
             return false;
         }
         let dt = self.period();
-        let h = self.settings.recognize.half_width(self.sigma(), dt);
+        // the noise is the sensor's: of this estimate and the last
+        // choice's, the one over more values (a window restarted at a
+        // jump of the joint angles, a loop back to its start posture,
+        // holds few values, a fifth of them the jump's third differences)
+        let now = (self.sigma(), self.noise.len());
+        let (sigma, values) = match self.smoothing_noise {
+            Some(last) if last.1 > now.1 => last,
+            _ => now,
+        };
+        self.smoothing_noise = Some((sigma, values));
+        let h = self.settings.recognize.half_width(sigma, dt);
         self.h = h.max(1);
         self.centred = Filter::centred(self.h);
         self.kernels = vec![None; self.h + 1];

@@ -215,6 +215,9 @@ pub struct Stream {
     converged: bool,
     /// Hops since the last completed selection.
     unanswered: usize,
+    /// The joint-angle noise σ the smoothing was last chosen with, and the
+    /// values of its estimate.
+    smoothing_noise: Option<(f64, u64)>,
     since_hop: usize,
     switched: bool,
     switches: u64,
@@ -286,6 +289,7 @@ impl Stream {
             peak_rate: 0.0,
             converged: false,
             unanswered: 0,
+            smoothing_noise: None,
             since_hop: 0,
             switched: false,
             switches: 0,
@@ -338,6 +342,7 @@ impl Stream {
         self.raw_base = 0;
         self.noise.clear();
         self.quantisation.clear();
+        self.smoothing_noise = None;
         self.anchor = None;
         self.restart_window(0);
         self.h = 0;
