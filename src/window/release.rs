@@ -45,6 +45,7 @@ use crate::recognize::noise::chi_square_upper;
 /// of Hotelling's T², the noise being estimated from the samples before
 /// the tail); `None` when the part before it is too short to estimate the
 /// noise (fewer than twice the tail, or [`MIN_DOF`] beyond `m`).
+#[cfg(test)]
 pub fn statistics(
     t: &[f64],
     y: &[f64],
@@ -54,20 +55,61 @@ pub fn statistics(
     correlated: f64,
     z: f64,
 ) -> Vec<Option<(f64, f64)>> {
+    statistics_over(&Grid::new(t), y, m, rate, tails, correlated, z)
+}
+
+/// The grid rates' shapes over a window's times, the same for every task
+/// of one release test.
+pub struct Grid<'a> {
+    t: &'a [f64],
+    rates: Vec<f64>,
+    /// Per grid rate, its decay per sample (rate-major).
+    shapes: Vec<f64>,
+}
+
+impl<'a> Grid<'a> {
+    /// The shapes of a few grid rates over the samples' times `t` (s),
+    /// oldest first.
+    pub fn new(t: &'a [f64]) -> Self {
+        let rates: Vec<f64> = crate::recognize::fit_moments::rates()
+            .iter()
+            .step_by(3)
+            .copied()
+            .collect();
+        let t0 = t.first().copied().unwrap_or(0.0);
+        let shapes = rates
+            .iter()
+            .flat_map(|&lambda| t.iter().map(move |&tk| decay_one(lambda * (tk - t0))))
+            .collect();
+        Self { t, rates, shapes }
+    }
+}
+
+/// [`statistics`] over the times and grid shapes of `grid` (made once for
+/// the tasks of one release test).
+pub fn statistics_over(
+    grid: &Grid,
+    y: &[f64],
+    m: usize,
+    rate: f64,
+    tails: &[usize],
+    correlated: f64,
+    z: f64,
+) -> Vec<Option<(f64, f64)>> {
+    let t = grid.t;
     let n = t.len();
-    if m == 0 || y.len() != n * m {
+    if m == 0 || n == 0 || y.len() != n * m {
         return vec![None; tails.len()];
     }
     let mut rates = vec![rate.max(0.0)];
-    rates.extend(crate::recognize::fit_moments::rates().iter().step_by(3));
+    rates.extend_from_slice(&grid.rates);
     let r = rates.len();
     let t0 = t[0];
     // each rate's shape per sample (rate-major): the running sums' and
     // every tail statistic's
-    let shapes: Vec<f64> = rates
-        .iter()
-        .flat_map(|&lambda| t.iter().map(move |&tk| decay_one(lambda * (tk - t0))))
-        .collect();
+    let mut shapes: Vec<f64> = Vec::with_capacity(r * n);
+    shapes.extend(t.iter().map(|&tk| decay_one(rates[0] * (tk - t0))));
+    shapes.extend_from_slice(&grid.shapes);
     let y0 = &y[..m];
     // running sums over the samples before each tail: per rate Σφ, Σφ²,
     // per rate and coordinate Σφ y; per coordinate Σ y, Σ y²; Σ |Δy|²

@@ -107,6 +107,7 @@ impl Stream {
             return None;
         }
         let times: Vec<f64> = self.outs.iter().map(|o| o.t).collect();
+        let grid = release::Grid::new(&times);
         let mut found = None;
         for (i, &task) in last.active.iter().enumerate() {
             let (lo, hi) = (self.offsets[task], self.offsets[task + 1]);
@@ -129,7 +130,7 @@ impl Stream {
                 fits[task].1
             };
             let stats =
-                release::statistics(&times, y, m, rate, &tails, rounding, SWITCH_CONFIDENCE);
+                release::statistics_over(&grid, y, m, rate, &tails, rounding, SWITCH_CONFIDENCE);
             if stats.iter().flatten().any(|&(s, l)| s > l) {
                 found = Some(i);
                 break;
