@@ -32,32 +32,6 @@ use crate::recognize::fit_moments::decay_one;
 #[cfg(doc)]
 use crate::recognize::noise::chi_square_upper;
 
-/// The release statistics of one task over its window, one per tail.
-///
-/// `t`: the samples' times (s), oldest first; `y`: their fit signal, `m`
-/// coordinates per sample, sample-major; `rate`: the whole window's fitted
-/// rate λ (1/s), one candidate of the model before a tail (with a few grid
-/// rates, and a constant: the least by Schwarz's criterion); `tails`:
-/// samples at the end to test; `correlated`: a variance per coordinate
-/// that a mean does not average down (an encoder's rounding of slow
-/// joints, a staircase); `z`: the normal deviate of the test's false-alarm
-/// probability. Per tail: the statistic and its limit (the upper quantile
-/// of Hotelling's T², the noise being estimated from the samples before
-/// the tail); `None` when the part before it is too short to estimate the
-/// noise (fewer than twice the tail, or [`MIN_DOF`] beyond `m`).
-#[cfg(test)]
-pub fn statistics(
-    t: &[f64],
-    y: &[f64],
-    m: usize,
-    rate: f64,
-    tails: &[usize],
-    correlated: f64,
-    z: f64,
-) -> Vec<Option<(f64, f64)>> {
-    statistics_over(&Grid::new(t), y, m, rate, tails, correlated, z)
-}
-
 /// The grid rates' shapes over a window's times, the same for every task
 /// of one release test.
 pub struct Grid<'a> {
@@ -85,9 +59,23 @@ impl<'a> Grid<'a> {
     }
 }
 
-/// [`statistics`] over the times and grid shapes of `grid` (made once for
-/// the tasks of one release test).
-pub fn statistics_over(
+/// The release statistics of one task over its window, one per tail.
+///
+/// `grid`: the samples' times (s), oldest first, with the grid rates'
+/// shapes over them (made once for the tasks of one test); `y`: their fit
+/// signal, `m` coordinates per sample, sample-major; `rate`: the task's
+/// rate λ (1/s: the window's fitted one, or the gain the task was
+/// recognised with once the robot has converged), one candidate of the
+/// model before a tail (with a few grid rates, and a constant: the least
+/// by Schwarz's criterion); `tails`:
+/// samples at the end to test; `correlated`: a variance per coordinate
+/// that a mean does not average down (an encoder's rounding of slow
+/// joints, a staircase); `z`: the normal deviate of the test's false-alarm
+/// probability. Per tail: the statistic and its limit (the upper quantile
+/// of Hotelling's T², the noise being estimated from the samples before
+/// the tail); `None` when the part before it is too short to estimate the
+/// noise (fewer than twice the tail, or [`MIN_DOF`] beyond `m`).
+pub fn statistics(
     grid: &Grid,
     y: &[f64],
     m: usize,
@@ -408,7 +396,7 @@ mod tests {
 
     /// The statistic over its limit.
     fn one(t: &[f64], y: &[f64], tail: usize) -> Option<f64> {
-        statistics(t, y, 3, 2.0, &[tail], 0.0, 5.0)[0].map(|(s, l)| s / l)
+        statistics(&Grid::new(t), y, 3, 2.0, &[tail], 0.0, 5.0)[0].map(|(s, l)| s / l)
     }
 
     fn threshold() -> f64 {
@@ -469,7 +457,7 @@ mod tests {
                 [0.3 + e, -0.2 - e, 0.5]
             })
             .collect();
-        assert!(statistics(&t, &y, 3, 2.0, &[20], 0.0, 5.0)[0].is_none());
+        assert!(statistics(&Grid::new(&t), &y, 3, 2.0, &[20], 0.0, 5.0)[0].is_none());
         // with 1 mm of noise the misfit is hidden, and the test is made
         let mut rng = rand::rngs::StdRng::seed_from_u64(1);
         let noise = Normal::new(0.0, 1e-3).expect("normal");
@@ -481,7 +469,7 @@ mod tests {
     #[test]
     fn too_short_a_window_is_no_test() {
         let (t, y) = track(1e-3, None, 0.0, 0);
-        assert!(statistics(&t[..20], &y[..60], 3, 2.0, &[10], 0.0, 5.0)[0].is_none());
-        assert!(statistics(&t, &y[..10], 3, 2.0, &[10], 0.0, 5.0)[0].is_none());
+        assert!(statistics(&Grid::new(&t[..20]), &y[..60], 3, 2.0, &[10], 0.0, 5.0)[0].is_none());
+        assert!(statistics(&Grid::new(&t), &y[..10], 3, 2.0, &[10], 0.0, 5.0)[0].is_none());
     }
 }

@@ -129,8 +129,7 @@ impl Stream {
             } else {
                 fits[task].1
             };
-            let stats =
-                release::statistics_over(&grid, y, m, rate, &tails, rounding, SWITCH_CONFIDENCE);
+            let stats = release::statistics(&grid, y, m, rate, &tails, rounding, SWITCH_CONFIDENCE);
             if stats.iter().flatten().any(|&(s, l)| s > l) {
                 found = Some(i);
                 break;
