@@ -206,8 +206,9 @@ fn a_released_task_leaves_the_hypothesis_under_noise() {
 /// The same at the sequence's 200 Hz, where the hand's drift over the
 /// first 0.3 s (0.3 mm on average) is within a sample's noise (0.8 mm):
 /// the release test, with the behaviour the converged hand was recognised
-/// with (its window fit bends to follow the drift), finds the release
-/// within 0.45 s for every seed.
+/// with (its window fit bends to follow the drift), and the raw samples
+/// after the newest output, finds the release within 0.45 s for every seed
+/// (0.28–0.37 s).
 #[test]
 fn a_released_task_leaves_the_hypothesis_under_noise_at_200_hz() {
     for seed in 1..=4 {

@@ -4,6 +4,7 @@
 
 use super::{release, Hypothesis, Stream};
 use crate::recognize::noise::{chi_square_upper, NoiseModel};
+use crate::recognize::samples::fit_signal;
 
 impl Stream {
     /// Increments per block of the velocity-jump test.
@@ -85,7 +86,7 @@ impl Stream {
 
     /// A task of the held hypothesis released: its feature has left the
     /// behaviour fitted to it ([`release`]) over one of the newest tails of
-    /// the window. The stream holds its hypothesis while the motion is too
+    /// the window and the raw samples after it. The stream holds its hypothesis while the motion is too
     /// slow for a new selection (a converged robot, [`STILL`](super::hypothesis::STILL)); there a
     /// released task leaves no velocity to see, but its feature drifts
     /// from where it held it. The hypothesis becomes the held one without
@@ -106,7 +107,18 @@ impl Stream {
         if tails.is_empty() {
             return None;
         }
-        let times: Vec<f64> = self.outs.iter().map(|o| o.t).collect();
+        // the features are joint-angle functions, without the smoothing's
+        // lag: the raw samples after the newest output count too
+        let newest = self.newest()?;
+        let after: Vec<usize> = (self.outs.back()?.raw + 1..=newest)
+            .take_while(|&k| self.raw(k).evaluated)
+            .collect();
+        let times: Vec<f64> = self
+            .outs
+            .iter()
+            .map(|o| o.t)
+            .chain(after.iter().map(|&k| self.raw(k).t))
+            .collect();
         let grid = release::Grid::new(&times);
         let mut found = None;
         for (i, &task) in last.active.iter().enumerate() {
@@ -116,6 +128,14 @@ impl Stream {
             y.clear();
             for o in &self.outs {
                 y.extend_from_slice(&o.y[lo..hi]);
+            }
+            if let Some(reference) = &self.reference {
+                for &k in &after {
+                    let start = y.len();
+                    y.resize(start + m, 0.0);
+                    let raw = &self.raws[k - self.raw_base];
+                    fit_signal(&raw.features[task], &reference[task], &mut y[start..]);
+                }
             }
             // rounding per coordinate: ‖Jᵢ‖² shared over its m rows
             let jn2 = self.jn2_sum[task] / nw as f64;
