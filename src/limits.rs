@@ -231,6 +231,8 @@ pub fn num(x: f64) -> String {
 pub const TIME: Limit = Limit::symmetric("a time", "s", 1e9);
 /// The step between two samples of a recording (1 MHz at most).
 pub const SAMPLE_STEP: Limit = Limit::new("a sample period", "s", 1e-6, f64::INFINITY);
+/// [`SAMPLE_STEP`]'s least step in nanoseconds (stamps on the wire and in bags).
+pub const SAMPLE_STEP_MIN_NS: u64 = 1_000;
 /// A configuration coordinate without finite joint limits (free-flyer
 /// translation, continuous joint), in a recording or a posture.
 pub const COORDINATE: Limit = Limit::symmetric("a coordinate", "m or rad", 1e3);
@@ -346,6 +348,7 @@ mod tests {
             "1000000000 hypotheses is outside 0..=1024 hypotheses (a history size)"
         );
         assert_eq!(SAMPLE_STEP.range(), "of at least 1e-6 s");
+        assert_eq!(SAMPLE_STEP_MIN_NS as f64, (SAMPLE_STEP.min * 1e9).round());
         let e = SAMPLE_STEP.check(5e-303).unwrap_err().to_string();
         assert_eq!(e, "5e-303 s is below 1e-6 s (a sample period)");
     }

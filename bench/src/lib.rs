@@ -150,10 +150,10 @@ pub struct Buffers {
 
 impl Workload {
     /// A workload on `model` with the named frames.
-    pub fn new(name: &str, model: Model, frames: &[&str]) -> Result<Workload> {
+    pub fn new(name: &str, model: Model, frames: &[impl AsRef<str>]) -> Result<Workload> {
         let frames = frames
             .iter()
-            .map(|f| model.frame_id(f))
+            .map(|f| model.frame_id(f.as_ref()))
             .collect::<Result<Vec<_>, _>>()
             .with_context(|| format!("robot {name}"))?;
         let mut rng = SplitMix64::new(0x5eed_0000 + name.len() as u64);
@@ -170,9 +170,8 @@ impl Workload {
 
     /// The shipped humanoid with its task frames.
     pub fn hrp2() -> Workload {
-        let frames = pool_frames(HUMANOID_POOL);
-        let frames: Vec<&str> = frames.iter().map(String::as_str).collect();
-        Workload::new("hrp2", Robot::hrp2().model, &frames).expect("hrp2 has its pool's frames")
+        Workload::new("hrp2", Robot::hrp2().model, &pool_frames(HUMANOID_POOL))
+            .expect("hrp2 has its pool's frames")
     }
 
     /// Talos with its task frames, from the URDF found by [`talos_urdf`].
@@ -181,9 +180,7 @@ impl Workload {
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("cannot read {}", path.display()))?;
         let robot = Robot::from_urdf(&text, true).with_context(|| format!("{}", path.display()))?;
-        let frames = pool_frames(TALOS_POOL);
-        let frames: Vec<&str> = frames.iter().map(String::as_str).collect();
-        Workload::new("talos", robot.model, &frames)
+        Workload::new("talos", robot.model, &pool_frames(TALOS_POOL))
     }
 
     /// The shipped humanoid, and Talos when its URDF can be found (otherwise

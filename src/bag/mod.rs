@@ -167,7 +167,7 @@ pub enum BagError {
         error: Box<OutOfRange>,
     },
     /// Two messages with the same stamp, or closer than the smallest step.
-    #[error("messages {first} and {second} of topic '{topic}' are stamped {step_ns} ns apart (at least {} ns needed; stamps from {clock})", (crate::limits::SAMPLE_STEP.min * 1e9).round())]
+    #[error("messages {first} and {second} of topic '{topic}' are stamped {step_ns} ns apart (at least {} ns needed; stamps from {clock})", crate::limits::SAMPLE_STEP_MIN_NS)]
     Stamps {
         /// The topic.
         topic: String,

@@ -227,7 +227,7 @@ impl Bag {
             .collect();
         let mut order: Vec<usize> = (0..n).collect();
         order.sort_by_key(|&i| ns[i]);
-        let min_step = (limits::SAMPLE_STEP.min * 1e9).round() as i64;
+        let min_step = limits::SAMPLE_STEP_MIN_NS as i64;
         for w in order.windows(2) {
             let step = ns[w[1]].saturating_sub(ns[w[0]]);
             if step < min_step {

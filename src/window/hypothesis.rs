@@ -209,7 +209,9 @@ impl Evidence for Caches<'_> {
 pub(super) const STILL: f64 = 0.1;
 
 /// The longest a stream goes without a completed selection (s), holding
-/// its hypothesis while its caches are rebuilt within the hop's budget.
+/// its hypothesis while its caches are rebuilt within the hop's budget;
+/// counted as hops of one period (a caller that asks for a hypothesis
+/// every k samples, as revctld with `hop = k`, waits k times as long).
 const STARVED: f64 = 0.05;
 
 #[cfg(test)]

@@ -50,13 +50,15 @@ impl<'a> Grid<'a> {
             .step_by(3)
             .copied()
             .collect();
-        let t0 = t.first().copied().unwrap_or(0.0);
-        let shapes = rates
-            .iter()
-            .flat_map(|&lambda| t.iter().map(move |&tk| decay_one(lambda * (tk - t0))))
-            .collect();
+        let shapes = rates.iter().flat_map(|&lambda| decays(t, lambda)).collect();
         Self { t, rates, shapes }
     }
+}
+
+/// A rate's decay `e^(−λ (tₖ − t₀))` over the times `t`.
+fn decays(t: &[f64], lambda: f64) -> impl Iterator<Item = f64> + '_ {
+    let t0 = t.first().copied().unwrap_or(0.0);
+    t.iter().map(move |&tk| decay_one(lambda * (tk - t0)))
 }
 
 /// The release statistics of one task over its window, one per tail.
@@ -92,11 +94,10 @@ pub fn statistics(
     let mut rates = vec![rate.max(0.0)];
     rates.extend_from_slice(&grid.rates);
     let r = rates.len();
-    let t0 = t[0];
     // each rate's shape per sample (rate-major): the running sums' and
     // every tail statistic's
     let mut shapes: Vec<f64> = Vec::with_capacity(r * n);
-    shapes.extend(t.iter().map(|&tk| decay_one(rates[0] * (tk - t0))));
+    shapes.extend(decays(t, rates[0]));
     shapes.extend_from_slice(&grid.shapes);
     let y0 = &y[..m];
     // running sums over the samples before each tail: per rate Σφ, Σφ²,

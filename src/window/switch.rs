@@ -86,8 +86,8 @@ impl Stream {
 
     /// A task of the held hypothesis released: its feature has left the
     /// behaviour fitted to it ([`release`]) over one of the newest tails of
-    /// the window and the raw samples after it. The stream holds its hypothesis while the motion is too
-    /// slow for a new selection (a converged robot, [`STILL`](super::hypothesis::STILL)); there a
+    /// the window and the raw samples after it. The stream holds its
+    /// hypothesis while the motion is too slow for a new selection (a converged robot, [`STILL`](super::hypothesis::STILL)); there a
     /// released task leaves no velocity to see, but its feature drifts
     /// from where it held it. The hypothesis becomes the held one without
     /// the task; the window goes on.
@@ -109,15 +109,17 @@ impl Stream {
         }
         // the features are joint-angle functions, without the smoothing's
         // lag: the raw samples after the newest output count too
+        let first = self.outs.back()?.raw + 1;
         let newest = self.newest()?;
-        let after: Vec<usize> = (self.outs.back()?.raw + 1..=newest)
-            .take_while(|&k| self.raw(k).evaluated)
-            .collect();
+        let end = (first..=newest)
+            .find(|&k| !self.raw(k).evaluated)
+            .unwrap_or(newest + 1);
+        let after = first..end;
         let times: Vec<f64> = self
             .outs
             .iter()
             .map(|o| o.t)
-            .chain(after.iter().map(|&k| self.raw(k).t))
+            .chain(after.clone().map(|k| self.raw(k).t))
             .collect();
         let grid = release::Grid::new(&times);
         let mut found = None;
@@ -130,7 +132,7 @@ impl Stream {
                 y.extend_from_slice(&o.y[lo..hi]);
             }
             if let Some(reference) = &self.reference {
-                for &k in &after {
+                for k in after.clone() {
                     let start = y.len();
                     y.resize(start + m, 0.0);
                     let raw = &self.raws[k - self.raw_base];

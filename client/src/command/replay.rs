@@ -23,9 +23,6 @@ const DESCRIBE_TIMEOUT: Duration = Duration::from_secs(2);
 const PAUSE: Duration = Duration::from_millis(500);
 /// After the last sample, before dropping the publisher.
 const LINGER: Duration = Duration::from_millis(200);
-/// The least step between two replayed stamps (ns): a recording's
-/// ([`revctl::limits::SAMPLE_STEP`]).
-const MIN_STEP_NS: u64 = (revctl::limits::SAMPLE_STEP.min * 1e9) as u64;
 
 pub fn run(args: ReplayArgs) -> Result<()> {
     ipc::init_iceoryx_log();
@@ -100,7 +97,7 @@ pub fn run(args: ReplayArgs) -> Result<()> {
             // stamped at send time, as a controller does; a burst after a
             // late wake-up stays a valid recording's step apart (what
             // `revctl record` writes of it reads back)
-            let stamp = ipc::now_ns().max(last_stamp + MIN_STEP_NS);
+            let stamp = ipc::now_ns().max(last_stamp + revctl::limits::SAMPLE_STEP_MIN_NS);
             last_stamp = stamp;
             let sample = JointState::new(seq, stamp, d.layout_hash, &q, None)
                 .context("the daemon's layout exceeds the wire's capacity")?;
