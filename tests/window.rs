@@ -191,12 +191,13 @@ fn a_task_joining_under_5_mrad_is_found() {
 
 /// The release of the right hand at 4 s, under 1 mrad of noise at 1 kHz:
 /// the hand hardly moves (1 mm in the first 0.3 s), no velocity test sees
-/// it; the release test does (src/window/release.rs), and the hypothesis
-/// then stays right.
+/// it; the stop test does (src/window/release.rs: the joint motion that
+/// only the hand explained stops), within 0.1 s (65 ms; the feature's
+/// drift alone took 145 ms), and the hypothesis then stays right.
 #[test]
 fn a_released_task_leaves_the_hypothesis_under_noise() {
     let (delay, share) = release_under_noise(Some(0.001), 3);
-    assert!(delay <= 0.3, "right {delay} s after the release");
+    assert!(delay <= 0.1, "right {delay} s after the release");
     assert!(
         share >= 0.98,
         "right {share} of the hypotheses after the first right one"
@@ -205,17 +206,16 @@ fn a_released_task_leaves_the_hypothesis_under_noise() {
 
 /// The same at the sequence's 200 Hz, where the hand's drift over the
 /// first 0.3 s (0.3 mm on average) is within a sample's noise (0.8 mm):
-/// the release test, with the behaviour the converged hand was recognised
-/// with (its window fit bends to follow the drift), and the raw samples
-/// after the newest output, finds the release within 0.45 s for every seed
-/// (0.28–0.37 s).
+/// the feature's drift alone took 0.32–0.39 s; the stop test, in the
+/// joints' quiet directions, finds the release within 0.25 s for every
+/// seed (0.11–0.21 s).
 #[test]
 fn a_released_task_leaves_the_hypothesis_under_noise_at_200_hz() {
     for seed in 1..=4 {
         let (delay, share) = release_under_noise(None, seed);
         eprintln!("seed {seed}: delay {delay:.3} s, right {share:.3}");
         assert!(
-            delay <= 0.45,
+            delay <= 0.25,
             "seed {seed}: right {delay} s after the release"
         );
         assert!(

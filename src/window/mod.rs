@@ -215,6 +215,12 @@ pub struct Stream {
     converged: bool,
     /// Hops since the last completed selection.
     unanswered: usize,
+    /// Per (task, the other tasks) of the held hypothesis, the stop test's
+    /// `Jₖ J₍A∖k₎⁺` by raw sample ([`switch`]).
+    stop_gains: Vec<switch::StopGains>,
+    /// The stop test's samples start here (absolute raw index): where the
+    /// held hypothesis lost a task, whose motion the window before holds.
+    stop_since: usize,
     /// The joint-angle noise σ the smoothing was last chosen with, and the
     /// values of its estimate.
     smoothing_noise: Option<(f64, u64)>,
@@ -289,6 +295,8 @@ impl Stream {
             peak_rate: 0.0,
             converged: false,
             unanswered: 0,
+            stop_gains: Vec::new(),
+            stop_since: 0,
             smoothing_noise: None,
             since_hop: 0,
             switched: false,
@@ -340,6 +348,8 @@ impl Stream {
             self.spare_raws.push(r);
         }
         self.raw_base = 0;
+        self.stop_since = 0;
+        self.stop_gains.clear();
         self.noise.clear();
         self.quantisation.clear();
         self.smoothing_noise = None;

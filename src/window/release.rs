@@ -28,7 +28,6 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::recognize::fit_moments::decay_one;
-
 #[cfg(doc)]
 use crate::recognize::noise::chi_square_upper;
 
@@ -99,50 +98,13 @@ pub fn statistics(
     let mut shapes: Vec<f64> = Vec::with_capacity(r * n);
     shapes.extend(decays(t, rates[0]));
     shapes.extend_from_slice(&grid.shapes);
-    let y0 = &y[..m];
-    // running sums over the samples before each tail: per rate Σφ, Σφ²,
-    // per rate and coordinate Σφ y; per coordinate Σ y, Σ y²; Σ |Δy|²
-    let width = r * (2 + m) + 2 * m + 1;
-    let mut sums = vec![0.0; width];
     // before each tail, and before the validation tail ahead of it
-    let mut at: Vec<(usize, Vec<f64>)> = tails
+    let positions: Vec<usize> = tails
         .iter()
         .filter(|&&tail| tail > 0 && 2 * tail <= n)
-        .flat_map(|&tail| [(n - tail, Vec::new()), (n - 2 * tail, Vec::new())])
+        .flat_map(|&tail| [n - tail, n - 2 * tail])
         .collect();
-    at.sort_by_key(|a| a.0);
-    at.dedup_by_key(|a| a.0);
-    let mut next = 0;
-    for k in 0..=n {
-        while next < at.len() && at[next].0 == k {
-            at[next].1 = sums.clone();
-            next += 1;
-        }
-        if k == n {
-            break;
-        }
-        let yk = &y[k * m..(k + 1) * m];
-        for g in 0..r {
-            let p = shapes[g * n + k];
-            let b = g * (2 + m);
-            sums[b] += p;
-            sums[b + 1] += p * p;
-            for d in 0..m {
-                sums[b + 2 + d] += p * (yk[d] - y0[d]);
-            }
-        }
-        let b = r * (2 + m);
-        for d in 0..m {
-            let v = yk[d] - y0[d];
-            sums[b + d] += v;
-            sums[b + m + d] += v * v;
-        }
-        if k > 0 {
-            sums[b + 2 * m] += (0..m)
-                .map(|d| (yk[d] - y[(k - 1) * m + d]).powi(2))
-                .sum::<f64>();
-        }
-    }
+    let at = running_sums(&shapes, r, y, m, positions);
     // the test of the `tail` samples ending at `len`: statistic and limit
     let test = |len: usize, tail: usize| -> Option<(f64, f64)> {
         let nb = len - tail;
@@ -189,6 +151,205 @@ pub fn statistics(
             Some((statistic / (validation / usual).max(1.0), limit))
         })
         .collect()
+}
+
+/// The stop test of one task, one per tail: has the motion `y` that only
+/// the task explains stopped, where its behaviour says it goes on?
+///
+/// `y` (`m` coordinates per sample, sample-major, over the samples' times)
+/// is the task's motion outside the rows of the other tasks of the
+/// hypothesis, summed from the window's start (`Σ Jₖ N₍A∖k₎ Δq`); `pred`
+/// is what the hypothesis says it is, the same sum of `(vₖ − Jₖ J₍A∖k₎⁺
+/// v₍A∖k₎) dt`, every task's velocity `v` from its fitted behaviour (eq.
+/// 8): the task keeps its own feature on its behaviour against what the
+/// others' motion does to it. The others' motion is the same whether the
+/// task is active or not (its motion is in their null space); a released
+/// task's `y` stops: from the last sample before the tail it stays where
+/// it was, while `pred` goes on by `d_t`.
+///
+/// `r = y − pred` is still under the hypothesis: a line (the fits' small
+/// errors) fitted to the samples before the tail, its first differences
+/// the white noise `W` (`Cov(Δr)/2`). The statistic is the tail's
+/// deviation from that line along the stop, `s = −Σ d_tᵀ W⁻¹ (r_t − r̂_t) /
+/// √V`, `V` its variance (the noise over the tail, the line's estimation
+/// error, and `correlated`, a variance per coordinate that the tail does
+/// not average down): a standard normal deviate under the hypothesis, `D/√V`
+/// for a stop (`D = Σ d_tᵀ W⁻¹ d_t`). The limit is `z` plus [`STOP_MISFIT`]
+/// of `D/√V`: the behaviours are fitted, and a model off by a part of
+/// the motion is off by that part of a stop.
+///
+/// Per tail: the statistic over its limit, and how well a stop explains
+/// the tail (the normal deviate of `Σ (r_t − r̂_t + d_t)ᵀ W⁻¹ (…)` against
+/// its χ²: another task's release moves this task's motion too, but not
+/// by its stop); `None` when the part before the tail is too short for the
+/// noise, or nothing moves.
+pub fn stop_statistics(
+    t: &[f64],
+    y: &[f64],
+    pred: &[f64],
+    m: usize,
+    tails: &[usize],
+    correlated: f64,
+    z: f64,
+) -> Vec<Option<(f64, f64)>> {
+    let n = t.len();
+    if m == 0 || n == 0 || y.len() != n * m || pred.len() != n * m {
+        return vec![None; tails.len()];
+    }
+    tails
+        .iter()
+        .map(|&tail| {
+            if tail == 0 || 3 * tail > n {
+                return None;
+            }
+            let nb = n - tail;
+            let nu = 2.0 * (nb as f64 - 3.0) / 3.0;
+            if nu < (m + MIN_DOF) as f64 {
+                return None;
+            }
+            stop_statistic(t, y, pred, m, nb, correlated, z)
+        })
+        .collect()
+}
+
+/// [`stop_statistics`]' statistic over its limit for the tail after `nb`
+/// samples.
+fn stop_statistic(
+    t: &[f64],
+    y: &[f64],
+    pred: &[f64],
+    m: usize,
+    nb: usize,
+    correlated: f64,
+    z: f64,
+) -> Option<(f64, f64)> {
+    let n = t.len();
+    let r = |k: usize, d: usize| y[k * m + d] - pred[k * m + d];
+    // the line before the tail, per coordinate: r = α + β (t − t̄)
+    let nbf = nb as f64;
+    let mean_t = t[..nb].iter().sum::<f64>() / nbf;
+    let ctt: f64 = t[..nb].iter().map(|x| (x - mean_t).powi(2)).sum();
+    if ctt <= 0.0 {
+        return None;
+    }
+    let (mut alpha, mut beta) = (vec![0.0; m], vec![0.0; m]);
+    for d in 0..m {
+        let mean_r = (0..nb).map(|k| r(k, d)).sum::<f64>() / nbf;
+        let ctr: f64 = (0..nb).map(|k| (t[k] - mean_t) * (r(k, d) - mean_r)).sum();
+        alpha[d] = mean_r;
+        beta[d] = ctr / ctt;
+    }
+    let deviation = |k: usize, d: usize| r(k, d) - alpha[d] - beta[d] * (t[k] - mean_t);
+    // the white noise: first differences of the deviations before the tail
+    let mut white = DMatrix::<f64>::zeros(m, m);
+    let mut step = vec![0.0; m];
+    for k in 1..nb {
+        for (d, s) in step.iter_mut().enumerate() {
+            *s = deviation(k, d) - deviation(k - 1, d);
+        }
+        for j in 0..m {
+            for i in j..m {
+                white[(i, j)] += step[i] * step[j];
+            }
+        }
+    }
+    for j in 0..m {
+        for i in j + 1..m {
+            white[(j, i)] = white[(i, j)];
+        }
+    }
+    white /= 2.0 * (nbf - 1.0);
+    for d in 0..m {
+        white[(d, d)] += RESOLUTION * RESOLUTION;
+    }
+    let chol = white.clone().cholesky()?;
+    // Σ d_tᵀ W⁻¹ (r_t − r̂_t), D, and the sums of W⁻¹ d_t (plain and
+    // times t − t̄) that the line's estimation error enters by
+    let (mut num, mut big_d, mut still) = (0.0, 0.0, 0.0);
+    let mut g = DVector::<f64>::zeros(m);
+    let mut h = DVector::<f64>::zeros(m);
+    let mut motion = DVector::<f64>::zeros(m);
+    let mut dev = DVector::<f64>::zeros(m);
+    for k in nb..n {
+        for d in 0..m {
+            motion[d] = pred[k * m + d] - pred[(nb - 1) * m + d];
+            dev[d] = deviation(k, d);
+        }
+        let w = chol.solve(&motion);
+        // the tail with the stop taken out
+        let rest = &dev + &motion;
+        still += rest.dot(&chol.solve(&rest));
+        num += w.dot(&dev);
+        big_d += w.dot(&motion);
+        h += &w * (t[k] - mean_t);
+        g += w;
+    }
+    if big_d <= 0.0 || !big_d.is_finite() {
+        return None;
+    }
+    let estimation = g.dot(&(&white * &g)) / nbf + h.dot(&(&white * &h)) / ctt;
+    let v = big_d + estimation + correlated.max(0.0) * g.dot(&g);
+    let (s, e) = (-num / v.sqrt(), big_d / v.sqrt());
+    let limit = z + STOP_MISFIT * e;
+    let dof = (m * (n - nb)) as f64;
+    let fit = (still - dof) / (2.0 * dof).sqrt();
+    (s.is_finite() && limit.is_finite()).then_some((s / limit, fit))
+}
+
+/// The part of a stop within which the fitted behaviours may miss the
+/// motion, in a stop test.
+const STOP_MISFIT: f64 = 0.5;
+
+/// The running sums over the samples before each of `positions` (sorted,
+/// deduplicated): per rate Σφ, Σφ², per rate and coordinate Σφ y; per
+/// coordinate Σ y, Σ y²; Σ |Δy|² (`y` relative to its first sample,
+/// `shapes` rate-major over `y`'s samples).
+fn running_sums(
+    shapes: &[f64],
+    r: usize,
+    y: &[f64],
+    m: usize,
+    mut positions: Vec<usize>,
+) -> Vec<(usize, Vec<f64>)> {
+    let n = y.len() / m.max(1);
+    positions.sort_unstable();
+    positions.dedup();
+    let mut at: Vec<(usize, Vec<f64>)> = positions.into_iter().map(|k| (k, Vec::new())).collect();
+    let y0 = &y[..m];
+    let width = r * (2 + m) + 2 * m + 1;
+    let mut sums = vec![0.0; width];
+    let mut next = 0;
+    for k in 0..=n {
+        while next < at.len() && at[next].0 == k {
+            at[next].1 = sums.clone();
+            next += 1;
+        }
+        if k == n {
+            break;
+        }
+        let yk = &y[k * m..(k + 1) * m];
+        for g in 0..r {
+            let p = shapes[g * n + k];
+            let b = g * (2 + m);
+            sums[b] += p;
+            sums[b + 1] += p * p;
+            for d in 0..m {
+                sums[b + 2 + d] += p * (yk[d] - y0[d]);
+            }
+        }
+        let b = r * (2 + m);
+        for d in 0..m {
+            let v = yk[d] - y0[d];
+            sums[b + d] += v;
+            sums[b + m + d] += v * v;
+        }
+        if k > 0 {
+            sums[b + 2 * m] += (0..m)
+                .map(|d| (yk[d] - y[(k - 1) * m + d]).powi(2))
+                .sum::<f64>();
+        }
+    }
+    at
 }
 
 /// The upper quantile at the normal deviate `z` of Hotelling's T² of `m`
@@ -465,6 +626,64 @@ mod tests {
         let noisy: Vec<f64> = y.iter().map(|v| v + noise.sample(&mut rng)).collect();
         let s = one(&t, &noisy, 20).expect("statistic");
         assert!(s < threshold(), "{s}");
+    }
+
+    /// A task's motion outside the others' rows, 1 s at 200 Hz: the
+    /// hypothesis' prediction (a decaying 3-D motion, 30 mm/s at the start, 5 at the end)
+    /// and the observation with noise `sigma` (anisotropic: one direction
+    /// ten times quieter), which stops at `stop` if given.
+    fn motion(sigma: f64, stop: Option<f64>, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let noise = Normal::new(0.0, 1.0).expect("normal");
+        let (mut t, mut y, mut pred) = (Vec::new(), Vec::new(), Vec::new());
+        let path = |s: f64| {
+            let e = (1.0 - (-2.0 * s).exp()) / 2.0;
+            [-0.03 * e, 0.036 * e, -0.018 * e]
+        };
+        for k in 0..200 {
+            let s = k as f64 * 0.005;
+            t.push(s);
+            let p = path(s);
+            let held = path(stop.map_or(s, |r| s.min(r)));
+            let scale = [sigma, sigma, 0.1 * sigma];
+            for d in 0..3 {
+                pred.push(p[d]);
+                y.push(held[d] + scale[d] * noise.sample(&mut rng));
+            }
+        }
+        (t, y, pred)
+    }
+
+    /// Per tail tested: the statistic over its limit, and the stop's fit.
+    fn stop_tests(t: &[f64], y: &[f64], pred: &[f64]) -> Vec<(f64, f64)> {
+        stop_statistics(t, y, pred, 3, &[10, 20, 30, 40], 0.0, 5.0)
+            .into_iter()
+            .flatten()
+            .collect()
+    }
+
+    #[test]
+    fn a_motion_that_goes_on_as_predicted_is_no_stop() {
+        let mut worst: f64 = 0.0;
+        for seed in 0..200 {
+            let (t, y, pred) = motion(8e-4, None, seed);
+            let tests = stop_tests(&t, &y, &pred);
+            assert_eq!(tests.len(), 4);
+            worst = tests.iter().fold(worst, |w, &(ratio, _)| w.max(ratio));
+        }
+        assert!(worst < 1.0, "worst {worst}");
+    }
+
+    #[test]
+    fn a_stop_is_seen_within_150_ms_and_fits() {
+        // stopped 0.15 s before the end: the prediction goes on by about 0.8 mm, against 0.8 mm of noise per sample (0.08 in the quiet direction)
+        let mut seen = 0;
+        for seed in 0..50 {
+            let (t, y, pred) = motion(8e-4, Some(0.85), seed);
+            let tests = stop_tests(&t, &y, &pred);
+            seen += usize::from(tests.iter().any(|&(ratio, fit)| ratio > 1.0 && fit < 3.0));
+        }
+        assert!(seen >= 45, "seen in {seen} of 50");
     }
 
     #[test]

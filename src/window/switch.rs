@@ -2,9 +2,23 @@
 //! left unexplained by the hypothesis, and the release of a held task
 //! (the test itself is [`super::release`]).
 
+use std::collections::HashMap;
+
+use nalgebra::{DMatrix, DVector};
+
 use super::{release, Hypothesis, Stream};
+use crate::linalg::{pseudo_inverse, PinvSettings};
 use crate::recognize::noise::{chi_square_upper, NoiseModel};
 use crate::recognize::samples::fit_signal;
+
+/// One task of a held hypothesis and the others: `Jₖ J₍A∖k₎⁺` (m × rows of
+/// the others, column-major) by absolute raw sample, for the stop test.
+#[derive(Debug, Clone, Default)]
+pub(super) struct StopGains {
+    task: usize,
+    others: Vec<usize>,
+    by_raw: HashMap<usize, DMatrix<f64>>,
+}
 
 impl Stream {
     /// Increments per block of the velocity-jump test.
@@ -157,12 +171,227 @@ impl Stream {
                 break;
             }
         }
-        let i = found?;
+        // the motion only the task explains stops long before its feature
+        // drifts beyond the noise: the stop test, where it says anything,
+        // decides which task went
+        let i = self.stopped(&tails).or(found)?;
+        let last = self.last.as_ref()?;
         let mut h = last.clone();
+        self.stop_since = newest;
         h.active.remove(i);
         h.residues.remove(i);
         h.gains.remove(i);
         self.republish(h, false)
+    }
+
+    /// The task of the held hypothesis whose motion outside the other
+    /// tasks' rows stopped ([`release::stop_statistics`]), the most
+    /// significant one: an index into its active tasks.
+    fn stopped(&mut self, tails: &[usize]) -> Option<usize> {
+        let last = self.last.as_ref()?;
+        let active = last.active.clone();
+        let gains = last.gains.clone();
+        if active.len() < 2 {
+            return None;
+        }
+        let dt = self.period();
+        let newest = self.newest()?;
+        let (start, t0) = self.outs.front().map(|o| (o.raw, o.t))?;
+        let start = start.max(self.stop_since);
+        // the raw samples whose increment is known
+        let end = (start..newest)
+            .find(|&k| !self.raw(k).evaluated || self.raw(k).u.is_empty())
+            .unwrap_or(newest);
+        let amplitudes: Vec<Vec<f64>> = active
+            .iter()
+            .zip(&gains)
+            .map(|(&task, &rate)| self.behaviour(task, rate, t0))
+            .collect();
+        // the velocity of task i's behaviour at t
+        let velocity = |i: usize, t: f64, out: &mut Vec<f64>| {
+            let e = (-gains[i] * (t - t0)).exp();
+            out.extend(amplitudes[i].iter().map(|a| -gains[i] * a * e));
+        };
+        self.stop_gains
+            .retain(|g| active.contains(&g.task) && g.others.iter().all(|t| active.contains(t)));
+        let nw = self.outs.len();
+        let mut best: Option<(usize, f64)> = None;
+        for (i, &task) in active.iter().enumerate() {
+            let others: Vec<usize> = active.iter().copied().filter(|&t| t != task).collect();
+            // the others' null-space projection of each increment: a subset
+            let _ = self.subset_stats(&others, dt, self.settings.rebuild_budget);
+            let Some(s) = self.subsets.iter().position(|s| s.tasks == others) else {
+                continue;
+            };
+            self.subsets[s].idle = 0;
+            let c = match self
+                .stop_gains
+                .iter()
+                .position(|g| g.task == task && g.others == others)
+            {
+                Some(c) => c,
+                None => {
+                    self.stop_gains.push(StopGains {
+                        task,
+                        others: others.clone(),
+                        by_raw: HashMap::new(),
+                    });
+                    self.stop_gains.len() - 1
+                }
+            };
+            let base = self.raw_base;
+            self.stop_gains[c].by_raw.retain(|&k, _| k >= base);
+            // Jₖ J₍A∖k₎⁺, newest first, a bounded number per test
+            let mut made = 0;
+            let mut lo = end;
+            while lo > start {
+                let k = lo - 1;
+                let sub = &self.subsets[s];
+                if !matches!(sub.raws.get(k - sub.raw_base), Some(Some((_, _, Some(_))))) {
+                    break;
+                }
+                if !self.stop_gains[c].by_raw.contains_key(&k) {
+                    if made == STOP_GAINS_PER_TEST {
+                        break;
+                    }
+                    let g = self.stop_gain(k, task, &others);
+                    self.stop_gains[c].by_raw.insert(k, g);
+                    made += 1;
+                }
+                lo = k;
+            }
+            // the task's motion outside the others' rows and the
+            // hypothesis' prediction of it, summed from `lo`
+            let (a, b) = (self.offsets[task], self.offsets[task + 1]);
+            let (m, rows) = (b - a, self.rows);
+            let len = end - lo + 1;
+            if 3 * tails.iter().copied().min().unwrap_or(usize::MAX) > len {
+                continue;
+            }
+            let mut times = Vec::with_capacity(len);
+            let mut y = Vec::with_capacity(len * m);
+            let mut pred = Vec::with_capacity(len * m);
+            times.push(self.raw(lo).t);
+            y.resize(m, 0.0);
+            pred.resize(m, 0.0);
+            let (mut vo, mut vk) = (Vec::new(), Vec::new());
+            let sub = &self.subsets[s];
+            for k in lo..end {
+                let raw = self.raw(k);
+                let Some(Some((_, _, Some(p)))) = sub.raws.get(k - sub.raw_base) else {
+                    break;
+                };
+                let (prev_y, prev_p) = (y.len() - m, pred.len() - m);
+                y.extend_from_within(prev_y..);
+                pred.extend_from_within(prev_p..);
+                let (yk, pk) = (y.len() - m, pred.len() - m);
+                for (col, &x) in raw.jac.chunks_exact(rows.max(1)).zip(p) {
+                    for (r, v) in col[a..b].iter().enumerate() {
+                        y[yk + r] += v * x * dt;
+                    }
+                }
+                vo.clear();
+                for j in (0..active.len()).filter(|&j| j != i) {
+                    velocity(j, raw.t, &mut vo);
+                }
+                vk.clear();
+                velocity(i, raw.t, &mut vk);
+                let gain = &self.stop_gains[c].by_raw[&k];
+                let kv = gain * DVector::from_column_slice(&vo);
+                for r in 0..m {
+                    pred[pk + r] += (vk[r] - kv[r]) * dt;
+                }
+                times.push(self.raw(k + 1).t);
+            }
+            let jn2 = self.jn2_sum[task] / nw as f64;
+            let rounding = self.quantisation.variance() * jn2 / m as f64;
+            let stats =
+                release::stop_statistics(&times, &y, &pred, m, tails, rounding, SWITCH_CONFIDENCE);
+            // the tail whose stop fits best, of those beyond their limit
+            let fit = stats
+                .iter()
+                .flatten()
+                .filter(|&&(ratio, fit)| ratio > 1.0 && fit < STOP_FIT_Z)
+                .map(|&(_, fit)| fit)
+                .fold(None, |x: Option<f64>, f| Some(x.map_or(f, |x| x.min(f))));
+            if let Some(fit) = fit {
+                if best.is_none_or(|(_, b)| fit < b) {
+                    best = Some((i, fit));
+                }
+            }
+        }
+        best.map(|(i, _)| i)
+    }
+
+    /// `Jₖ J₍A∖k₎⁺` at raw sample `k`: what the others' task velocities do
+    /// to task `task`'s feature through their minimum-norm joint motion.
+    fn stop_gain(&self, k: usize, task: usize, others: &[usize]) -> DMatrix<f64> {
+        let (n, rows) = (self.n, self.rows);
+        let raw = self.raw(k);
+        let block = |t: usize| {
+            let (lo, hi) = (self.offsets[t], self.offsets[t + 1]);
+            DMatrix::<f64>::from_fn(hi - lo, n, |r, c| raw.jac[c * rows + lo + r])
+        };
+        let ro: usize = others.iter().map(|&t| self.dims[t]).sum();
+        let mut jo = DMatrix::<f64>::zeros(ro, n);
+        let mut r0 = 0;
+        for &t in others {
+            let b = block(t);
+            jo.rows_mut(r0, b.nrows()).copy_from(&b);
+            r0 += b.nrows();
+        }
+        let mut pinv = DMatrix::<f64>::zeros(n, ro);
+        let settings = PinvSettings {
+            threshold: self.settings.recognize.pinv.threshold,
+            damping: 0.0,
+        };
+        pseudo_inverse(&jo, settings, &mut pinv);
+        block(task) * pinv
+    }
+
+    /// Task `task`'s behaviour over the window at rate `rate` (eq. 8, `c +
+    /// a e^(−λ (t − t₀))` fitted to its feature: the outputs' and the raw
+    /// samples' after them): the amplitude `a`, per coordinate.
+    fn behaviour(&mut self, task: usize, rate: f64, t0: f64) -> Vec<f64> {
+        let (lo, hi) = (self.offsets[task], self.offsets[task + 1]);
+        let m = hi - lo;
+        let first = self.outs.back().map_or(self.raw_base, |o| o.raw + 1);
+        let newest = self.newest().unwrap_or(first);
+        let end = (first..=newest)
+            .find(|&k| !self.raw(k).evaluated)
+            .unwrap_or(newest + 1);
+        let y = &mut self.scratch.task;
+        y.clear();
+        let mut times = Vec::with_capacity(self.outs.len() + end - first);
+        for o in &self.outs {
+            y.extend_from_slice(&o.y[lo..hi]);
+            times.push(o.t);
+        }
+        if let Some(reference) = &self.reference {
+            for k in first..end {
+                let start = y.len();
+                y.resize(start + m, 0.0);
+                let raw = &self.raws[k - self.raw_base];
+                fit_signal(&raw.features[task], &reference[task], &mut y[start..]);
+                times.push(raw.t);
+            }
+        }
+        let nf = times.len();
+        let phi: Vec<f64> = times.iter().map(|&t| (-rate * (t - t0)).exp()).collect();
+        let mean_phi = phi.iter().sum::<f64>() / nf.max(1) as f64;
+        let cpp: f64 = phi.iter().map(|p| (p - mean_phi).powi(2)).sum();
+        (0..m)
+            .map(|d| {
+                if cpp <= 1e-12 * nf as f64 {
+                    return 0.0;
+                }
+                let mean_y = (0..nf).map(|k| y[k * m + d]).sum::<f64>() / nf as f64;
+                let cpy: f64 = (0..nf)
+                    .map(|k| (phi[k] - mean_phi) * (y[k * m + d] - mean_y))
+                    .sum();
+                cpy / cpp
+            })
+            .collect()
     }
 
     /// Restarts the window when the newest outputs' motion left at `level`
@@ -204,6 +433,14 @@ const SWITCH_CONFIDENCE: f64 = 5.0;
 
 /// The tails of the window the release test tries (s).
 const RELEASE_TAILS: [f64; 4] = [0.05, 0.1, 0.2, 0.3];
+
+/// The stop test's `Jₖ J₍A∖k₎⁺` made at most this many raw samples per
+/// task and test (the newest first): a new hypothesis' window is made over
+/// a few tests, not in one.
+const STOP_GAINS_PER_TEST: usize = 64;
+
+/// A stop explains a tail to within this normal deviate of its χ².
+const STOP_FIT_Z: f64 = 3.0;
 
 /// The release test runs once in this period (s): its cost is the
 /// window's length times the tasks', its evidence grows slowly.
