@@ -216,8 +216,8 @@ pub struct Stream {
     /// Hops since the last completed selection.
     unanswered: usize,
     /// Per (task, the other tasks) of the held hypothesis, the stop test's
-    /// `Jₖ J₍A∖k₎⁺` by raw sample ([`switch`]).
-    stop_gains: Vec<switch::StopGains>,
+    /// caches by raw sample ([`switch`]).
+    stop_caches: Vec<switch::StopCache>,
     /// The stop test's samples start here (absolute raw index): where the
     /// held hypothesis lost a task, whose motion the window before holds.
     stop_since: usize,
@@ -295,7 +295,7 @@ impl Stream {
             peak_rate: 0.0,
             converged: false,
             unanswered: 0,
-            stop_gains: Vec::new(),
+            stop_caches: Vec::new(),
             stop_since: 0,
             smoothing_noise: None,
             since_hop: 0,
@@ -349,7 +349,7 @@ impl Stream {
         }
         self.raw_base = 0;
         self.stop_since = 0;
-        self.stop_gains.clear();
+        self.stop_caches.clear();
         self.noise.clear();
         self.quantisation.clear();
         self.smoothing_noise = None;
@@ -498,6 +498,7 @@ impl Stream {
             self.rebuild(self.settings.rebuild_budget);
             self.prepared = true;
         }
+        self.prepare_stops();
         self.fits.prepare();
     }
 }

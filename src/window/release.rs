@@ -28,6 +28,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::recognize::fit_moments::decay_one;
+
 #[cfg(doc)]
 use crate::recognize::noise::chi_square_upper;
 
@@ -98,13 +99,50 @@ pub fn statistics(
     let mut shapes: Vec<f64> = Vec::with_capacity(r * n);
     shapes.extend(decays(t, rates[0]));
     shapes.extend_from_slice(&grid.shapes);
+    let y0 = &y[..m];
+    // running sums over the samples before each tail: per rate Σφ, Σφ²,
+    // per rate and coordinate Σφ y; per coordinate Σ y, Σ y²; Σ |Δy|²
+    let width = r * (2 + m) + 2 * m + 1;
+    let mut sums = vec![0.0; width];
     // before each tail, and before the validation tail ahead of it
-    let positions: Vec<usize> = tails
+    let mut at: Vec<(usize, Vec<f64>)> = tails
         .iter()
         .filter(|&&tail| tail > 0 && 2 * tail <= n)
-        .flat_map(|&tail| [n - tail, n - 2 * tail])
+        .flat_map(|&tail| [(n - tail, Vec::new()), (n - 2 * tail, Vec::new())])
         .collect();
-    let at = running_sums(&shapes, r, y, m, positions);
+    at.sort_by_key(|a| a.0);
+    at.dedup_by_key(|a| a.0);
+    let mut next = 0;
+    for k in 0..=n {
+        while next < at.len() && at[next].0 == k {
+            at[next].1 = sums.clone();
+            next += 1;
+        }
+        if k == n {
+            break;
+        }
+        let yk = &y[k * m..(k + 1) * m];
+        for g in 0..r {
+            let p = shapes[g * n + k];
+            let b = g * (2 + m);
+            sums[b] += p;
+            sums[b + 1] += p * p;
+            for d in 0..m {
+                sums[b + 2 + d] += p * (yk[d] - y0[d]);
+            }
+        }
+        let b = r * (2 + m);
+        for d in 0..m {
+            let v = yk[d] - y0[d];
+            sums[b + d] += v;
+            sums[b + m + d] += v * v;
+        }
+        if k > 0 {
+            sums[b + 2 * m] += (0..m)
+                .map(|d| (yk[d] - y[(k - 1) * m + d]).powi(2))
+                .sum::<f64>();
+        }
+    }
     // the test of the `tail` samples ending at `len`: statistic and limit
     let test = |len: usize, tail: usize| -> Option<(f64, f64)> {
         let nb = len - tail;
@@ -196,6 +234,7 @@ pub fn stop_statistics(
     if m == 0 || n == 0 || y.len() != n * m || pred.len() != n * m {
         return vec![None; tails.len()];
     }
+    let residual: Vec<f64> = y.iter().zip(pred).map(|(a, b)| a - b).collect();
     tails
         .iter()
         .map(|&tail| {
@@ -207,16 +246,16 @@ pub fn stop_statistics(
             if nu < (m + MIN_DOF) as f64 {
                 return None;
             }
-            stop_statistic(t, y, pred, m, nb, correlated, z)
+            stop_statistic(t, &residual, pred, m, nb, correlated, z)
         })
         .collect()
 }
 
 /// [`stop_statistics`]' statistic over its limit for the tail after `nb`
-/// samples.
+/// samples, `residual` the observation less the prediction.
 fn stop_statistic(
     t: &[f64],
-    y: &[f64],
+    residual: &[f64],
     pred: &[f64],
     m: usize,
     nb: usize,
@@ -224,20 +263,18 @@ fn stop_statistic(
     z: f64,
 ) -> Option<(f64, f64)> {
     let n = t.len();
-    let r = |k: usize, d: usize| y[k * m + d] - pred[k * m + d];
+    let r = |k: usize, d: usize| residual[k * m + d];
     // the line before the tail, per coordinate: r = α + β (t − t̄)
     let nbf = nb as f64;
-    let mean_t = t[..nb].iter().sum::<f64>() / nbf;
-    let ctt: f64 = t[..nb].iter().map(|x| (x - mean_t).powi(2)).sum();
-    if ctt <= 0.0 {
+    let Line {
+        mean_x: mean_t,
+        cxx: ctt,
+        mean_y: alpha,
+        slope: beta,
+        varies,
+    } = Line::fit(|k| t[k], residual, m, nb);
+    if !varies {
         return None;
-    }
-    let (mut alpha, mut beta) = (vec![0.0; m], vec![0.0; m]);
-    for d in 0..m {
-        let mean_r = (0..nb).map(|k| r(k, d)).sum::<f64>() / nbf;
-        let ctr: f64 = (0..nb).map(|k| (t[k] - mean_t) * (r(k, d) - mean_r)).sum();
-        alpha[d] = mean_r;
-        beta[d] = ctr / ctt;
     }
     let deviation = |k: usize, d: usize| r(k, d) - alpha[d] - beta[d] * (t[k] - mean_t);
     // the white noise: first differences of the deviations before the tail
@@ -270,19 +307,27 @@ fn stop_statistic(
     let mut h = DVector::<f64>::zeros(m);
     let mut motion = DVector::<f64>::zeros(m);
     let mut dev = DVector::<f64>::zeros(m);
+    let (mut w, mut rest, mut solved) = (
+        DVector::<f64>::zeros(m),
+        DVector::<f64>::zeros(m),
+        DVector::<f64>::zeros(m),
+    );
     for k in nb..n {
         for d in 0..m {
             motion[d] = pred[k * m + d] - pred[(nb - 1) * m + d];
             dev[d] = deviation(k, d);
+            // the tail with the stop taken out
+            rest[d] = dev[d] + motion[d];
         }
-        let w = chol.solve(&motion);
-        // the tail with the stop taken out
-        let rest = &dev + &motion;
-        still += rest.dot(&chol.solve(&rest));
+        w.copy_from(&motion);
+        chol.solve_mut(&mut w);
+        solved.copy_from(&rest);
+        chol.solve_mut(&mut solved);
+        still += rest.dot(&solved);
         num += w.dot(&dev);
         big_d += w.dot(&motion);
-        h += &w * (t[k] - mean_t);
-        g += w;
+        h.axpy(t[k] - mean_t, &w, 1.0);
+        g += &w;
     }
     if big_d <= 0.0 || !big_d.is_finite() {
         return None;
@@ -296,61 +341,60 @@ fn stop_statistic(
     (s.is_finite() && limit.is_finite()).then_some((s / limit, fit))
 }
 
+/// A task's behaviour (eq. 8, `c + a e^(−λ (t − t₀))`, `t₀` the first of
+/// the times `t`) fitted at rate `rate` to its feature `y` (`m`
+/// coordinates per sample): the amplitude `a`, per coordinate.
+pub fn amplitude(t: &[f64], y: &[f64], m: usize, rate: f64) -> Vec<f64> {
+    let t0 = t.first().copied().unwrap_or(0.0);
+    let phi: Vec<f64> = t.iter().map(|&tk| (-rate * (tk - t0)).exp()).collect();
+    Line::fit(|k| phi[k], y, m, t.len()).slope
+}
+
+/// The least-squares line of each of `m` coordinates (sample-major) on a
+/// regressor `x`, over the first samples.
+struct Line {
+    mean_x: f64,
+    /// `Σ (x − x̄)²`.
+    cxx: f64,
+    mean_y: Vec<f64>,
+    /// Per coordinate; 0 where `x` hardly varies.
+    slope: Vec<f64>,
+    /// Whether `x` varies: `Σ (x − x̄)² > 10⁻¹² count`.
+    varies: bool,
+}
+
+impl Line {
+    /// The line over the first `count` samples of `y`, `x(k)` the
+    /// regressor of sample `k`.
+    fn fit(x: impl Fn(usize) -> f64, y: &[f64], m: usize, count: usize) -> Self {
+        let nf = count as f64;
+        let mean_x = (0..count).map(&x).sum::<f64>() / nf;
+        let cxx: f64 = (0..count).map(|k| (x(k) - mean_x).powi(2)).sum();
+        let varies = cxx > 1e-12 * nf;
+        let mut mean_y = vec![0.0; m];
+        let mut slope = vec![0.0; m];
+        for d in 0..m {
+            mean_y[d] = (0..count).map(|k| y[k * m + d]).sum::<f64>() / nf;
+            if varies {
+                let cxy: f64 = (0..count)
+                    .map(|k| (x(k) - mean_x) * (y[k * m + d] - mean_y[d]))
+                    .sum();
+                slope[d] = cxy / cxx;
+            }
+        }
+        Self {
+            mean_x,
+            cxx,
+            mean_y,
+            slope,
+            varies,
+        }
+    }
+}
+
 /// The part of a stop within which the fitted behaviours may miss the
 /// motion, in a stop test.
 const STOP_MISFIT: f64 = 0.5;
-
-/// The running sums over the samples before each of `positions` (sorted,
-/// deduplicated): per rate Σφ, Σφ², per rate and coordinate Σφ y; per
-/// coordinate Σ y, Σ y²; Σ |Δy|² (`y` relative to its first sample,
-/// `shapes` rate-major over `y`'s samples).
-fn running_sums(
-    shapes: &[f64],
-    r: usize,
-    y: &[f64],
-    m: usize,
-    mut positions: Vec<usize>,
-) -> Vec<(usize, Vec<f64>)> {
-    let n = y.len() / m.max(1);
-    positions.sort_unstable();
-    positions.dedup();
-    let mut at: Vec<(usize, Vec<f64>)> = positions.into_iter().map(|k| (k, Vec::new())).collect();
-    let y0 = &y[..m];
-    let width = r * (2 + m) + 2 * m + 1;
-    let mut sums = vec![0.0; width];
-    let mut next = 0;
-    for k in 0..=n {
-        while next < at.len() && at[next].0 == k {
-            at[next].1 = sums.clone();
-            next += 1;
-        }
-        if k == n {
-            break;
-        }
-        let yk = &y[k * m..(k + 1) * m];
-        for g in 0..r {
-            let p = shapes[g * n + k];
-            let b = g * (2 + m);
-            sums[b] += p;
-            sums[b + 1] += p * p;
-            for d in 0..m {
-                sums[b + 2 + d] += p * (yk[d] - y0[d]);
-            }
-        }
-        let b = r * (2 + m);
-        for d in 0..m {
-            let v = yk[d] - y0[d];
-            sums[b + d] += v;
-            sums[b + m + d] += v * v;
-        }
-        if k > 0 {
-            sums[b + 2 * m] += (0..m)
-                .map(|d| (yk[d] - y[(k - 1) * m + d]).powi(2))
-                .sum::<f64>();
-        }
-    }
-    at
-}
 
 /// The upper quantile at the normal deviate `z` of Hotelling's T² of `m`
 /// dimensions with a covariance estimated on `nu` degrees of freedom:
@@ -429,21 +473,11 @@ fn tail_statistic(
     let tail = n - nb;
     let phi = |k: usize| shape.map_or(0.0, |s| s[k]);
     // the fit before the tail: per coordinate y = c + a φ
-    let mean_phi = (0..nb).map(phi).sum::<f64>() / nb as f64;
-    let cpp: f64 = (0..nb).map(|k| (phi(k) - mean_phi).powi(2)).sum();
-    let exponential = shape.is_some() && cpp > 1e-12 * nb as f64;
-    let mut a = vec![0.0; m];
-    let mut c = vec![0.0; m];
-    for d in 0..m {
-        let mean_y = (0..nb).map(|k| y[k * m + d]).sum::<f64>() / nb as f64;
-        if exponential {
-            let cpy: f64 = (0..nb)
-                .map(|k| (phi(k) - mean_phi) * (y[k * m + d] - mean_y))
-                .sum();
-            a[d] = cpy / cpp;
-        }
-        c[d] = mean_y - a[d] * mean_phi;
-    }
+    let fit = Line::fit(phi, y, m, nb);
+    let (mean_phi, cpp) = (fit.mean_x, fit.cxx);
+    let exponential = fit.varies;
+    let a = fit.slope;
+    let c: Vec<f64> = (0..m).map(|d| fit.mean_y[d] - a[d] * mean_phi).collect();
     let deviation = |k: usize, d: usize| y[k * m + d] - c[d] - a[d] * phi(k);
     // the residuals' scatter (its trace) and their first differences'
     // (the white part; symmetric, its lower triangle made)
@@ -629,8 +663,8 @@ mod tests {
     }
 
     /// A task's motion outside the others' rows, 1 s at 200 Hz: the
-    /// hypothesis' prediction (a decaying 3-D motion, 30 mm/s at the start, 5 at the end)
-    /// and the observation with noise `sigma` (anisotropic: one direction
+    /// hypothesis' prediction (a decaying 3-D motion, 30 mm/s at the start,
+    /// 5 at the end) and the observation with noise `sigma` (anisotropic: one direction
     /// ten times quieter), which stops at `stop` if given.
     fn motion(sigma: f64, stop: Option<f64>, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
@@ -676,7 +710,9 @@ mod tests {
 
     #[test]
     fn a_stop_is_seen_within_150_ms_and_fits() {
-        // stopped 0.15 s before the end: the prediction goes on by about 0.8 mm, against 0.8 mm of noise per sample (0.08 in the quiet direction)
+        // stopped 0.15 s before the end: the prediction goes on by about
+        // 0.8 mm, against 0.8 mm of noise per sample (0.08 in the quiet
+        // direction)
         let mut seen = 0;
         for seed in 0..50 {
             let (t, y, pred) = motion(8e-4, Some(0.85), seed);

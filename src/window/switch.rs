@@ -2,22 +2,53 @@
 //! left unexplained by the hypothesis, and the release of a held task
 //! (the test itself is [`super::release`]).
 
-use std::collections::HashMap;
+use std::collections::VecDeque;
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
 use super::{release, Hypothesis, Stream};
 use crate::linalg::{pseudo_inverse, PinvSettings};
 use crate::recognize::noise::{chi_square_upper, NoiseModel};
 use crate::recognize::samples::fit_signal;
 
-/// One task of a held hypothesis and the others: `Jₖ J₍A∖k₎⁺` (m × rows of
-/// the others, column-major) by absolute raw sample, for the stop test.
+/// One task `k` of a held hypothesis `A` and the others, for the stop
+/// test: per raw sample (from absolute index `base`), `Jₖ J₍A∖k₎⁺` and the
+/// task's motion outside the others' rows, once made.
 #[derive(Debug, Clone, Default)]
-pub(super) struct StopGains {
+pub(super) struct StopCache {
     task: usize,
     others: Vec<usize>,
-    by_raw: HashMap<usize, DMatrix<f64>>,
+    base: usize,
+    samples: VecDeque<StopSample>,
+}
+
+/// One raw sample of a [`StopCache`].
+#[derive(Debug, Clone, Default)]
+struct StopSample {
+    /// `Jₖ J₍A∖k₎⁺` (m × the others' rows).
+    gain: Option<DMatrix<f64>>,
+    /// `Jₖ N₍A∖k₎ u` (m), `u` the increment to the next sample per second.
+    motion: Option<Vec<f64>>,
+    /// Whether a test counted it in its budget.
+    tested: bool,
+}
+
+impl StopCache {
+    /// Raw sample `k`'s entry (`k ≥ base`), the ones before `first`
+    /// dropped.
+    fn at(&mut self, k: usize, first: usize) -> &mut StopSample {
+        while self.base < first && !self.samples.is_empty() {
+            self.samples.pop_front();
+            self.base += 1;
+        }
+        if self.samples.is_empty() {
+            self.base = first.max(self.base);
+        }
+        while self.base + self.samples.len() <= k {
+            self.samples.push_back(StopSample::default());
+        }
+        &mut self.samples[k - self.base]
+    }
 }
 
 impl Stream {
@@ -137,9 +168,13 @@ impl Stream {
             .collect();
         let grid = release::Grid::new(&times);
         let mut found = None;
+        // every task's behaviour, for the stop test: its amplitude at the
+        // rate it was recognised with
+        let mut amplitudes = Vec::with_capacity(last.active.len());
         for (i, &task) in last.active.iter().enumerate() {
             let (lo, hi) = (self.offsets[task], self.offsets[task + 1]);
             let m = hi - lo;
+            let rounding = self.rounding(task);
             let y = &mut self.scratch.task;
             y.clear();
             for o in &self.outs {
@@ -153,9 +188,10 @@ impl Stream {
                     fit_signal(&raw.features[task], &reference[task], &mut y[start..]);
                 }
             }
-            // rounding per coordinate: ‖Jᵢ‖² shared over its m rows
-            let jn2 = self.jn2_sum[task] / nw as f64;
-            let rounding = self.quantisation.variance() * jn2 / m as f64;
+            amplitudes.push(release::amplitude(&times, y, m, last.gains[i]));
+            if found.is_some() {
+                continue;
+            }
             // the behaviour: once the robot has converged, the rate the
             // task was recognised with; a converged task's window fit is
             // ill-determined, and a drift after its release bends it (to
@@ -168,13 +204,12 @@ impl Stream {
             let stats = release::statistics(&grid, y, m, rate, &tails, rounding, SWITCH_CONFIDENCE);
             if stats.iter().flatten().any(|&(s, l)| s > l) {
                 found = Some(i);
-                break;
             }
         }
         // the motion only the task explains stops long before its feature
         // drifts beyond the noise: the stop test, where it says anything,
         // decides which task went
-        let i = self.stopped(&tails).or(found)?;
+        let i = self.stopped(&tails, &amplitudes, times[0]).or(found)?;
         let last = self.last.as_ref()?;
         let mut h = last.clone();
         self.stop_since = newest;
@@ -184,38 +219,48 @@ impl Stream {
         self.republish(h, false)
     }
 
+    /// An encoder's rounding per coordinate of task `task`'s feature: its
+    /// quantum's variance times `‖Jᵢ‖²` shared over its rows.
+    fn rounding(&self, task: usize) -> f64 {
+        let jn2 = self.jn2_sum[task] / self.outs.len().max(1) as f64;
+        self.quantisation.variance() * jn2 / self.dims[task] as f64
+    }
+
     /// The task of the held hypothesis whose motion outside the other
-    /// tasks' rows stopped ([`release::stop_statistics`]), the most
-    /// significant one: an index into its active tasks.
-    fn stopped(&mut self, tails: &[usize]) -> Option<usize> {
+    /// tasks' rows stopped ([`release::stop_statistics`]): of those beyond
+    /// their limit, the one whose stop explains its tail best; an index
+    /// into its active tasks. `amplitudes`: every active task's behaviour
+    /// (its gain's decay from `t0`).
+    fn stopped(&mut self, tails: &[usize], amplitudes: &[Vec<f64>], t0: f64) -> Option<usize> {
         let last = self.last.as_ref()?;
-        let active = last.active.clone();
-        let gains = last.gains.clone();
+        let (active, gains) = (last.active.clone(), last.gains.clone());
         if active.len() < 2 {
             return None;
         }
         let dt = self.period();
         let newest = self.newest()?;
-        let (start, t0) = self.outs.front().map(|o| (o.raw, o.t))?;
-        let start = start.max(self.stop_since);
+        let start = self.outs.front()?.raw.max(self.stop_since);
         // the raw samples whose increment is known
         let end = (start..newest)
             .find(|&k| !self.raw(k).evaluated || self.raw(k).u.is_empty())
             .unwrap_or(newest);
-        let amplitudes: Vec<Vec<f64>> = active
+        self.stop_caches
+            .retain(|c| active.contains(&c.task) && c.others.iter().all(|t| active.contains(t)));
+        // every task's behaviour's velocity at every raw sample from `start`
+        let velocities: Vec<Vec<f64>> = amplitudes
             .iter()
             .zip(&gains)
-            .map(|(&task, &rate)| self.behaviour(task, rate, t0))
+            .map(|(amplitude, &g)| {
+                (start..end)
+                    .flat_map(|k| {
+                        let e = (-g * (self.raw(k).t - t0)).exp();
+                        amplitude.iter().map(move |a| -g * a * e)
+                    })
+                    .collect()
+            })
             .collect();
-        // the velocity of task i's behaviour at t
-        let velocity = |i: usize, t: f64, out: &mut Vec<f64>| {
-            let e = (-gains[i] * (t - t0)).exp();
-            out.extend(amplitudes[i].iter().map(|a| -gains[i] * a * e));
-        };
-        self.stop_gains
-            .retain(|g| active.contains(&g.task) && g.others.iter().all(|t| active.contains(t)));
-        let nw = self.outs.len();
         let mut best: Option<(usize, f64)> = None;
+        let mut vo = Vec::new();
         for (i, &task) in active.iter().enumerate() {
             let others: Vec<usize> = active.iter().copied().filter(|&t| t != task).collect();
             // the others' null-space projection of each increment: a subset
@@ -224,90 +269,91 @@ impl Stream {
                 continue;
             };
             self.subsets[s].idle = 0;
-            let c = match self
-                .stop_gains
-                .iter()
-                .position(|g| g.task == task && g.others == others)
-            {
-                Some(c) => c,
-                None => {
-                    self.stop_gains.push(StopGains {
-                        task,
-                        others: others.clone(),
-                        by_raw: HashMap::new(),
-                    });
-                    self.stop_gains.len() - 1
-                }
-            };
-            let base = self.raw_base;
-            self.stop_gains[c].by_raw.retain(|&k, _| k >= base);
-            // Jₖ J₍A∖k₎⁺, newest first, a bounded number per test
-            let mut made = 0;
+            let c = self.stop_cache(task, &others);
+            // the samples from `lo`: newest first, at most a budget of new
+            // ones per test
+            let mut counted = 0;
             let mut lo = end;
             while lo > start {
                 let k = lo - 1;
                 let sub = &self.subsets[s];
-                if !matches!(sub.raws.get(k - sub.raw_base), Some(Some((_, _, Some(_))))) {
+                let Some(Some((_, _, Some(p)))) = sub.raws.get(k - sub.raw_base) else {
                     break;
-                }
-                if !self.stop_gains[c].by_raw.contains_key(&k) {
-                    if made == STOP_GAINS_PER_TEST {
+                };
+                let (a, b) = (self.offsets[task], self.offsets[task + 1]);
+                let raw = &self.raws[k - self.raw_base];
+                let rows = self.rows;
+                let entry = self.stop_caches[c].at(k, self.raw_base);
+                if !entry.tested {
+                    if counted == STOP_GAINS_PER_TEST {
                         break;
                     }
-                    let g = self.stop_gain(k, task, &others);
-                    self.stop_gains[c].by_raw.insert(k, g);
-                    made += 1;
+                    counted += 1;
+                    entry.tested = true;
+                }
+                if entry.motion.is_none() {
+                    let mut motion = vec![0.0; b - a];
+                    for (col, &x) in raw.jac.chunks_exact(rows.max(1)).zip(p) {
+                        for (v, j) in motion.iter_mut().zip(&col[a..b]) {
+                            *v += j * x;
+                        }
+                    }
+                    entry.motion = Some(motion);
+                }
+                if entry.gain.is_none() {
+                    let gain = self.stop_gain(k, task, &others);
+                    self.stop_caches[c].at(k, self.raw_base).gain = Some(gain);
                 }
                 lo = k;
             }
-            // the task's motion outside the others' rows and the
-            // hypothesis' prediction of it, summed from `lo`
-            let (a, b) = (self.offsets[task], self.offsets[task + 1]);
-            let (m, rows) = (b - a, self.rows);
             let len = end - lo + 1;
             if 3 * tails.iter().copied().min().unwrap_or(usize::MAX) > len {
                 continue;
             }
+            // the task's motion outside the others' rows and the
+            // hypothesis' prediction of it, summed from `lo`
+            let m = self.dims[task];
             let mut times = Vec::with_capacity(len);
             let mut y = Vec::with_capacity(len * m);
             let mut pred = Vec::with_capacity(len * m);
             times.push(self.raw(lo).t);
             y.resize(m, 0.0);
             pred.resize(m, 0.0);
-            let (mut vo, mut vk) = (Vec::new(), Vec::new());
-            let sub = &self.subsets[s];
+            // task j's behaviour's velocity at raw sample k
+            let velocity = |j: usize, k: usize| {
+                let mj = amplitudes[j].len();
+                &velocities[j][(k - start) * mj..(k - start + 1) * mj]
+            };
+            let cache = &self.stop_caches[c];
             for k in lo..end {
-                let raw = self.raw(k);
-                let Some(Some((_, _, Some(p)))) = sub.raws.get(k - sub.raw_base) else {
+                let entry = &cache.samples[k - cache.base];
+                let (Some(motion), Some(gain)) = (&entry.motion, &entry.gain) else {
                     break;
                 };
-                let (prev_y, prev_p) = (y.len() - m, pred.len() - m);
-                y.extend_from_within(prev_y..);
-                pred.extend_from_within(prev_p..);
-                let (yk, pk) = (y.len() - m, pred.len() - m);
-                for (col, &x) in raw.jac.chunks_exact(rows.max(1)).zip(p) {
-                    for (r, v) in col[a..b].iter().enumerate() {
-                        y[yk + r] += v * x * dt;
-                    }
-                }
                 vo.clear();
                 for j in (0..active.len()).filter(|&j| j != i) {
-                    velocity(j, raw.t, &mut vo);
+                    vo.extend_from_slice(velocity(j, k));
                 }
-                vk.clear();
-                velocity(i, raw.t, &mut vk);
-                let gain = &self.stop_gains[c].by_raw[&k];
-                let kv = gain * DVector::from_column_slice(&vo);
+                let vk = velocity(i, k);
+                let (yk, pk) = (y.len() - m, pred.len() - m);
+                y.extend_from_within(yk..);
+                pred.extend_from_within(pk..);
                 for r in 0..m {
-                    pred[pk + r] += (vk[r] - kv[r]) * dt;
+                    let kv: f64 = (0..vo.len()).map(|col| gain[(r, col)] * vo[col]).sum();
+                    y[yk + m + r] += motion[r] * dt;
+                    pred[pk + m + r] += (vk[r] - kv) * dt;
                 }
                 times.push(self.raw(k + 1).t);
             }
-            let jn2 = self.jn2_sum[task] / nw as f64;
-            let rounding = self.quantisation.variance() * jn2 / m as f64;
-            let stats =
-                release::stop_statistics(&times, &y, &pred, m, tails, rounding, SWITCH_CONFIDENCE);
-            // the tail whose stop fits best, of those beyond their limit
+            let stats = release::stop_statistics(
+                &times,
+                &y,
+                &pred,
+                m,
+                tails,
+                self.rounding(task),
+                SWITCH_CONFIDENCE,
+            );
             let fit = stats
                 .iter()
                 .flatten()
@@ -321,6 +367,48 @@ impl Stream {
             }
         }
         best.map(|(i, _)| i)
+    }
+
+    /// Between samples ([`Stream::prepare`]): the held hypothesis' stop
+    /// caches' `Jₖ J₍A∖k₎⁺` at the newest sample, off the push path (the
+    /// test makes what is missing, and its budget counts samples new to
+    /// it, whoever made them: the hypotheses are the same either way).
+    pub(super) fn prepare_stops(&mut self) {
+        let Some(newest) = self.newest() else {
+            return;
+        };
+        if !self.last.as_ref().is_some_and(|h| h.held) || !self.raw(newest).evaluated {
+            return;
+        }
+        for c in 0..self.stop_caches.len() {
+            let base = self.raw_base;
+            if self.stop_caches[c].at(newest, base).gain.is_some() {
+                continue;
+            }
+            let others = std::mem::take(&mut self.stop_caches[c].others);
+            let gain = self.stop_gain(newest, self.stop_caches[c].task, &others);
+            let cache = &mut self.stop_caches[c];
+            cache.others = others;
+            cache.at(newest, base).gain = Some(gain);
+        }
+    }
+
+    /// The stop cache of `task` and `others`, made if new.
+    fn stop_cache(&mut self, task: usize, others: &[usize]) -> usize {
+        if let Some(c) = self
+            .stop_caches
+            .iter()
+            .position(|c| c.task == task && c.others == others)
+        {
+            return c;
+        }
+        self.stop_caches.push(StopCache {
+            task,
+            others: others.to_vec(),
+            base: self.raw_base,
+            samples: VecDeque::new(),
+        });
+        self.stop_caches.len() - 1
     }
 
     /// `Jₖ J₍A∖k₎⁺` at raw sample `k`: what the others' task velocities do
@@ -347,51 +435,6 @@ impl Stream {
         };
         pseudo_inverse(&jo, settings, &mut pinv);
         block(task) * pinv
-    }
-
-    /// Task `task`'s behaviour over the window at rate `rate` (eq. 8, `c +
-    /// a e^(−λ (t − t₀))` fitted to its feature: the outputs' and the raw
-    /// samples' after them): the amplitude `a`, per coordinate.
-    fn behaviour(&mut self, task: usize, rate: f64, t0: f64) -> Vec<f64> {
-        let (lo, hi) = (self.offsets[task], self.offsets[task + 1]);
-        let m = hi - lo;
-        let first = self.outs.back().map_or(self.raw_base, |o| o.raw + 1);
-        let newest = self.newest().unwrap_or(first);
-        let end = (first..=newest)
-            .find(|&k| !self.raw(k).evaluated)
-            .unwrap_or(newest + 1);
-        let y = &mut self.scratch.task;
-        y.clear();
-        let mut times = Vec::with_capacity(self.outs.len() + end - first);
-        for o in &self.outs {
-            y.extend_from_slice(&o.y[lo..hi]);
-            times.push(o.t);
-        }
-        if let Some(reference) = &self.reference {
-            for k in first..end {
-                let start = y.len();
-                y.resize(start + m, 0.0);
-                let raw = &self.raws[k - self.raw_base];
-                fit_signal(&raw.features[task], &reference[task], &mut y[start..]);
-                times.push(raw.t);
-            }
-        }
-        let nf = times.len();
-        let phi: Vec<f64> = times.iter().map(|&t| (-rate * (t - t0)).exp()).collect();
-        let mean_phi = phi.iter().sum::<f64>() / nf.max(1) as f64;
-        let cpp: f64 = phi.iter().map(|p| (p - mean_phi).powi(2)).sum();
-        (0..m)
-            .map(|d| {
-                if cpp <= 1e-12 * nf as f64 {
-                    return 0.0;
-                }
-                let mean_y = (0..nf).map(|k| y[k * m + d]).sum::<f64>() / nf as f64;
-                let cpy: f64 = (0..nf)
-                    .map(|k| (phi[k] - mean_phi) * (y[k * m + d] - mean_y))
-                    .sum();
-                cpy / cpp
-            })
-            .collect()
     }
 
     /// Restarts the window when the newest outputs' motion left at `level`
