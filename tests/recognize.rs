@@ -236,3 +236,31 @@ fn jittered_stamps_are_one_more_noise() {
     let e = recognize(&robot.model, &pool, &traj, &Settings::default()).unwrap_err();
     assert!(e.to_string().contains("sample period varies"), "{e}");
 }
+
+/// The nine motions read through 12- and 14-bit joint encoders (quanta of
+/// 1.5 and 0.38 mrad), velocities differentiated from the angles: the
+/// recogniser dequantises the slow joints' staircase
+/// (src/recognize/dequantise.rs) and detects each stack exactly.
+#[test]
+fn quantised_paper_motions_are_recognised_exactly() {
+    let mut misses = Vec::new();
+    for bits in [12, 14] {
+        for name in MOTIONS {
+            let (robot, pool, stack, mut traj) = run(name);
+            revctl::noise::quantize_joints(&robot.model, &mut traj.q, bits);
+            let settings = Settings {
+                use_velocities: false,
+                ..Settings::default()
+            };
+            let r = recognize(&robot.model, &pool, &traj, &settings).unwrap();
+            eprintln!("{bits} bits, {name}: {:?}", r.detected);
+            if sorted(r.detected.clone()) != sorted(stack.clone()) {
+                misses.push(format!(
+                    "{bits} bits, {name}: {:?} for {stack:?}",
+                    r.detected
+                ));
+            }
+        }
+    }
+    assert!(misses.is_empty(), "{misses:#?}");
+}

@@ -144,9 +144,20 @@ fn sequence_switches_are_followed_within_300_ms_without_flicker() {
 /// from the phase's start to its first right hypothesis, and the share of
 /// right ones from there to the phase's end; `None` if never right.
 fn phase_under_noise(dt: Option<f64>, sigma: f64, seed: u64, phase: usize) -> Option<(f64, f64)> {
+    phase_read(dt, phase, |q| {
+        revctl::noise::add_joint_noise(q, 7, sigma, seed)
+    })
+}
+
+/// The same with the joint angles read through `sensors`.
+fn phase_read(
+    dt: Option<f64>,
+    phase: usize,
+    sensors: impl Fn(&mut [Vec<f64>]),
+) -> Option<(f64, f64)> {
     let robot = Robot::hrp2();
     let mut sim = reach_and_release_at(&robot, dt);
-    revctl::noise::add_joint_noise(&mut sim.q, 7, sigma, seed);
+    sensors(&mut sim.q);
     let mut s = stream(&robot);
     let (start, stack) = sim.phases[phase].clone();
     let end = sim.phases.get(phase + 1).map_or(f64::INFINITY, |p| p.0);
@@ -222,6 +233,37 @@ fn a_released_task_leaves_the_hypothesis_under_noise_at_200_hz() {
             share >= 0.98,
             "seed {seed}: right {share} after the first right one"
         );
+    }
+}
+
+/// Through 12- and 14-bit joint encoders (quanta of 1.5 and 0.38 mrad):
+/// the stream dequantises the staircase of the slow joints
+/// (src/recognize/dequantise.rs) and adds no task while the hand reaches
+/// and while the second hand joins (before, 12 bits gave gaze, head and a
+/// screw for a grab: 29.9 % right); both phases within 150 ms and then
+/// right throughout. The release at 4 s is not asserted: a converged
+/// hand's release moves no joint by a 12-bit quantum within 0.15 s, and
+/// neither encoder's is found yet (docs/live.md).
+#[test]
+fn quantised_joint_states_add_no_task() {
+    let robot = Robot::hrp2();
+    for bits in [12, 14] {
+        for phase in 0..2 {
+            let found = phase_read(None, phase, |q| {
+                revctl::noise::quantize_joints(&robot.model, q, bits)
+            });
+            eprintln!("{bits} bits, phase {phase}: {found:?}");
+            let (delay, share) =
+                found.unwrap_or_else(|| panic!("{bits} bits: phase {phase} never right"));
+            assert!(
+                delay <= 0.15,
+                "{bits} bits: phase {phase} right after {delay} s"
+            );
+            assert!(
+                share == 1.0,
+                "{bits} bits: phase {phase} right {share} of the time after"
+            );
+        }
     }
 }
 

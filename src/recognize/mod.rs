@@ -16,6 +16,7 @@
 //! at the first iteration.
 
 pub mod batch;
+pub mod dequantise;
 pub mod fit_exponential;
 pub mod fit_moments;
 pub mod noise;
@@ -228,12 +229,14 @@ pub struct Recognition {
 }
 
 /// The joint-angle noise of a trajectory's joints (not the free-flyer):
-/// [`NoiseHistogram::sigma`] of every third difference.
+/// [`NoiseHistogram::sigma`] of every third difference, or the encoders'
+/// rounding ([`noise::with_quantisation`]).
 pub fn estimate_noise(q: &[Vec<f64>], first: usize) -> f64 {
-    let mut quantisation = noise::Quantisation::default();
-    for w in q.windows(2) {
-        quantisation.observe(&w[0][first..], &w[1][first..]);
-    }
+    noise::with_quantisation(third_difference_noise(q, first), &quantisation(q, first))
+}
+
+/// [`NoiseHistogram::sigma`] of every third difference of the joints.
+fn third_difference_noise(q: &[Vec<f64>], first: usize) -> f64 {
     let mut h = NoiseHistogram::default();
     for w in q.windows(4) {
         h.update_third_differences(
@@ -246,7 +249,16 @@ pub fn estimate_noise(q: &[Vec<f64>], first: usize) -> f64 {
             1.0,
         );
     }
-    noise::with_quantisation(h.sigma(), &quantisation)
+    h.sigma()
+}
+
+/// The encoder quantisation a trajectory's joints show.
+fn quantisation(q: &[Vec<f64>], first: usize) -> noise::Quantisation {
+    let mut quantisation = noise::Quantisation::default();
+    for w in q.windows(2) {
+        quantisation.observe(&w[0][first..], &w[1][first..]);
+    }
+    quantisation
 }
 
 /// Runs reverse control on a trajectory.
@@ -276,7 +288,13 @@ pub fn recognize(
         });
     }
     let first = model.actuated_idx_q();
-    let sigma = estimate_noise(&traj.q, first);
+    let (white, quantisation) = (
+        third_difference_noise(&traj.q, first),
+        quantisation(&traj.q, first),
+    );
+    let sigma = noise::with_quantisation(white, &quantisation);
+    // quantised joints put back between their steps ([`dequantise`]), as the stream does
+    let q_estimated = dequantise::dequantised(&traj.times, &traj.q, first, &quantisation, white);
     // Velocities: the recording's columns, or the smoothed increments.
     let (filter, increments, outputs): (Filter, Vec<DVector<f64>>, Vec<velocity::Output>) =
         match (&traj.qdot, settings.use_velocities) {
@@ -296,7 +314,7 @@ pub fn recognize(
                 }
                 (
                     Filter::centred(h),
-                    velocity::increments(&traj.q, first, dt),
+                    velocity::increments(&q_estimated, first, dt),
                     velocity::smoothing(nq, h, EDGE_GAIN),
                 )
             }
@@ -328,7 +346,7 @@ pub fn recognize(
         samples: weights.iter().sum::<f64>().powi(2) / weights.iter().map(|w| w * w).sum::<f64>(),
         ..noise
     };
-    let q_used = &traj.q[..];
+    let q_used = &q_estimated[..];
     // the free-flyer placed on the first contact, where it is at the first
     // sample (the velocities eliminate it through that contact, docs/algorithm.md)
     let q_placed: Vec<Vec<f64>> = if model.has_free_flyer() && !pool.contacts.is_empty() {

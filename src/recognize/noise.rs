@@ -197,10 +197,14 @@ pub struct Quantisation {
     joints: Vec<(f64, u32, u32, u32)>,
 }
 
-/// Steps a joint must have shown, all on one lattice, and samples it must
-/// have stood still (a constant-speed motion is a lattice of its step
-/// too, but never stands still), to count as quantised.
-const LATTICE_STEPS: u32 = 20;
+/// Steps a joint must have shown, all on one lattice, to count as
+/// quantised (a smooth motion's steps are no multiples of one another:
+/// five by chance, to 10⁻³ of the smallest, is beyond belief).
+const LATTICE_STEPS: u32 = 5;
+
+/// Samples it must have stood still besides (a constant-speed motion is a
+/// lattice of its step too, but never stands still).
+const STILL_SAMPLES: u32 = 20;
 
 impl Quantisation {
     /// Accounts the step from `prev` to `next` (joint angles).
@@ -230,27 +234,52 @@ impl Quantisation {
         }
     }
 
-    /// The rounding error's variance per joint (rad²), averaged over the
-    /// joints (a joint not on a lattice counts zero).
+    /// The rounding error's variance per joint (rad²), `δ²/12` averaged
+    /// over the joints on a lattice. A joint that shows none either stands
+    /// still (its rounding is a constant, no noise) or moves too fast to
+    /// stand still between steps (its rounding is white, and the third
+    /// differences see it); the joints that do are those where the motion
+    /// and its projections are, and an average over every joint would
+    /// spread their rounding over the still ones.
     pub fn variance(&self) -> f64 {
-        if self.joints.is_empty() {
-            return 0.0;
+        self.variance_above(0.0)
+    }
+
+    /// The same over the joints whose quantum the noise `noise` (rad) does
+    /// not dither ([`Quantisation::dithered`]): the rounding that is not
+    /// white.
+    pub fn variance_above(&self, noise: f64) -> f64 {
+        let (sum, count) = (0..self.joints.len())
+            .filter_map(|j| self.quantum(j))
+            .filter(|&q| !dithered(q, noise))
+            .fold((0.0, 0usize), |(s, c), q| (s + q * q / 12.0, c + 1));
+        if count == 0 {
+            0.0
+        } else {
+            sum / count as f64
         }
-        let sum: f64 = self
-            .joints
-            .iter()
-            .filter(|(_, hits, steps, still)| {
-                *steps >= LATTICE_STEPS && *hits == *steps && *still >= LATTICE_STEPS
-            })
-            .map(|(q, _, _, _)| q * q / 12.0)
-            .sum();
-        sum / self.joints.len() as f64
+    }
+
+    /// Joint `j`'s encoder quantum (rad), once its steps show one: at least
+    /// [`LATTICE_STEPS`] steps, all on one lattice, and [`STILL_SAMPLES`]
+    /// samples standing still.
+    pub fn quantum(&self, j: usize) -> Option<f64> {
+        let &(q, hits, steps, still) = self.joints.get(j)?;
+        (steps >= LATTICE_STEPS && hits == steps && still >= STILL_SAMPLES).then_some(q)
     }
 
     /// Forgets everything.
     pub fn clear(&mut self) {
         self.joints.clear();
     }
+}
+
+/// Whether white joint-angle noise `noise` (rad) dithers an encoder of
+/// quantum `quantum`: a quantum below twice the noise. The rounding error
+/// is then white and independent of the angle (Widrow), one more white
+/// noise; above it, a slow joint's rounding is a staircase.
+pub fn dithered(quantum: f64, noise: f64) -> bool {
+    quantum <= 2.0 * noise
 }
 
 /// Whether `d` is a whole multiple of `quantum` (to 10⁻³ of it).

@@ -140,37 +140,21 @@ pub(super) const SUBSET_IDLE: usize = 50;
 impl Stream {
     /// The joint-angle noise: third differences, or the encoder's rounding.
     pub(super) fn sigma(&self) -> f64 {
-        with_quantisation(self.noise.sigma(), &self.quantisation)
+        with_quantisation(self.noise.sigma(), self.dequantiser.quantisation())
     }
 
-    /// The third differences of the newest sample's joints join the noise
-    /// estimate (the oldest raw samples beyond the window leave it when
-    /// they go), and its step joins the quantisation's.
+    /// The third differences of the newest sample's joints, as measured,
+    /// join the noise estimate (the oldest raw samples beyond the window
+    /// leave it when they go).
     pub(super) fn account_noise(&mut self, newest: usize) {
-        if newest > self.raw_base {
-            let (f, i) = (self.first, newest - self.raw_base);
-            let (a, b) = (&self.raws[i - 1].q[f..], &self.raws[i].q[f..]);
-            self.quantisation.observe(a, b);
-        }
-        if newest >= self.raw_base + 3 {
-            let f = self.first;
-            let i = newest - self.raw_base;
-            let d3: Vec<f64> = {
-                let (a, b, c, d) = (
-                    &self.raws[i - 3].q[f..],
-                    &self.raws[i - 2].q[f..],
-                    &self.raws[i - 1].q[f..],
-                    &self.raws[i].q[f..],
-                );
-                (0..a.len())
-                    .map(|j| d[j] - 3.0 * c[j] + 3.0 * b[j] - a[j])
-                    .collect()
-            };
+        let i = newest - self.raw_base;
+        let mut d3 = std::mem::take(&mut self.raws[i].d3);
+        if self.dequantiser.third_difference(&mut d3) {
             for &x in &d3 {
                 self.noise.update(x, 1.0);
             }
-            self.raws[i].d3 = d3;
         }
+        self.raws[i].d3 = d3;
     }
 
     /// Makes raw sample `abs`'s Jacobians, features and chain, if not yet.

@@ -54,7 +54,8 @@ use std::collections::VecDeque;
 
 use crate::model::se3::Se3;
 use crate::model::{Data, Model, ModelError};
-use crate::recognize::noise::{Filter, NoiseHistogram, Quantisation};
+use crate::recognize::dequantise::Dequantiser;
+use crate::recognize::noise::{Filter, NoiseHistogram};
 use crate::recognize::Settings;
 use crate::task::{Evaluator, Pool};
 use caches::{Out, Raw, Scratch, Subset};
@@ -191,8 +192,9 @@ pub struct Stream {
     kernels: Vec<Option<(f64, Vec<f64>)>>,
     centred: Filter,
     noise: NoiseHistogram,
-    /// Encoder quantisation seen in the joint angles.
-    quantisation: Quantisation,
+    /// Encoder quantisation seen in the joint angles, undone as each
+    /// sample arrives.
+    dequantiser: Dequantiser,
     /// Running sums over the outputs of the noise weights and their squares.
     weight_sum: f64,
     weight_sq: f64,
@@ -282,7 +284,7 @@ impl Stream {
             kernels: Vec::new(),
             centred: Filter::centred(1),
             noise: NoiseHistogram::default(),
-            quantisation: Quantisation::default(),
+            dequantiser: Dequantiser::default(),
             weight_sum: 0.0,
             weight_sq: 0.0,
             jn2_sum: vec![0.0; k],
@@ -351,7 +353,7 @@ impl Stream {
         self.stop_since = 0;
         self.stop_caches.clear();
         self.noise.clear();
-        self.quantisation.clear();
+        self.dequantiser.clear();
         self.smoothing_noise = None;
         self.anchor = None;
         self.restart_window(0);
@@ -449,6 +451,8 @@ impl Stream {
         raw.q.clear();
         raw.q.extend_from_slice(q);
         crate::model::normalize(&self.model, &mut raw.q);
+        self.dequantiser
+            .push(t, &mut raw.q[self.first..], self.noise.sigma());
         raw.d3.clear();
         raw.evaluated = false;
         raw.u.clear();

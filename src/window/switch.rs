@@ -60,8 +60,8 @@ impl Stream {
     /// Whether the velocity jumped within the newest blocks: the third
     /// difference of four consecutive block means of `m` joint-angle
     /// samples (`(B₃ − 3B₂ + 3B₁ − B₀)/(m dt)` per joint; zero on any
-    /// quadratic motion) above what the noise gives (`20 (σ²/m + δ²/12) /
-    /// (m dt)²` per joint: white noise σ, rounding of quantum δ, at
+    /// quadratic motion) above what the noise gives (`20 σ²/m / (m dt)²`
+    /// per joint, [`Stream::sigma`]: white noise, or an encoder's rounding, at
     /// [`SWITCH_CONFIDENCE`]) plus the square of [`JUMP`] of the motion's
     /// own speed (the curvature of a fast motion), the two summed.
     pub(super) fn jumped(&self) -> bool {
@@ -97,11 +97,12 @@ impl Stream {
             speed += v * v;
         }
         let n = joints as f64;
-        // white noise averages down in a block mean; an encoder's rounding
-        // of a slow joint (a staircase) does not
-        let white = self.noise.sigma().powi(2);
-        let rounding = self.quantisation.variance();
-        let noise = 20.0 * n * (white / m as f64 + rounding) / (md * md);
+        // white noise averages down in a block mean, and so does an
+        // encoder's rounding once the dequantiser has put its staircase
+        // back on the motion's line (at most as white noise of the
+        // quantum's variance: on seq_reach_release 0.02–0.09 of it)
+        let white = self.sigma().powi(2);
+        let noise = 20.0 * n * white / m as f64 / (md * md);
         t > chi_square_upper(noise, noise * (2.0 / n).sqrt(), SWITCH_CONFIDENCE)
             + JUMP * JUMP * speed
     }
@@ -219,11 +220,13 @@ impl Stream {
         self.republish(h, false)
     }
 
-    /// An encoder's rounding per coordinate of task `task`'s feature: its
+    /// An encoder's rounding per coordinate of task `task`'s feature, where
+    /// the noise does not dither it (then it is white, in the noise): its
     /// quantum's variance times `‖Jᵢ‖²` shared over its rows.
     fn rounding(&self, task: usize) -> f64 {
         let jn2 = self.jn2_sum[task] / self.outs.len().max(1) as f64;
-        self.quantisation.variance() * jn2 / self.dims[task] as f64
+        let q = self.dequantiser.quantisation();
+        q.variance_above(self.noise.sigma()) * jn2 / self.dims[task] as f64
     }
 
     /// The task of the held hypothesis whose motion outside the other
