@@ -203,8 +203,9 @@ fn a_task_joining_under_5_mrad_is_found() {
 /// The release of the right hand at 4 s, under 1 mrad of noise at 1 kHz:
 /// the hand hardly moves (1 mm in the first 0.3 s), no velocity test sees
 /// it; the stop test does (src/window/release.rs: the joint motion that
-/// only the hand explained stops), within 0.1 s (65 ms; the feature's
-/// drift alone took 145 ms), and the hypothesis then stays right.
+/// only the hand explained stops), within 0.1 s (97 ms with the test in
+/// blocks of 5 ms between samples, 65 ms with every sample on the hop; the
+/// feature's drift alone took 145 ms), and the hypothesis then stays right.
 #[test]
 fn a_released_task_leaves_the_hypothesis_under_noise() {
     let (delay, share) = release_under_noise(Some(0.001), 3);
@@ -352,6 +353,35 @@ fn prepared_samples_give_the_same_hypotheses() {
 /// window ends its smoothing lag before the newest sample and its first
 /// outputs wait for the noise estimate, so the two see nearly, not
 /// exactly, the same outputs.
+/// The same at 1 kHz under 1 mrad, where a release test takes one task
+/// per sample over the samples after its hop (`RELEASE_WORK`), between
+/// them when `prepare` is called: the hypotheses are the same, and the
+/// release at 4 s is found.
+#[test]
+fn prepared_samples_give_the_same_hypotheses_at_1_khz() {
+    let robot = Robot::hrp2();
+    let mut sim = reach_and_release_at(&robot, Some(0.001));
+    revctl::noise::add_joint_noise(&mut sim.q, 7, 1e-3, 3);
+    let (mut plain, mut ahead) = (stream(&robot), stream(&robot));
+    let mut released_at = None;
+    for (k, (t, q)) in sim.times.iter().zip(&sim.q).enumerate() {
+        let a = plain.push(*t, q).unwrap();
+        let b = ahead.push(*t, q).unwrap();
+        assert_eq!(a, b, "sample {k} at {t} s");
+        if let Some(h) = &a {
+            if *t >= 4.0 && released_at.is_none() && h.active.len() == 3 {
+                released_at = Some(*t);
+            }
+        }
+        if k % 3 != 0 {
+            ahead.prepare();
+        }
+    }
+    let at = released_at.expect("the release found");
+    eprintln!("released at {at} s");
+    assert!(at < 4.1, "released at {at} s");
+}
+
 #[test]
 fn the_stream_and_analyze_agree_on_the_same_window() {
     use revctl::recognize::{recognize, Settings};

@@ -59,9 +59,10 @@ impl Stream {
             })
             .collect();
         if self.settings.detect_switches {
-            if let Some(h) = self.released(&fits) {
+            if let Some(h) = self.released() {
                 return Some(h);
             }
+            self.begin_release();
         }
         let settings = SelectSettings {
             hysteresis: self.settings.hysteresis,

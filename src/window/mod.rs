@@ -223,6 +223,10 @@ pub struct Stream {
     /// The stop test's samples start here (absolute raw index): where the
     /// held hypothesis lost a task, whose motion the window before holds.
     stop_since: usize,
+    /// The release test under way ([`switch`]).
+    release: Option<switch::ReleaseTest>,
+    /// Raw samples per block of the release tests, once chosen.
+    release_block: Option<usize>,
     /// The joint-angle noise σ the smoothing was last chosen with, and the
     /// values of its estimate.
     smoothing_noise: Option<(f64, u64)>,
@@ -299,6 +303,8 @@ impl Stream {
             unanswered: 0,
             stop_caches: Vec::new(),
             stop_since: 0,
+            release: None,
+            release_block: None,
             smoothing_noise: None,
             since_hop: 0,
             switched: false,
@@ -352,6 +358,8 @@ impl Stream {
         self.raw_base = 0;
         self.stop_since = 0;
         self.stop_caches.clear();
+        self.release = None;
+        self.release_block = None;
         self.noise.clear();
         self.dequantiser.clear();
         self.smoothing_noise = None;
@@ -374,6 +382,7 @@ impl Stream {
         self.fits.clear();
         self.order.clear();
         self.subsets.clear();
+        self.release = None;
         self.weight_sum = 0.0;
         self.weight_sq = 0.0;
         self.jn2_sum.fill(0.0);
@@ -445,6 +454,7 @@ impl Stream {
         }
         if !std::mem::take(&mut self.prepared) {
             self.rebuild(self.settings.rebuild_budget);
+            self.release_work();
         }
         let mut raw = self.spare_raws.pop().unwrap_or_default();
         raw.t = t;
@@ -488,7 +498,8 @@ impl Stream {
     /// Does ahead, between samples, the work the next sample does not
     /// change: the newest sample's Jacobians, features and projector chain
     /// (they depend on its configuration only), the bounded rebuild after
-    /// an order change, the merge of the fits' running blocks. A real-time
+    /// an order change, the release test's share, the merge of the fits'
+    /// running blocks. A real-time
     /// caller (the daemon)
     /// calls it after publishing a hypothesis, while it waits for the next
     /// sample. The hypotheses are the same with or without it.
@@ -500,6 +511,7 @@ impl Stream {
         }
         if !self.prepared {
             self.rebuild(self.settings.rebuild_budget);
+            self.release_work();
             self.prepared = true;
         }
         self.prepare_stops();

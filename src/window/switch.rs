@@ -6,7 +6,7 @@ use std::collections::VecDeque;
 
 use nalgebra::DMatrix;
 
-use super::{release, Hypothesis, Stream};
+use super::{fit_sums, release, Hypothesis, Stream};
 use crate::linalg::{pseudo_inverse, PinvSettings};
 use crate::recognize::noise::{chi_square_upper, NoiseModel};
 use crate::recognize::samples::fit_signal;
@@ -49,6 +49,54 @@ impl StopCache {
         }
         &mut self.samples[k - self.base]
     }
+}
+
+/// The means of `y` (`m` coordinates per sample) and of its times `t`
+/// over the blocks of `b` consecutive raw samples (`raws`, their absolute
+/// indices; a block starts at a multiple of `b`), complete blocks only.
+fn block_means(
+    raws: impl Iterator<Item = usize>,
+    t: &[f64],
+    y: &[f64],
+    m: usize,
+    b: usize,
+) -> (Vec<f64>, Vec<f64>) {
+    let (mut times, mut means) = (Vec::new(), Vec::new());
+    let (mut block, mut count, mut tsum) = (usize::MAX, 0, 0.0);
+    let mut sum = vec![0.0; m];
+    for (k, raw) in raws.enumerate() {
+        if raw / b != block {
+            block = raw / b;
+            (count, tsum) = (0, 0.0);
+            sum.fill(0.0);
+        }
+        count += 1;
+        tsum += t[k];
+        for (s, v) in sum.iter_mut().zip(&y[k * m..(k + 1) * m]) {
+            *s += v;
+        }
+        if count == b {
+            times.push(tsum / b as f64);
+            means.extend(sum.iter().map(|s| s / b as f64));
+        }
+    }
+    (times, means)
+}
+
+/// A release test under way ([`Stream::begin_release`]): the held
+/// hypothesis it tests and what its tasks tested so far showed.
+#[derive(Debug, Clone)]
+pub(super) struct ReleaseTest {
+    active: Vec<usize>,
+    gains: Vec<f64>,
+    /// The newest raw sample when it began.
+    newest: usize,
+    /// The next of its tests: task `next / 2`'s drift (even) or stop (odd).
+    next: usize,
+    /// The first task whose feature drifted.
+    drift: Option<usize>,
+    /// The task whose stop explains its tail best, and how well.
+    stop: Option<(usize, f64)>,
 }
 
 impl Stream {
@@ -133,30 +181,110 @@ impl Stream {
     /// A task of the held hypothesis released: its feature has left the
     /// behaviour fitted to it ([`release`]) over one of the newest tails of
     /// the window and the raw samples after it. The stream holds its
-    /// hypothesis while the motion is too slow for a new selection (a converged robot, [`STILL`](super::hypothesis::STILL)); there a
+    /// hypothesis while the motion is too slow for a new selection (a
+    /// converged robot, [`STILL`](super::hypothesis::STILL)); there a
     /// released task leaves no velocity to see, but its feature drifts
-    /// from where it held it. The hypothesis becomes the held one without
-    /// the task; the window goes on.
-    pub(super) fn released(&mut self, fits: &[(f64, f64)]) -> Option<Hypothesis> {
-        let last = self.last.as_ref().filter(|h| h.held)?;
-        let dt = self.period();
-        let nw = self.outs.len();
-        let every = ((RELEASE_PERIOD / dt).round() as usize).max(1);
-        if self.outs.back()?.raw % every != 0 {
-            return None;
+    /// from where it held it. The test of a hop ([`Stream::begin_release`])
+    /// runs between the samples after it ([`Stream::release_work`]), and
+    /// the hop after its last task has its answer: the hypothesis becomes
+    /// the held one without the task; the window goes on.
+    pub(super) fn released(&mut self) -> Option<Hypothesis> {
+        let test = self.release.take_if(|t| t.next == 2 * t.active.len())?;
+        let last = self
+            .last
+            .as_ref()
+            .filter(|h| h.held && h.active == test.active)?;
+        // the motion only the task explains stops long before its feature
+        // drifts beyond the noise: the stop test, where it says anything,
+        // decides which task went
+        let i = test.stop.map(|(i, _)| i).or(test.drift)?;
+        let mut h = last.clone();
+        self.stop_since = test.newest;
+        h.active.remove(i);
+        h.residues.remove(i);
+        h.gains.remove(i);
+        self.republish(h, false)
+    }
+
+    /// At a hop whose hypothesis is held, every [`RELEASE_PERIOD`]: a
+    /// release test of its tasks begins (none under way).
+    pub(super) fn begin_release(&mut self) {
+        if self.release.is_some() {
+            return;
         }
+        let Some(last) = self.last.as_ref().filter(|h| h.held) else {
+            return;
+        };
+        let (Some(out), Some(newest)) = (self.outs.back(), self.newest()) else {
+            return;
+        };
+        let every = ((RELEASE_PERIOD / self.period()).round() as usize).max(1);
+        if out.raw % every != 0 {
+            return;
+        }
+        self.release = Some(ReleaseTest {
+            active: last.active.clone(),
+            gains: last.gains.clone(),
+            newest,
+            next: 0,
+            drift: None,
+            stop: None,
+        });
+    }
+
+    /// The release test under way, a bounded share of it: its tasks' two
+    /// tests one by one (the drift, then the stop), at least one, until
+    /// the window's blocks tested reach [`RELEASE_WORK`] times the period. [`Stream::prepare`]
+    /// does it between samples, or the next sample before anything else:
+    /// each test sees the same window either way.
+    pub(super) fn release_work(&mut self) {
+        let Some(mut test) = self.release.take() else {
+            return;
+        };
+        let budget = (RELEASE_WORK * self.period()).round() as usize;
+        let mut work = 0;
+        while test.next < 2 * test.active.len() && (work == 0 || work < budget) {
+            let (i, stop) = (test.next / 2, test.next % 2 == 1);
+            test.next += 1;
+            work += (self.outs.len() / self.release_block()).max(1);
+            self.release_task(&mut test, i, stop);
+        }
+        self.release = Some(test);
+    }
+
+    /// Task `i` of the test's hypothesis over the current window: the drift
+    /// of its feature from its behaviour (unless a task before it drifted),
+    /// or (`stop`) the stop test ([`Stream::stopped`]).
+    fn release_task(&mut self, test: &mut ReleaseTest, i: usize, stop: bool) {
+        if !self
+            .last
+            .as_ref()
+            .is_some_and(|h| h.held && h.active == test.active)
+        {
+            // a new hypothesis since: nothing to test
+            test.next = 2 * test.active.len();
+            return;
+        }
+        if !stop && test.drift.is_some() {
+            return;
+        }
+        let dt = self.period();
+        let b = self.release_block();
+        let nw = self.outs.len() / b;
         let tails: Vec<usize> = RELEASE_TAILS
             .iter()
-            .map(|s| ((s / dt).round() as usize).max(self.settings.min_samples))
+            .map(|s| ((s / (b as f64 * dt)).round() as usize).max(self.settings.min_samples))
             .filter(|&r| 3 * r <= nw)
             .collect();
+        let (Some(out), Some(newest)) = (self.outs.back(), self.newest()) else {
+            return;
+        };
         if tails.is_empty() {
-            return None;
+            return;
         }
         // the features are joint-angle functions, without the smoothing's
         // lag: the raw samples after the newest output count too
-        let first = self.outs.back()?.raw + 1;
-        let newest = self.newest()?;
+        let first = out.raw + 1;
         let end = (first..=newest)
             .find(|&k| !self.raw(k).evaluated)
             .unwrap_or(newest + 1);
@@ -167,15 +295,16 @@ impl Stream {
             .map(|o| o.t)
             .chain(after.clone().map(|k| self.raw(k).t))
             .collect();
-        let grid = release::Grid::new(&times);
-        let mut found = None;
         // every task's behaviour, for the stop test: its amplitude at the
         // rate it was recognised with
-        let mut amplitudes = Vec::with_capacity(last.active.len());
-        for (i, &task) in last.active.iter().enumerate() {
+        let mut amplitudes = Vec::with_capacity(test.active.len());
+        let mut drifted = false;
+        for (j, &task) in test.active.iter().enumerate() {
+            if !stop && j != i {
+                continue;
+            }
             let (lo, hi) = (self.offsets[task], self.offsets[task + 1]);
             let m = hi - lo;
-            let rounding = self.rounding(task);
             let y = &mut self.scratch.task;
             y.clear();
             for o in &self.outs {
@@ -189,8 +318,8 @@ impl Stream {
                     fit_signal(&raw.features[task], &reference[task], &mut y[start..]);
                 }
             }
-            amplitudes.push(release::amplitude(&times, y, m, last.gains[i]));
-            if found.is_some() {
+            if stop {
+                amplitudes.push(release::amplitude(&times, y, m, test.gains[j]));
                 continue;
             }
             // the behaviour: once the robot has converged, the rate the
@@ -198,26 +327,47 @@ impl Stream {
             // ill-determined, and a drift after its release bends it (to
             // the slowest rate, a trend that follows the drift)
             let rate = if self.converged {
-                last.gains[i]
+                test.gains[j]
             } else {
-                fits[task].1
+                self.fits.merged()[task]
+                    .fit(&fit_sums::rates())
+                    .map_or(0.0, |g| g.rate)
             };
-            let stats = release::statistics(&grid, y, m, rate, &tails, rounding, SWITCH_CONFIDENCE);
-            if stats.iter().flatten().any(|&(s, l)| s > l) {
-                found = Some(i);
+            let rounding = self.rounding(task);
+            let raws = self.outs.iter().map(|o| o.raw).chain(after.clone());
+            let (t, y) = block_means(raws, &times, &self.scratch.task, m, b);
+            let grid = release::Grid::new(&t);
+            let stats =
+                release::statistics(&grid, &y, m, rate, &tails, rounding, SWITCH_CONFIDENCE);
+            drifted = stats.iter().flatten().any(|&(s, l)| s > l);
+        }
+        if drifted {
+            test.drift = Some(i);
+        }
+        if !stop {
+            return;
+        }
+        if let Some(fit) = self.stopped(test, i, &tails, &amplitudes, times[0]) {
+            if test.stop.is_none_or(|(_, b)| fit < b) {
+                test.stop = Some((i, fit));
             }
         }
-        // the motion only the task explains stops long before its feature
-        // drifts beyond the noise: the stop test, where it says anything,
-        // decides which task went
-        let i = self.stopped(&tails, &amplitudes, times[0]).or(found)?;
-        let last = self.last.as_ref()?;
-        let mut h = last.clone();
-        self.stop_since = newest;
-        h.active.remove(i);
-        h.residues.remove(i);
-        h.gains.remove(i);
-        self.republish(h, false)
+    }
+
+    /// Raw samples per block of the release tests: a block of
+    /// [`RELEASE_STEP`] at higher rates (their means, their sums), so that
+    /// the tests' cost does not grow with the rate.
+    /// Chosen once per session, at its first test, from the mean period
+    /// of the window then.
+    fn release_block(&mut self) -> usize {
+        let dt = self.period();
+        *self.release_block.get_or_insert_with(|| {
+            if dt > 0.0 {
+                ((RELEASE_STEP / dt).round() as usize).max(1)
+            } else {
+                1
+            }
+        })
     }
 
     /// An encoder's rounding per coordinate of task `task`'s feature, where
@@ -229,18 +379,26 @@ impl Stream {
         q.variance_above(self.noise.sigma()) * jn2 / self.dims[task] as f64
     }
 
-    /// The task of the held hypothesis whose motion outside the other
-    /// tasks' rows stopped ([`release::stop_statistics`]): of those beyond
-    /// their limit, the one whose stop explains its tail best; an index
-    /// into its active tasks. `amplitudes`: every active task's behaviour
-    /// (its gain's decay from `t0`).
-    fn stopped(&mut self, tails: &[usize], amplitudes: &[Vec<f64>], t0: f64) -> Option<usize> {
-        let last = self.last.as_ref()?;
-        let (active, gains) = (last.active.clone(), last.gains.clone());
+    /// Whether task `i` of the test's hypothesis stopped its motion outside
+    /// the other tasks' rows ([`release::stop_statistics`]): beyond its
+    /// limit on a tail, how well its stop explains the tail at best (the
+    /// test keeps the task whose stop explains its tail best).
+    /// `amplitudes`: every active task's behaviour (its gain's decay from
+    /// `t0`).
+    fn stopped(
+        &mut self,
+        test: &ReleaseTest,
+        i: usize,
+        tails: &[usize],
+        amplitudes: &[Vec<f64>],
+        t0: f64,
+    ) -> Option<f64> {
+        let (active, gains) = (&test.active, &test.gains);
         if active.len() < 2 {
             return None;
         }
         let dt = self.period();
+        let size = self.release_block();
         let newest = self.newest()?;
         let start = self.outs.front()?.raw.max(self.stop_since);
         // the raw samples whose increment is known
@@ -252,7 +410,7 @@ impl Stream {
         // every task's behaviour's velocity at every raw sample from `start`
         let velocities: Vec<Vec<f64>> = amplitudes
             .iter()
-            .zip(&gains)
+            .zip(gains)
             .map(|(amplitude, &g)| {
                 (start..end)
                     .flat_map(|k| {
@@ -262,114 +420,151 @@ impl Stream {
                     .collect()
             })
             .collect();
-        let mut best: Option<(usize, f64)> = None;
-        let mut vo = Vec::new();
-        for (i, &task) in active.iter().enumerate() {
-            let others: Vec<usize> = active.iter().copied().filter(|&t| t != task).collect();
-            // the others' null-space projection of each increment: a subset
-            let _ = self.subset_stats(&others, dt, self.settings.rebuild_budget);
-            let Some(s) = self.subsets.iter().position(|s| s.tasks == others) else {
-                continue;
+        let mut kv = Vec::new();
+        let task = active[i];
+        let others: Vec<usize> = active.iter().copied().filter(|&t| t != task).collect();
+        // the others' null-space projection of each increment: a subset
+        let _ = self.subset_stats(&others, dt, self.settings.rebuild_budget);
+        let s = self.subsets.iter().position(|s| s.tasks == others)?;
+        self.subsets[s].idle = 0;
+        let c = self.stop_cache(task, &others);
+        // the samples from `lo`: newest first, at most a budget of new
+        // ones per test
+        let mut counted = 0;
+        let mut lo = end;
+        while lo > start {
+            let k = lo - 1;
+            let sub = &self.subsets[s];
+            let Some(Some((_, _, Some(p)))) = sub.raws.get(k - sub.raw_base) else {
+                break;
             };
-            self.subsets[s].idle = 0;
-            let c = self.stop_cache(task, &others);
-            // the samples from `lo`: newest first, at most a budget of new
-            // ones per test
-            let mut counted = 0;
-            let mut lo = end;
-            while lo > start {
-                let k = lo - 1;
-                let sub = &self.subsets[s];
-                let Some(Some((_, _, Some(p)))) = sub.raws.get(k - sub.raw_base) else {
+            let (a, b) = (self.offsets[task], self.offsets[task + 1]);
+            let raw = &self.raws[k - self.raw_base];
+            let rows = self.rows;
+            let entry = self.stop_caches[c].at(k, self.raw_base);
+            let centre = k % size == size / 2;
+            if !entry.tested {
+                if counted == STOP_GAINS_PER_TEST {
                     break;
-                };
-                let (a, b) = (self.offsets[task], self.offsets[task + 1]);
-                let raw = &self.raws[k - self.raw_base];
-                let rows = self.rows;
-                let entry = self.stop_caches[c].at(k, self.raw_base);
-                if !entry.tested {
-                    if counted == STOP_GAINS_PER_TEST {
-                        break;
+                }
+                counted += 1;
+                entry.tested = true;
+            }
+            if entry.motion.is_none() {
+                let mut motion = vec![0.0; b - a];
+                for (col, &x) in raw.jac.chunks_exact(rows.max(1)).zip(p) {
+                    for (v, j) in motion.iter_mut().zip(&col[a..b]) {
+                        *v += j * x;
                     }
-                    counted += 1;
-                    entry.tested = true;
                 }
-                if entry.motion.is_none() {
-                    let mut motion = vec![0.0; b - a];
-                    for (col, &x) in raw.jac.chunks_exact(rows.max(1)).zip(p) {
-                        for (v, j) in motion.iter_mut().zip(&col[a..b]) {
-                            *v += j * x;
-                        }
-                    }
-                    entry.motion = Some(motion);
-                }
-                if entry.gain.is_none() {
-                    let gain = self.stop_gain(k, task, &others);
-                    self.stop_caches[c].at(k, self.raw_base).gain = Some(gain);
-                }
-                lo = k;
+                entry.motion = Some(motion);
             }
-            let len = end - lo + 1;
-            if 3 * tails.iter().copied().min().unwrap_or(usize::MAX) > len {
-                continue;
+            if centre && entry.gain.is_none() {
+                let gain = self.stop_gain(k, task, &others);
+                self.stop_caches[c].at(k, self.raw_base).gain = Some(gain);
             }
-            // the task's motion outside the others' rows and the
-            // hypothesis' prediction of it, summed from `lo`
-            let m = self.dims[task];
-            let mut times = Vec::with_capacity(len);
-            let mut y = Vec::with_capacity(len * m);
-            let mut pred = Vec::with_capacity(len * m);
-            times.push(self.raw(lo).t);
-            y.resize(m, 0.0);
-            pred.resize(m, 0.0);
-            // task j's behaviour's velocity at raw sample k
-            let velocity = |j: usize, k: usize| {
-                let mj = amplitudes[j].len();
-                &velocities[j][(k - start) * mj..(k - start + 1) * mj]
-            };
-            let cache = &self.stop_caches[c];
-            for k in lo..end {
-                let entry = &cache.samples[k - cache.base];
-                let (Some(motion), Some(gain)) = (&entry.motion, &entry.gain) else {
-                    break;
-                };
-                vo.clear();
-                for j in (0..active.len()).filter(|&j| j != i) {
-                    vo.extend_from_slice(velocity(j, k));
-                }
-                let vk = velocity(i, k);
-                let (yk, pk) = (y.len() - m, pred.len() - m);
-                y.extend_from_within(yk..);
-                pred.extend_from_within(pk..);
-                for r in 0..m {
-                    let kv: f64 = (0..vo.len()).map(|col| gain[(r, col)] * vo[col]).sum();
-                    y[yk + m + r] += motion[r] * dt;
-                    pred[pk + m + r] += (vk[r] - kv) * dt;
-                }
-                times.push(self.raw(k + 1).t);
-            }
-            let stats = release::stop_statistics(
-                &times,
-                &y,
-                &pred,
-                m,
-                tails,
-                self.rounding(task),
-                SWITCH_CONFIDENCE,
-            );
-            let fit = stats
-                .iter()
-                .flatten()
-                .filter(|&&(ratio, fit)| ratio > 1.0 && fit < STOP_FIT_Z)
-                .map(|&(_, fit)| fit)
-                .fold(None, |x: Option<f64>, f| Some(x.map_or(f, |x| x.min(f))));
-            if let Some(fit) = fit {
-                if best.is_none_or(|(_, b)| fit < b) {
-                    best = Some((i, fit));
-                }
-            }
+            lo = k;
         }
-        best.map(|(i, _)| i)
+        // whole blocks from `lo`
+        let lo = lo.div_ceil(size) * size;
+        let blocks = end.saturating_sub(lo) / size;
+        let len = blocks + 1;
+        if 3 * tails.iter().copied().min().unwrap_or(usize::MAX) > len {
+            return None;
+        }
+        // the task's motion outside the others' rows and the
+        // hypothesis' prediction of it, summed from `lo`
+        let m = self.dims[task];
+        let mut times = Vec::with_capacity(len);
+        let mut y = Vec::with_capacity(len * m);
+        let mut pred = Vec::with_capacity(len * m);
+        times.push(self.raw(lo).t);
+        y.resize(m, 0.0);
+        pred.resize(m, 0.0);
+        // task j's behaviour's velocity at raw sample k
+        let velocity = |j: usize, k: usize| {
+            let mj = amplitudes[j].len();
+            &velocities[j][(k - start) * mj..(k - start + 1) * mj]
+        };
+        let cache = &self.stop_caches[c];
+        let ro: usize = (0..active.len())
+            .filter(|&j| j != i)
+            .map(|j| amplitudes[j].len())
+            .sum();
+        // per block: the running sums of the task's motion (y, carried
+        // over), of its own velocity and of the others' (from the block's
+        // start), and their sums over the block's samples (for the means)
+        let (mut cy, mut sy) = (vec![0.0; m], vec![0.0; m]);
+        let (mut cv, mut sv) = (vec![0.0; m], vec![0.0; m]);
+        let (mut co, mut so) = (vec![0.0; ro], vec![0.0; ro]);
+        let (mut pred_end, mut kc) = (vec![0.0; m], vec![0.0; m]);
+        let scale = 1.0 / size as f64;
+        'blocks: for block in 0..blocks {
+            let first = lo + block * size;
+            let Some(gain) = &cache.samples[first + size / 2 - cache.base].gain else {
+                break;
+            };
+            sy.fill(0.0);
+            cv.fill(0.0);
+            sv.fill(0.0);
+            co.fill(0.0);
+            so.fill(0.0);
+            let mut t = 0.0;
+            for k in first..first + size {
+                let Some(motion) = &cache.samples[k - cache.base].motion else {
+                    break 'blocks;
+                };
+                for ((c, s), v) in cy.iter_mut().zip(sy.iter_mut()).zip(motion) {
+                    *c += v * dt;
+                    *s += *c;
+                }
+                let mut col = 0;
+                for j in (0..active.len()).filter(|&j| j != i) {
+                    for v in velocity(j, k) {
+                        co[col] += v * dt;
+                        so[col] += co[col];
+                        col += 1;
+                    }
+                }
+                for ((c, s), v) in cv.iter_mut().zip(sv.iter_mut()).zip(velocity(i, k)) {
+                    *c += v * dt;
+                    *s += *c;
+                }
+                t += self.raw(k + 1).t;
+            }
+            // Jₖ J₍A∖k₎⁺ v₍A∖k₎ at the block's centre, column by column
+            // (the gain is column-major): over the block's means and its end
+            kv.clear();
+            kv.resize(m, 0.0);
+            kc.fill(0.0);
+            for ((column, &vs), &vc) in gain.as_slice().chunks_exact(m).zip(&so).zip(&co) {
+                for ((x, xc), g) in kv.iter_mut().zip(kc.iter_mut()).zip(column) {
+                    *x += g * vs;
+                    *xc += g * vc;
+                }
+            }
+            y.extend(sy.iter().map(|s| s * scale));
+            for r in 0..m {
+                pred.push(pred_end[r] + (sv[r] - kv[r]) * scale);
+                pred_end[r] += cv[r] - kc[r];
+            }
+            times.push(t * scale);
+        }
+        let stats = release::stop_statistics(
+            &times,
+            &y,
+            &pred,
+            m,
+            tails,
+            self.rounding(task),
+            SWITCH_CONFIDENCE,
+        );
+        stats
+            .iter()
+            .flatten()
+            .filter(|&&(ratio, fit)| ratio > 1.0 && fit < STOP_FIT_Z)
+            .map(|&(_, fit)| fit)
+            .fold(None, |x: Option<f64>, f| Some(x.map_or(f, |x| x.min(f))))
     }
 
     /// Between samples ([`Stream::prepare`]): the held hypothesis' stop
@@ -380,7 +575,14 @@ impl Stream {
         let Some(newest) = self.newest() else {
             return;
         };
-        if !self.last.as_ref().is_some_and(|h| h.held) || !self.raw(newest).evaluated {
+        // the blocks, once a test chose them
+        let Some(b) = self.release_block else {
+            return;
+        };
+        if !self.last.as_ref().is_some_and(|h| h.held)
+            || !self.raw(newest).evaluated
+            || newest % b != b / 2
+        {
             return;
         }
         for c in 0..self.stop_caches.len() {
@@ -491,6 +693,16 @@ const STOP_FIT_Z: f64 = 3.0;
 /// The release test runs once in this period (s): its cost is the
 /// window's length times the tasks', its evidence grows slowly.
 const RELEASE_PERIOD: f64 = 0.01;
+
+/// The release tests' period at most (s): at higher rates the samples
+/// are taken in blocks.
+const RELEASE_STEP: f64 = 0.005;
+
+/// Blocks a release test tests per second of the sample period, at least
+/// one task's drift or stop per sample: two of a 1 s window at 1 kHz
+/// (0.2–0.4 ms), all of them at 200 Hz. Between samples, off the latency
+/// path; the answer comes a few samples later.
+const RELEASE_WORK: f64 = 400_000.0;
 
 /// A velocity jump between blocks of increments counts as a task switch
 /// above this fraction of the motion's speed (an exponential motion's
