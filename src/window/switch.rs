@@ -234,9 +234,9 @@ impl Stream {
 
     /// The release test under way, a bounded share of it: its tasks' two
     /// tests one by one (the drift, then the stop), at least one, until
-    /// the window's blocks tested reach [`RELEASE_WORK`] times the period. [`Stream::prepare`]
-    /// does it between samples, or the next sample before anything else:
-    /// each test sees the same window either way.
+    /// the window's blocks tested reach [`RELEASE_WORK`] times the period.
+    /// [`Stream::prepare`] does it between samples, or the next sample
+    /// before anything else: each test sees the same window either way.
     pub(super) fn release_work(&mut self) {
         let Some(mut test) = self.release.take() else {
             return;
