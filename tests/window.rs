@@ -203,9 +203,10 @@ fn a_task_joining_under_5_mrad_is_found() {
 /// The release of the right hand at 4 s, under 1 mrad of noise at 1 kHz:
 /// the hand hardly moves (1 mm in the first 0.3 s), no velocity test sees
 /// it; the stop test does (src/window/release.rs: the joint motion that
-/// only the hand explained stops), within 0.1 s (97 ms with the test in
-/// blocks of 5 ms between samples, 65 ms with every sample on the hop; the
-/// feature's drift alone took 145 ms), and the hypothesis then stays right.
+/// only the hand explained stops), within 0.1 s (99 ms from the recording
+/// with the test in blocks of 5 ms between samples, 65 ms with every
+/// sample on the hop; the feature's drift alone took 145 ms), and the
+/// hypothesis then stays right.
 #[test]
 fn a_released_task_leaves_the_hypothesis_under_noise() {
     let (delay, share) = release_under_noise(Some(0.001), 3);
@@ -220,7 +221,7 @@ fn a_released_task_leaves_the_hypothesis_under_noise() {
 /// first 0.3 s (0.3 mm on average) is within a sample's noise (0.8 mm):
 /// the feature's drift alone took 0.32–0.39 s; the stop test, in the
 /// joints' quiet directions, finds the release within 0.25 s for every
-/// seed (0.11–0.21 s).
+/// seed (0.115–0.215 s).
 #[test]
 fn a_released_task_leaves_the_hypothesis_under_noise_at_200_hz() {
     for seed in 1..=4 {
