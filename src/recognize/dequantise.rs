@@ -31,7 +31,7 @@
 
 use std::collections::VecDeque;
 
-use super::noise::{dithered, Quantisation};
+use super::noise::{dithered, third_differences, Quantisation};
 
 /// Per joint: the level last measured and the last two crossings.
 #[derive(Debug, Clone, Copy, Default)]
@@ -73,11 +73,13 @@ impl Dequantiser {
 
     /// Takes the joint angles `q` measured at `t` (s, increasing) and
     /// replaces, in place, those of quantised joints by their estimate;
-    /// `noise`: the joint-angle noise of the third differences (rad). A
-    /// joint whose encoder that noise dithers ([`dithered`]) is left as
-    /// measured: its rounding is white, and its crossings' timing is the
-    /// noise's.
-    pub fn push(&mut self, t: f64, q: &mut [f64], noise: f64) {
+    /// `noise`: the joint-angle noise of the third differences (rad), asked
+    /// for once a joint shows a quantum. A joint whose encoder that noise
+    /// dithers ([`dithered`]) is left as measured: its rounding is white,
+    /// and its crossings' timing is the noise's.
+    pub fn push(&mut self, t: f64, q: &mut [f64], noise: impl FnOnce() -> f64) {
+        let mut noise = Some(noise);
+        let mut sigma = None;
         let mut m = if self.measured.len() == HISTORY {
             self.measured.pop_front().expect("full")
         } else {
@@ -113,13 +115,13 @@ impl Dequantiser {
                     }
                     joint.level = measured;
                 }
-                let Some(quantum) = self
-                    .quantisation
-                    .quantum(j)
-                    .filter(|&d| !dithered(d, noise))
-                else {
+                let Some(quantum) = self.quantisation.quantum(j) else {
                     continue;
                 };
+                let sigma = *sigma.get_or_insert_with(|| noise.take().map_or(0.0, |f| f()));
+                if dithered(quantum, sigma) {
+                    continue;
+                }
                 if joint.count == 0 {
                     continue;
                 }
@@ -149,13 +151,8 @@ impl Dequantiser {
         if self.measured.len() < HISTORY {
             return false;
         }
-        let (a, b, c, d) = (
-            &self.measured[0],
-            &self.measured[1],
-            &self.measured[2],
-            &self.measured[3],
-        );
-        out.extend((0..a.len()).map(|j| d[j] - 3.0 * c[j] + 3.0 * b[j] - a[j]));
+        let m = &self.measured;
+        out.extend(third_differences([&m[0], &m[1], &m[2], &m[3]]));
         true
     }
 
@@ -186,7 +183,7 @@ pub fn dequantised(
         .zip(times)
         .map(|(x, &t)| {
             let mut x = x.clone();
-            d.push(t, &mut x[first..], noise);
+            d.push(t, &mut x[first..], || noise);
             x
         })
         .collect()
@@ -213,7 +210,7 @@ mod tests {
             .zip(q)
             .map(|(&t, &x)| {
                 let mut v = [x];
-                d.push(t, &mut v, 0.0);
+                d.push(t, &mut v, || 0.0);
                 v[0]
             })
             .collect()
@@ -272,7 +269,7 @@ mod tests {
         let mut changed = 0;
         for (&t, &x) in times.iter().zip(&q) {
             let mut v = [x];
-            d.push(t, &mut v, noise);
+            d.push(t, &mut v, || noise);
             changed += usize::from(v[0] != x);
         }
         assert!(d.quantisation().quantum(0).is_some(), "its lattice is seen");

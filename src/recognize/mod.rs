@@ -229,13 +229,7 @@ pub struct Recognition {
 }
 
 /// The joint-angle noise of a trajectory's joints (not the free-flyer):
-/// [`NoiseHistogram::sigma`] of every third difference, or the encoders'
-/// rounding ([`noise::with_quantisation`]).
-pub fn estimate_noise(q: &[Vec<f64>], first: usize) -> f64 {
-    noise::with_quantisation(third_difference_noise(q, first), &quantisation(q, first))
-}
-
-/// [`NoiseHistogram::sigma`] of every third difference of the joints.
+/// [`NoiseHistogram::sigma`] of every third difference.
 fn third_difference_noise(q: &[Vec<f64>], first: usize) -> f64 {
     let mut h = NoiseHistogram::default();
     for w in q.windows(4) {

@@ -274,6 +274,16 @@ impl Quantisation {
     }
 }
 
+/// The third differences `q₃ − 3q₂ + 3q₁ − q₀` of four samples, per
+/// coordinate.
+pub fn third_differences<'a>(q: [&'a [f64]; 4]) -> impl Iterator<Item = f64> + 'a {
+    q[0].iter()
+        .zip(q[1])
+        .zip(q[2])
+        .zip(q[3])
+        .map(|(((a, b), c), d)| d - 3.0 * c + 3.0 * b - a)
+}
+
 /// Whether white joint-angle noise `noise` (rad) dithers an encoder of
 /// quantum `quantum`: a quantum below twice the noise. The rounding error
 /// is then white and independent of the angle (Widrow), one more white
@@ -345,8 +355,8 @@ impl NoiseHistogram {
     /// The third differences of joint `j` at the sample after `q0`:
     /// `q3 − 3 q2 + 3 q1 − q0`, one per coordinate, added or removed.
     pub fn update_third_differences(&mut self, q: [&[f64]; 4], sign: f64) {
-        for (((a, b), c), d) in q[0].iter().zip(q[1]).zip(q[2]).zip(q[3]) {
-            self.update(d - 3.0 * c + 3.0 * b - a, sign);
+        for x in third_differences(q) {
+            self.update(x, sign);
         }
     }
 

@@ -461,8 +461,9 @@ impl Stream {
         raw.q.clear();
         raw.q.extend_from_slice(q);
         crate::model::normalize(&self.model, &mut raw.q);
+        let noise = &self.noise;
         self.dequantiser
-            .push(t, &mut raw.q[self.first..], self.noise.sigma());
+            .push(t, &mut raw.q[self.first..], || noise.sigma());
         raw.d3.clear();
         raw.evaluated = false;
         raw.u.clear();

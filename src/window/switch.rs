@@ -149,8 +149,7 @@ impl Stream {
         // encoder's rounding once the dequantiser has put its staircase
         // back on the motion's line (at most as white noise of the
         // quantum's variance: on seq_reach_release 0.02–0.09 of it)
-        let white = self.sigma().powi(2);
-        let noise = 20.0 * n * white / m as f64 / (md * md);
+        let noise = 20.0 * n * self.sigma().powi(2) / m as f64 / (md * md);
         t > chi_square_upper(noise, noise * (2.0 / n).sqrt(), SWITCH_CONFIDENCE)
             + JUMP * JUMP * speed
     }
@@ -407,20 +406,6 @@ impl Stream {
             .unwrap_or(newest);
         self.stop_caches
             .retain(|c| active.contains(&c.task) && c.others.iter().all(|t| active.contains(t)));
-        // every task's behaviour's velocity at every raw sample from `start`
-        let velocities: Vec<Vec<f64>> = amplitudes
-            .iter()
-            .zip(gains)
-            .map(|(amplitude, &g)| {
-                (start..end)
-                    .flat_map(|k| {
-                        let e = (-g * (self.raw(k).t - t0)).exp();
-                        amplitude.iter().map(move |a| -g * a * e)
-                    })
-                    .collect()
-            })
-            .collect();
-        let mut kv = Vec::new();
         let task = active[i];
         let others: Vec<usize> = active.iter().copied().filter(|&t| t != task).collect();
         // the others' null-space projection of each increment: a subset
@@ -430,6 +415,7 @@ impl Stream {
         let c = self.stop_cache(task, &others);
         // the samples from `lo`: newest first, at most a budget of new
         // ones per test
+        let (a, b, rows) = (self.offsets[task], self.offsets[task + 1], self.rows);
         let mut counted = 0;
         let mut lo = end;
         while lo > start {
@@ -438,9 +424,7 @@ impl Stream {
             let Some(Some((_, _, Some(p)))) = sub.raws.get(k - sub.raw_base) else {
                 break;
             };
-            let (a, b) = (self.offsets[task], self.offsets[task + 1]);
             let raw = &self.raws[k - self.raw_base];
-            let rows = self.rows;
             let entry = self.stop_caches[c].at(k, self.raw_base);
             let centre = k % size == size / 2;
             if !entry.tested {
@@ -481,10 +465,12 @@ impl Stream {
         times.push(self.raw(lo).t);
         y.resize(m, 0.0);
         pred.resize(m, 0.0);
-        // task j's behaviour's velocity at raw sample k
+        // task j's behaviour's velocity at raw sample k, coordinate by
+        // coordinate
         let velocity = |j: usize, k: usize| {
-            let mj = amplitudes[j].len();
-            &velocities[j][(k - start) * mj..(k - start + 1) * mj]
+            let g = gains[j];
+            let e = (-g * (self.raw(k).t - t0)).exp();
+            amplitudes[j].iter().map(move |a| -g * a * e)
         };
         let cache = &self.stop_caches[c];
         let ro: usize = (0..active.len())
@@ -497,7 +483,7 @@ impl Stream {
         let (mut cy, mut sy) = (vec![0.0; m], vec![0.0; m]);
         let (mut cv, mut sv) = (vec![0.0; m], vec![0.0; m]);
         let (mut co, mut so) = (vec![0.0; ro], vec![0.0; ro]);
-        let (mut pred_end, mut kc) = (vec![0.0; m], vec![0.0; m]);
+        let (mut pred_end, mut kv, mut kc) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
         let scale = 1.0 / size as f64;
         'blocks: for block in 0..blocks {
             let first = lo + block * size;
@@ -534,8 +520,7 @@ impl Stream {
             }
             // Jₖ J₍A∖k₎⁺ v₍A∖k₎ at the block's centre, column by column
             // (the gain is column-major): over the block's means and its end
-            kv.clear();
-            kv.resize(m, 0.0);
+            kv.fill(0.0);
             kc.fill(0.0);
             for ((column, &vs), &vc) in gain.as_slice().chunks_exact(m).zip(&so).zip(&co) {
                 for ((x, xc), g) in kv.iter_mut().zip(kc.iter_mut()).zip(column) {
