@@ -395,8 +395,15 @@ impl NoiseHistogram {
         if n == 0 {
             return 0.0;
         }
-        (sum / n as f64 / (THIRD_DIFFERENCE_GAIN * trimmed_share(TRIM))).sqrt()
+        (sum / n as f64 / (THIRD_DIFFERENCE_GAIN * trimmed_share_of_trim())).sqrt()
     }
+}
+
+/// [`trimmed_share`] of [`TRIM`], computed once (its bisection costs 80
+/// `erfc`s, and [`NoiseHistogram::sigma`] is on the stream's per-sample path).
+fn trimmed_share_of_trim() -> f64 {
+    static SHARE: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+    *SHARE.get_or_init(|| trimmed_share(TRIM))
 }
 
 /// The mean square of a standard Gaussian variable with its largest `p`
