@@ -155,10 +155,27 @@ fn phase_read(
     phase: usize,
     sensors: impl Fn(&mut [Vec<f64>]),
 ) -> Option<(f64, f64)> {
+    phase_read_every(dt, phase, 1, sensors)
+}
+
+/// The same with a hypothesis every `hop` samples.
+fn phase_read_every(
+    dt: Option<f64>,
+    phase: usize,
+    hop: usize,
+    sensors: impl Fn(&mut [Vec<f64>]),
+) -> Option<(f64, f64)> {
     let robot = Robot::hrp2();
     let mut sim = reach_and_release_at(&robot, dt);
     sensors(&mut sim.q);
-    let mut s = stream(&robot);
+    let mut s = Stream::new(
+        robot.model.clone(),
+        Pool::humanoid(&robot.model).unwrap(),
+        StreamSettings {
+            hop,
+            ..StreamSettings::default()
+        },
+    );
     let (start, stack) = sim.phases[phase].clone();
     let end = sim.phases.get(phase + 1).map_or(f64::INFINITY, |p| p.0);
     let mut want = stack;
@@ -200,6 +217,29 @@ fn a_task_joining_under_5_mrad_is_found() {
     }
 }
 
+/// Under 1 mrad at 200 Hz the left reach joining at 2 s is right within
+/// the 150 ms: the first selection after the switch, over 10
+/// outputs, took head and chest for the centre of mass for 55-60 ms
+/// (160 and 165 ms for seeds 1 and 2) until the previous hypothesis'
+/// tasks became the selection's prior (`Evidence::prior`).
+#[test]
+fn a_task_joining_under_1_mrad_is_found_within_150_ms() {
+    for seed in 1..=4 {
+        let found = phase_under_noise(None, 1e-3, seed, 1);
+        eprintln!("seed {seed}: {found:?}");
+        let (delay, share) =
+            found.unwrap_or_else(|| panic!("seed {seed}: the left reach never found"));
+        assert!(
+            delay <= 0.15,
+            "seed {seed}: right {delay} s after it joined"
+        );
+        assert!(
+            share >= 0.98,
+            "seed {seed}: right {share} after the first right one"
+        );
+    }
+}
+
 /// The release of the right hand at 4 s, under 1 mrad of noise at 1 kHz:
 /// the hand hardly moves (1 mm in the first 0.3 s), no velocity test sees
 /// it; the stop test does (src/window/release.rs: the joint motion that
@@ -235,6 +275,26 @@ fn a_released_task_leaves_the_hypothesis_under_noise_at_200_hz() {
             share >= 0.98,
             "seed {seed}: right {share} after the first right one"
         );
+    }
+}
+
+/// A hypothesis every 2 to 5 samples (`hop`, as revctld's `[window] hop`)
+/// still tests for a release every 10 ms: with the test at outputs whose
+/// index was a multiple of the period's 2 samples, hops of 2 and 4 never
+/// tested (or always), and the release at 4 s was never found.
+#[test]
+fn a_released_task_is_found_whatever_the_hop() {
+    for hop in 2..=5 {
+        let found = phase_read_every(None, 2, hop, |q| {
+            revctl::noise::add_joint_noise(q, 7, 1e-3, 1)
+        });
+        eprintln!("hop {hop}: {found:?}");
+        let (delay, share) = found.unwrap_or_else(|| panic!("hop {hop}: never right"));
+        assert!(
+            delay <= 0.25,
+            "hop {hop}: right {delay} s after the release"
+        );
+        assert!(share >= 0.98, "hop {hop}: right {share} after the first");
     }
 }
 

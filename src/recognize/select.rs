@@ -103,6 +103,14 @@ pub trait Evidence {
     fn preferred(&self) -> &[usize] {
         &[]
     }
+    /// Tasks active before a switch, preferred (in any order) over the
+    /// others within [`SelectSettings::hysteresis`]: a stack changes by
+    /// one task at a time, and a short window after a switch tells its
+    /// tasks apart from ones that fit the same motion loosely (the
+    /// stream's previous hypothesis; none for a batch).
+    fn prior(&self) -> &[usize] {
+        &[]
+    }
 }
 
 /// Settings of the selection.
@@ -268,6 +276,7 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
         joints: evidence.joints() as f64,
     };
     let preferred: Vec<usize> = evidence.preferred().to_vec();
+    let prior: Vec<usize> = evidence.prior().to_vec();
     let mut level = first;
     let mut iterations: Vec<Iteration> = Vec::new();
     let mut stats = Vec::with_capacity(k);
@@ -312,6 +321,21 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
             if let (Some(sp), Some(sb)) = (score(p), score(pick)) {
                 if sp <= settings.hysteresis * sb {
                     pick = p;
+                }
+            }
+        }
+        // a task of the prior within the hysteresis of a new one
+        if !prior.is_empty() && !prior.contains(&pick) {
+            if let Some(sb) = score(pick) {
+                let kept = prior
+                    .iter()
+                    .copied()
+                    .filter(|t| !prefix.contains(t))
+                    .filter_map(|t| score(t).map(|s| (t, s)))
+                    .filter(|&(_, s)| s <= settings.hysteresis * sb)
+                    .min_by(|a, b| a.1.partial_cmp(&b.1).expect("finite scores"));
+                if let Some((t, _)) = kept {
+                    pick = t;
                 }
             }
         }

@@ -42,6 +42,7 @@ impl Stream {
 
     /// Runs the selection over the current window.
     pub fn hypothesis(&mut self) -> Option<Hypothesis> {
+        let release_due = self.release_due();
         let nw = self.outs.len();
         if nw < self.settings.min_samples.max(3) {
             return self.hold();
@@ -62,7 +63,9 @@ impl Stream {
             if let Some(h) = self.released() {
                 return Some(h);
             }
-            self.begin_release();
+            if release_due {
+                self.begin_release();
+            }
         }
         let settings = SelectSettings {
             hysteresis: self.settings.hysteresis,
@@ -201,6 +204,10 @@ impl Evidence for Caches<'_> {
 
     fn preferred(&self) -> &[usize] {
         &self.s.order
+    }
+
+    fn prior(&self) -> &[usize] {
+        &self.s.prior
     }
 }
 

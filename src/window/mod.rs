@@ -202,6 +202,13 @@ pub struct Stream {
     jn2_sum: Vec<f64>,
     /// The cached selection order.
     order: Vec<usize>,
+    /// The active tasks when the window last restarted at a switch (less
+    /// those released since): the selection's prior
+    /// ([`Evidence::prior`](crate::recognize::select::Evidence::prior)).
+    prior: Vec<usize>,
+    /// The newest output's raw index at the previous hop
+    /// ([`Stream::release_due`]).
+    release_checked: Option<usize>,
     /// The subsets the minimal explanation asked for.
     subsets: Vec<Subset>,
     sums: LevelSums,
@@ -293,6 +300,8 @@ impl Stream {
             weight_sq: 0.0,
             jn2_sum: vec![0.0; k],
             order: Vec::new(),
+            prior: Vec::new(),
+            release_checked: None,
             subsets: Vec::new(),
             sums: LevelSums::new(k),
             fits,
@@ -367,6 +376,8 @@ impl Stream {
         self.restart_window(0);
         self.h = 0;
         self.last = None;
+        self.prior.clear();
+        self.release_checked = None;
         self.last_t = None;
         self.last_step = None;
         self.since_hop = 0;

@@ -158,6 +158,11 @@ impl Stream {
     /// outputs of the new segment so far are made (off-centre near its start).
     pub(super) fn switch_at(&mut self, at: usize) {
         let at = at.max(self.raw_base);
+        self.prior = self
+            .last
+            .as_ref()
+            .map(|h| h.active.clone())
+            .unwrap_or_default();
         self.restart_window(at);
         self.switched = true;
         self.switches += 1;
@@ -199,14 +204,36 @@ impl Stream {
         let i = test.stop.map(|(i, _)| i).or(test.drift)?;
         let mut h = last.clone();
         self.stop_since = test.newest;
+        let gone = h.active[i];
+        self.prior.retain(|&t| t != gone);
         h.active.remove(i);
         h.residues.remove(i);
         h.gains.remove(i);
         self.republish(h, false)
     }
 
-    /// At a hop whose hypothesis is held, every [`RELEASE_PERIOD`]: a
-    /// release test of its tasks begins (none under way).
+    /// Whether a release test is due at this hop: one of the outputs since
+    /// the previous hop is at a multiple of [`RELEASE_PERIOD`] (in
+    /// samples), so that a caller asking for a hypothesis every `k`
+    /// samples, or at the newest of a batch, still tests every period
+    /// (with `k` a multiple of the period's samples, a fixed phase would
+    /// test always or never). Called at every hop.
+    pub(super) fn release_due(&mut self) -> bool {
+        let Some(raw) = self.outs.back().map(|o| o.raw) else {
+            return false;
+        };
+        let every = ((RELEASE_PERIOD / self.period()).round() as usize).max(1);
+        let due = match self.release_checked {
+            Some(c) if c < raw => raw / every > c / every,
+            _ => raw % every == 0,
+        };
+        self.release_checked = Some(raw);
+        due
+    }
+
+    /// At a hop whose hypothesis is held and a test due
+    /// ([`Stream::release_due`]): a release test of its tasks begins (none
+    /// under way).
     pub(super) fn begin_release(&mut self) {
         if self.release.is_some() {
             return;
@@ -214,13 +241,9 @@ impl Stream {
         let Some(last) = self.last.as_ref().filter(|h| h.held) else {
             return;
         };
-        let (Some(out), Some(newest)) = (self.outs.back(), self.newest()) else {
+        let Some(newest) = self.newest() else {
             return;
         };
-        let every = ((RELEASE_PERIOD / self.period()).round() as usize).max(1);
-        if out.raw % every != 0 {
-            return;
-        }
         self.release = Some(ReleaseTest {
             active: last.active.clone(),
             gains: last.gains.clone(),
