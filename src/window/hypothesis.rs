@@ -107,6 +107,9 @@ impl Stream {
         self.peak_rate = self.peak_rate.max(rate);
         if self.last.is_some() && (sel.iterations.is_empty() || rate < STILL * self.peak_rate) {
             self.converged = true;
+            if self.settings.detect_switches {
+                self.resumed_switch(&noise);
+            }
             return self.hold();
         }
         self.converged = false;

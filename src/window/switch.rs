@@ -6,6 +6,7 @@ use std::collections::VecDeque;
 
 use nalgebra::DMatrix;
 
+use super::hypothesis::STILL;
 use super::{fit_sums, release, Hypothesis, Stream};
 use crate::linalg::{pseudo_inverse, PinvSettings};
 use crate::recognize::noise::{chi_square_upper, NoiseModel};
@@ -650,6 +651,42 @@ impl Stream {
         block(task) * pinv
     }
 
+    /// Restarts the window when motion resumes while the hypothesis is held
+    /// for a converged robot ([`STILL`](super::hypothesis::STILL)): over
+    /// the newest [`RESUMED`] s of outputs, the motion beyond the noise is
+    /// at least `STILL` of the window's peak rate and significantly more
+    /// than the noise (z = 5). A task joining a converged stack would
+    /// otherwise wait for the window's average to leave the hold: at
+    /// 5 mrad on `seq_reach_release` the left reach was held out for
+    /// 0.4 s, until most of the window moved.
+    pub(super) fn resumed_switch(&mut self, noise: &NoiseModel) {
+        let nw = self.outs.len();
+        let dt = self.period();
+        let recent = ((RESUMED / dt).round() as usize).max(self.settings.min_samples);
+        if recent >= nw {
+            return;
+        }
+        let (mut e, mut free, mut rank) = (0.0, 0.0, 0.0);
+        for o in self.outs.iter().rev().take(recent) {
+            let Some(l) = o.levels.first() else {
+                return;
+            };
+            e += l.norm * dt;
+            free += l.free * dt;
+            rank += l.rank;
+        }
+        let rate = (e - noise.expected(free)) / (recent as f64 * dt);
+        let tail = NoiseModel {
+            samples: recent as f64,
+            ..*noise
+        };
+        let dims = (self.n as f64 - rank / recent as f64).max(1.0);
+        if rate >= STILL * self.peak_rate && e > tail.upper(free, dims, SWITCH_CONFIDENCE) {
+            let at = self.outs[nw - recent].raw;
+            self.switch_at(at);
+        }
+    }
+
     /// Restarts the window when the newest outputs' motion left at `level`
     /// is significantly more than the noise there and the numerical floor.
     pub(super) fn unexplained_switch(&mut self, level: usize, noise: &NoiseModel, energy: f64) {
@@ -681,6 +718,12 @@ impl Stream {
         }
     }
 }
+
+/// The newest outputs (s) of [`Stream::resumed_switch`]: at 5 mrad and
+/// 200 Hz the noise's share of their rate varies by about 0.01 of the
+/// peak; the left reach joining `seq_reach_release`'s converged stack
+/// lifts it above 0.1 within 70 ms.
+const RESUMED: f64 = 0.1;
 
 /// The normal deviate of the switch tests' false-alarm probability
 /// ([`chi_square_upper`]): 3·10⁻⁷ per test, tested at every sample, noise
