@@ -19,6 +19,34 @@ pub fn add_joint_noise(q: &mut [Vec<f64>], first: usize, sigma: f64, seed: u64) 
     }
 }
 
+/// Stamps off the sampling instants `times` by up to `fraction` of the
+/// local sample period, uniformly (deterministic for a seed, independent
+/// of [`add_joint_noise`]'s draws): a controller that stamps at send time,
+/// not at its control tick. The angles stay those of the true instants.
+/// `fraction` below 0.5 keeps the stamps increasing.
+pub fn jitter_stamps(times: &[f64], fraction: f64, seed: u64) -> Vec<f64> {
+    if fraction <= 0.0 || times.len() < 2 {
+        return times.to_vec();
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ JITTER_STREAM);
+    let uniform = rand_distr::Uniform::new_inclusive(-fraction, fraction)
+        .expect("fraction is positive and finite");
+    (0..times.len())
+        .map(|k| {
+            let period = if k + 1 < times.len() {
+                times[k + 1] - times[k]
+            } else {
+                times[k] - times[k - 1]
+            };
+            times[k] + uniform.sample(&mut rng) * period
+        })
+        .collect()
+}
+
+/// Mixed into [`jitter_stamps`]' seed, so that its draws are not the joint
+/// noise's of the same seed.
+const JITTER_STREAM: u64 = 0x6a09_e667_f3bc_c908;
+
 /// Rounds every revolute joint angle of every sample to the resolution of
 /// an encoder of `bits` bits per turn (step `2π / 2^bits`, e.g. 12 bits:
 /// 1.53 mrad), as a real joint encoder reads it; the free-flyer and
@@ -43,6 +71,27 @@ pub fn quantize_joints(model: &crate::model::Model, q: &mut [Vec<f64>], bits: u3
 mod tests {
     use super::*;
     use crate::robot::Robot;
+
+    #[test]
+    fn jittered_stamps_stay_within_their_share_of_the_period_and_increase() {
+        let times: Vec<f64> = (0..2000).map(|k| k as f64 * 0.005).collect();
+        let stamps = jitter_stamps(&times, 0.1, 3);
+        assert_eq!(stamps.len(), times.len());
+        let mut largest: f64 = 0.0;
+        for (s, t) in stamps.iter().zip(&times) {
+            let off = (s - t).abs();
+            assert!(off <= 0.1 * 0.005 + 1e-15, "{s} from {t}");
+            largest = largest.max(off);
+        }
+        assert!(
+            largest > 0.09 * 0.005,
+            "the draws span the range: {largest}"
+        );
+        assert!(stamps.windows(2).all(|w| w[1] > w[0]), "increasing");
+        assert_eq!(stamps, jitter_stamps(&times, 0.1, 3), "deterministic");
+        assert_ne!(stamps, jitter_stamps(&times, 0.1, 4), "seeded");
+        assert_eq!(jitter_stamps(&times, 0.0, 3), times);
+    }
 
     #[test]
     fn quantized_angles_are_multiples_of_the_step_and_within_half_a_step() {

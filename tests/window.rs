@@ -165,9 +165,21 @@ fn phase_read_every(
     hop: usize,
     sensors: impl Fn(&mut [Vec<f64>]),
 ) -> Option<(f64, f64)> {
+    phase_read_stamped(dt, phase, hop, sensors, |t| t.to_vec())
+}
+
+/// The same with the samples stamped by `stamps` (of their true times).
+fn phase_read_stamped(
+    dt: Option<f64>,
+    phase: usize,
+    hop: usize,
+    sensors: impl Fn(&mut [Vec<f64>]),
+    stamps: impl Fn(&[f64]) -> Vec<f64>,
+) -> Option<(f64, f64)> {
     let robot = Robot::hrp2();
     let mut sim = reach_and_release_at(&robot, dt);
     sensors(&mut sim.q);
+    sim.times = stamps(&sim.times);
     let mut s = Stream::new(
         robot.model.clone(),
         Pool::humanoid(&robot.model).unwrap(),
@@ -305,6 +317,37 @@ fn a_released_task_is_found_whatever_the_hop() {
             "hop {hop}: right {delay} s after the release"
         );
         assert!(share >= 0.98, "hop {hop}: right {share} after the first");
+    }
+}
+
+/// Stamps off the sampling instants by up to 10 % of the period (a
+/// controller stamping at send time), with 1 mrad of noise: every phase
+/// as without jitter (the stream differentiates over the mean period of
+/// the samples it holds, not the stamps' differences). Measured: seeds 1
+/// and 2 as without jitter (0.12/0.105/0.215 s and 0.11/0.105/0.115 s).
+#[test]
+fn jittered_stamps_are_one_more_noise() {
+    for seed in 1..=2 {
+        for phase in 0..3 {
+            let jittered = phase_read_stamped(
+                None,
+                phase,
+                1,
+                |q| revctl::noise::add_joint_noise(q, 7, 1e-3, seed),
+                |t| revctl::noise::jitter_stamps(t, 0.1, seed),
+            );
+            let plain = phase_under_noise(None, 1e-3, seed, phase);
+            eprintln!("seed {seed} phase {phase}: {jittered:?}, without jitter {plain:?}");
+            let ((delay, share), (plain_delay, _)) = (
+                jittered.unwrap_or_else(|| panic!("seed {seed}: phase {phase} never right")),
+                plain.expect("right without jitter"),
+            );
+            assert!(
+                delay <= plain_delay + 0.02,
+                "seed {seed}, phase {phase}: right after {delay} s, {plain_delay} s without jitter"
+            );
+            assert!(share >= 0.98, "seed {seed}, phase {phase}: right {share}");
+        }
     }
 }
 

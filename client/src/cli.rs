@@ -269,6 +269,10 @@ pub struct EvaluateArgs {
     /// With --live: encoder resolutions (bits per turn), one condition each (noise-free).
     #[arg(long, value_name = "BITS", num_args = 1.., value_parser = CountIn(limits::QUANTIZE_BITS), requires = "live")]
     pub quantize: Vec<u64>,
+    /// With --live: stamp jitters (fractions of the period, uniform), one condition each
+    /// (noise-free, --seeds seeds).
+    #[arg(long, value_name = "F", num_args = 1.., value_parser = Within(limits::JITTER), requires = "live")]
+    pub jitter: Vec<f64>,
     /// With --live: control period of the sequences, instead of theirs (1 kHz: 0.001).
     #[arg(long, value_name = "S", value_parser = Within(limits::DT), requires = "live")]
     pub dt: Option<f64>,
@@ -355,6 +359,10 @@ pub struct SimulateArgs {
     /// Round each joint angle to an encoder of BITS bits per turn (step 2π/2^BITS), after the noise.
     #[arg(long, value_name = "BITS", value_parser = CountIn(limits::QUANTIZE_BITS))]
     pub quantize: Option<u64>,
+    /// Stamps off the sampling instants by up to F of the period, uniformly (a controller
+    /// stamping at send time; seeded by --seed); the angles stay the true instants'.
+    #[arg(long, value_name = "F", value_parser = Within(limits::JITTER), conflicts_with = "publish")]
+    pub jitter: Option<f64>,
     /// Write the motion even if a joint leaves its limits or a held task drifts.
     #[arg(long)]
     pub allow_unphysical: bool,

@@ -32,6 +32,8 @@ pub struct Generated {
     pub program: Program,
     /// The joint trajectory with the requested noise and quantisation.
     pub q: Vec<Vec<f64>>,
+    /// The samples' stamps: their times, with the requested jitter.
+    pub stamps: Vec<f64>,
 }
 
 impl Generated {
@@ -56,14 +58,6 @@ impl Generated {
         match &self.program {
             Program::Scenario(s, _) => s.header.duration,
             Program::Sequence(s, _) => s.header.duration,
-        }
-    }
-
-    /// Sample times (s).
-    pub fn times(&self) -> &[f64] {
-        match &self.program {
-            Program::Scenario(_, sim) => &sim.times,
-            Program::Sequence(_, sim) => &sim.times,
         }
     }
 
@@ -97,6 +91,12 @@ impl Generated {
         };
         if let Some(sigma) = args.noise {
             meta.push(noise_metadata(sigma, args.seed));
+        }
+        if let Some(f) = args.jitter {
+            meta.push((
+                "jitter".to_owned(),
+                format!("up to {f} of the period, uniform, seed={}", args.seed),
+            ));
         }
         if let Some(bits) = args.quantize {
             meta.push((
@@ -165,6 +165,11 @@ fn sensors(model: &Model, q: &mut [Vec<f64>], args: &SimulateArgs) {
     }
 }
 
+/// The stamps of `--jitter` on the sample times.
+fn stamps(times: &[f64], args: &SimulateArgs) -> Vec<f64> {
+    revctl::noise::jitter_stamps(times, args.jitter.unwrap_or(0.0), args.seed)
+}
+
 /// The error for a motion that is not physical.
 fn unphysical(path: &Path, e: impl std::fmt::Display) -> anyhow::Error {
     anyhow::anyhow!(
@@ -197,11 +202,13 @@ fn generate_sequence(path: &Path, args: &SimulateArgs) -> Result<Generated> {
     }
     let mut q = s.q.clone();
     sensors(&robot.model, &mut q, args);
+    let stamps = stamps(&s.times, args);
     Ok(Generated {
         robot,
         pool,
         program: Program::Sequence(seq, s),
         q,
+        stamps,
     })
 }
 
@@ -242,10 +249,12 @@ pub fn generate(path: &Path, args: &SimulateArgs) -> Result<Generated> {
     }
     let mut q = sim.q.clone();
     sensors(model, &mut q, args);
+    let stamps = stamps(&sim.times, args);
     Ok(Generated {
         robot: l.robot,
         pool: l.pool,
         program: Program::Scenario(l.scenario, sim),
         q,
+        stamps,
     })
 }

@@ -53,19 +53,26 @@ struct Case {
     attempts: Option<usize>,
 }
 
-/// A sensor condition: noise σ, or a quantisation at σ = 0.
+/// A sensor condition: noise σ, or a quantisation or a stamp jitter
+/// (a fraction of the period) at σ = 0.
 #[derive(Clone, Copy, PartialEq)]
 struct Condition {
     sigma: f64,
     bits: Option<u32>,
+    jitter: f64,
 }
 
 impl Condition {
     fn label(&self) -> String {
         match self.bits {
             Some(b) => format!("{b} bits"),
+            None if self.jitter > 0.0 => format!("jitter {}", self.jitter),
             None => format!("σ={}", self.sigma),
         }
+    }
+    /// Whether its runs draw from a seed (noise or jitter).
+    fn seeded(&self) -> bool {
+        self.sigma > 0.0 || self.jitter > 0.0
     }
     fn grace(&self) -> f64 {
         if self.sigma >= GRACE_NOISE - 1e-12 {
@@ -142,7 +149,11 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
     let started = Instant::now();
     let mut conditions: Vec<Condition> = Vec::new();
     for &sigma in &args.noise {
-        let c = Condition { sigma, bits: None };
+        let c = Condition {
+            sigma,
+            bits: None,
+            jitter: 0.0,
+        };
         if !conditions.contains(&c) {
             conditions.push(c);
         }
@@ -151,13 +162,24 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         let c = Condition {
             sigma: 0.0,
             bits: Some(b as u32),
+            jitter: 0.0,
+        };
+        if !conditions.contains(&c) {
+            conditions.push(c);
+        }
+    }
+    for &jitter in args.jitter.iter().filter(|&&f| f > 0.0) {
+        let c = Condition {
+            sigma: 0.0,
+            bits: None,
+            jitter,
         };
         if !conditions.contains(&c) {
             conditions.push(c);
         }
     }
     anyhow::ensure!(
-        args.seeds >= 1 || conditions.iter().all(|c| c.sigma == 0.0),
+        args.seeds >= 1 || conditions.iter().all(|c| !c.seeded()),
         "--seeds {} : at least one seed per noise level",
         args.seeds
     );
@@ -257,7 +279,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
     let mut jobs = Vec::new();
     for case in 0..cases.len() {
         for (condition, c) in conditions.iter().enumerate() {
-            let seeds: Vec<Option<u64>> = if c.sigma == 0.0 {
+            let seeds: Vec<Option<u64>> = if !c.seeded() {
                 vec![None]
             } else {
                 (1..=args.seeds).map(Some).collect()
@@ -289,6 +311,10 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         if let Some(bits) = c.bits {
             revctl::noise::quantize_joints(model, &mut q, bits);
         }
+        let stamps = match job.seed {
+            Some(seed) => revctl::noise::jitter_stamps(&case.times, c.jitter, seed),
+            None => case.times.clone(),
+        };
         let pool = match Pool::from_toml(&pool_texts[case.context][job.variant], model) {
             Ok(p) => p,
             Err(e) => {
@@ -300,13 +326,13 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
             }
         };
         let names: Vec<String> = pool.tasks.iter().map(|t| t.name.clone()).collect();
-        match super::live::stream(model, pool, settings, &case.times, &q) {
+        match super::live::stream(model, pool, settings, &stamps, &q) {
             Ok(hyps) => {
                 let tl: Vec<(f64, TaskSet)> = hyps
                     .iter()
                     .map(|h| (h.stamp, super::live::names(h, &names).into_iter().collect()))
                     .collect();
-                let end = case.times.last().copied().unwrap_or(0.0) + 1e-9;
+                let end = stamps.last().copied().unwrap_or(0.0) + 1e-9;
                 Outcome {
                     scores: timeline::score(&case.phases, &tl, end, c.grace()),
                     hypotheses: hyps.len(),
@@ -327,6 +353,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         label: String,
         sigma: f64,
         bits: Option<u32>,
+        jitter: f64,
         variant: &'static str,
         grace: f64,
         runs: usize,
@@ -349,6 +376,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
                 label: c.label(),
                 sigma: c.sigma,
                 bits: c.bits,
+                jitter: c.jitter,
                 variant,
                 grace: c.grace(),
                 runs: 0,
@@ -451,6 +479,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
                     "condition": r.label,
                     "sigma": r.sigma,
                     "quantize": r.bits,
+                    "jitter": r.jitter,
                     "pool": r.variant,
                     "grace_s": r.grace,
                     "runs": r.runs,
@@ -480,6 +509,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
                     "case": cases[job.case].name,
                     "sigma": c.sigma,
                     "quantize": c.bits,
+                    "jitter": c.jitter,
                     "seed": job.seed,
                     "pool": VARIANTS[job.variant],
                     "share_right": s.share,

@@ -25,16 +25,16 @@ pub fn run(args: SimulateArgs) -> Result<()> {
     let qdot = args.velocities.then_some(g.qdot());
     match &args.out {
         Some(p) if crate::motion::is_bag(p) => {
-            let bytes = revctl::bag::write_trajectory(&meta, model, g.times(), &g.q, qdot)
+            let bytes = revctl::bag::write_trajectory(&meta, model, &g.stamps, &g.q, qdot)
                 .with_context(|| format!("file {}", p.display()))?;
             std::fs::write(p, bytes)
                 .with_context(|| format!("file {}: cannot write", p.display()))?
         }
-        Some(p) => std::fs::write(p, write_recording(&meta, model, g.times(), &g.q, qdot))
+        Some(p) => std::fs::write(p, write_recording(&meta, model, &g.stamps, &g.q, qdot))
             .with_context(|| format!("file {}: cannot write", p.display()))?,
         None => std::io::stdout()
             .lock()
-            .write_all(write_recording(&meta, model, g.times(), &g.q, qdot).as_bytes())?,
+            .write_all(write_recording(&meta, model, &g.stamps, &g.q, qdot).as_bytes())?,
     }
     if !args.quiet {
         let mut err = std::io::stderr().lock();
@@ -42,7 +42,7 @@ pub fn run(args: SimulateArgs) -> Result<()> {
             err,
             "scenario {}: {} samples, {:.2} s, dt {} s, generated in {:.1} ms",
             g.name(),
-            g.times().len(),
+            g.stamps.len(),
             g.duration(),
             g.dt(),
             started.elapsed().as_secs_f64() * 1e3
