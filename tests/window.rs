@@ -208,6 +208,22 @@ fn phase_read_stamped(
     ))
 }
 
+/// A phase's first right hypothesis within `max_delay` s of its start,
+/// and at least `min_share` right from there (`found` from
+/// [`phase_read`]; `what` names the run).
+fn assert_phase(found: Option<(f64, f64)>, what: &str, max_delay: f64, min_share: f64) {
+    eprintln!("{what}: {found:?}");
+    let (delay, share) = found.unwrap_or_else(|| panic!("{what}: never right"));
+    assert!(
+        delay <= max_delay,
+        "{what}: right {delay} s after the switch"
+    );
+    assert!(
+        share >= min_share,
+        "{what}: right {share} after the first right one"
+    );
+}
+
 /// After the release of the right hand at 4 s, under 1 mrad of noise.
 fn release_under_noise(dt: Option<f64>, seed: u64) -> (f64, f64) {
     phase_under_noise(dt, 1e-3, seed, 2)
@@ -228,14 +244,7 @@ fn release_under_noise(dt: Option<f64>, seed: u64) -> (f64, f64) {
 fn a_task_joining_under_5_mrad_is_found() {
     for seed in 1..=2 {
         let found = phase_under_noise(None, 5e-3, seed, 1);
-        eprintln!("seed {seed}: {found:?}");
-        let (delay, share) =
-            found.unwrap_or_else(|| panic!("seed {seed}: the left reach never found"));
-        assert!(
-            delay <= 0.36,
-            "seed {seed}: found {delay} s after it joined"
-        );
-        assert!(share >= 0.9, "seed {seed}: right {share} after the first");
+        assert_phase(found, &format!("seed {seed}"), 0.36, 0.9);
     }
 }
 
@@ -248,17 +257,7 @@ fn a_task_joining_under_5_mrad_is_found() {
 fn a_task_joining_under_1_mrad_is_found_within_150_ms() {
     for seed in 1..=4 {
         let found = phase_under_noise(None, 1e-3, seed, 1);
-        eprintln!("seed {seed}: {found:?}");
-        let (delay, share) =
-            found.unwrap_or_else(|| panic!("seed {seed}: the left reach never found"));
-        assert!(
-            delay <= 0.15,
-            "seed {seed}: right {delay} s after it joined"
-        );
-        assert!(
-            share >= 0.98,
-            "seed {seed}: right {share} after the first right one"
-        );
+        assert_phase(found, &format!("seed {seed}"), 0.15, 0.98);
     }
 }
 
@@ -310,13 +309,7 @@ fn a_released_task_is_found_whatever_the_hop() {
         let found = phase_read_every(None, 2, hop, |q| {
             revctl::noise::add_joint_noise(q, 7, 1e-3, 1)
         });
-        eprintln!("hop {hop}: {found:?}");
-        let (delay, share) = found.unwrap_or_else(|| panic!("hop {hop}: never right"));
-        assert!(
-            delay <= 0.25,
-            "hop {hop}: right {delay} s after the release"
-        );
-        assert!(share >= 0.98, "hop {hop}: right {share} after the first");
+        assert_phase(found, &format!("hop {hop}"), 0.25, 0.98);
     }
 }
 
