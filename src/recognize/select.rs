@@ -327,14 +327,14 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
         // a task of the prior within the hysteresis of a new one
         if !prior.is_empty() && !prior.contains(&pick) {
             if let Some(sb) = score(pick) {
-                let kept = prior
+                let prior_pick = prior
                     .iter()
                     .copied()
                     .filter(|t| !prefix.contains(t))
                     .filter_map(|t| score(t).map(|s| (t, s)))
                     .filter(|&(_, s)| s <= settings.hysteresis * sb)
                     .min_by(|a, b| a.1.partial_cmp(&b.1).expect("finite scores"));
-                if let Some((t, _)) = kept {
+                if let Some((t, _)) = prior_pick {
                     pick = t;
                 }
             }

@@ -666,22 +666,11 @@ impl Stream {
         if recent >= nw {
             return;
         }
-        let (mut e, mut free, mut rank) = (0.0, 0.0, 0.0);
-        for o in self.outs.iter().rev().take(recent) {
-            let Some(l) = o.levels.first() else {
-                return;
-            };
-            e += l.norm * dt;
-            free += l.free * dt;
-            rank += l.rank;
-        }
-        let rate = (e - noise.expected(free)) / (recent as f64 * dt);
-        let tail = NoiseModel {
-            samples: recent as f64,
-            ..*noise
+        let Some(m) = self.recent_motion(0, recent, noise) else {
+            return;
         };
-        let dims = (self.n as f64 - rank / recent as f64).max(1.0);
-        if rate >= STILL * self.peak_rate && e > tail.upper(free, dims, SWITCH_CONFIDENCE) {
+        let rate = (m.energy - noise.expected(m.free)) / (recent as f64 * dt);
+        if rate >= STILL * self.peak_rate && m.energy > m.upper {
             let at = self.outs[nw - recent].raw;
             self.switch_at(at);
         }
@@ -695,28 +684,51 @@ impl Stream {
         if nw < 2 * recent || level == 0 {
             return;
         }
-        let dt = self.period();
-        let (mut e, mut free, mut rank) = (0.0, 0.0, 0.0);
-        for o in self.outs.iter().rev().take(recent) {
-            let Some(t) = o.levels.get(level) else {
-                return;
-            };
-            e += t.norm * dt;
-            free += t.free * dt;
-            rank += t.rank;
-        }
-        let n = self.n as f64;
-        let dims = (n - rank / recent as f64).max(1.0);
-        let tail = NoiseModel {
-            samples: recent as f64,
-            ..*noise
+        let Some(m) = self.recent_motion(level, recent, noise) else {
+            return;
         };
         let floor = self.settings.recognize.epsilon_relative * energy * recent as f64 / nw as f64;
-        if e > floor + tail.upper(free, dims, SWITCH_CONFIDENCE) {
+        if m.energy > floor + m.upper {
             let at = self.outs[nw - recent].raw;
             self.switch_at(at);
         }
     }
+
+    /// The newest `recent` outputs' motion left at `level` (`None` if one
+    /// of them lacks it): its `∫‖Pᴬ q̇‖²dt`, its noise exposure, and what
+    /// noise alone exceeds at z = 5 in their free directions.
+    fn recent_motion(
+        &self,
+        level: usize,
+        recent: usize,
+        noise: &NoiseModel,
+    ) -> Option<RecentMotion> {
+        let dt = self.period();
+        let (mut energy, mut free, mut rank) = (0.0, 0.0, 0.0);
+        for o in self.outs.iter().rev().take(recent) {
+            let t = o.levels.get(level)?;
+            energy += t.norm * dt;
+            free += t.free * dt;
+            rank += t.rank;
+        }
+        let dims = (self.n as f64 - rank / recent as f64).max(1.0);
+        let tail = NoiseModel {
+            samples: recent as f64,
+            ..*noise
+        };
+        Some(RecentMotion {
+            energy,
+            free,
+            upper: tail.upper(free, dims, SWITCH_CONFIDENCE),
+        })
+    }
+}
+
+/// [`Stream::recent_motion`]'s answer.
+struct RecentMotion {
+    energy: f64,
+    free: f64,
+    upper: f64,
 }
 
 /// The newest outputs (s) of [`Stream::resumed_switch`]: at 5 mrad and

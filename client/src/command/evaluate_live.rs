@@ -311,10 +311,8 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         if let Some(bits) = c.bits {
             revctl::noise::quantize_joints(model, &mut q, bits);
         }
-        let stamps = match job.seed {
-            Some(seed) => revctl::noise::jitter_stamps(&case.times, c.jitter, seed),
-            None => case.times.clone(),
-        };
+        // no jitter (or no seed, which means none): the stamps as simulated
+        let stamps = revctl::noise::jitter_stamps(&case.times, c.jitter, job.seed.unwrap_or(0));
         let pool = match Pool::from_toml(&pool_texts[case.context][job.variant], model) {
             Ok(p) => p,
             Err(e) => {
