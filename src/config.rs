@@ -112,6 +112,14 @@ pub struct WindowConfig {
     /// absent: the noise-aware stop test.
     #[serde(default)]
     pub epsilon: Option<f64>,
+    /// Use the velocities a controller measures (`FLAG_VELOCITIES`) instead
+    /// of differentiating its angles (default: true).
+    #[serde(default = "yes")]
+    pub velocities: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for WindowConfig {
@@ -133,6 +141,7 @@ impl WindowConfig {
         };
         s.recognize.smooth = self.smoothing.seconds();
         s.recognize.epsilon = self.epsilon;
+        s.recognize.use_velocities = self.velocities;
         s
     }
 }

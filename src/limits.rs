@@ -253,6 +253,9 @@ pub const EPSILON: Limit = Limit::new("a stop threshold", "rad²/s", 0.0, 1e6);
 pub const SMOOTH: Limit = Limit::new("a smoothing window", "s", 0.0, 10.0);
 /// Joint-angle noise σ (emulated sensors).
 pub const NOISE: Limit = Limit::new("a noise standard deviation", "rad", 0.0, 0.1);
+/// Joint-velocity noise σ (emulated sensors).
+pub const VELOCITY_NOISE: Limit =
+    Limit::new("a velocity noise standard deviation", "rad/s", 0.0, 10.0);
 /// Stamp jitter, as a fraction of the sample period (below a half: the
 /// stamps stay increasing).
 pub const JITTER: Limit = Limit::new("a stamp jitter", "periods", 0.0, 0.45);

@@ -43,6 +43,16 @@ pub fn jitter_stamps(times: &[f64], fraction: f64, seed: u64) -> Vec<f64> {
         .collect()
 }
 
+/// Adds N(0, σ²) to every measured joint velocity (rad/s) of every sample,
+/// a tachometer's or an estimator's noise (its draws are not the joint
+/// angles' of the same seed).
+pub fn add_velocity_noise(v: &mut [Vec<f64>], sigma: f64, seed: u64) {
+    add_joint_noise(v, 0, sigma, seed ^ VELOCITY_STREAM);
+}
+
+/// Mixed into [`add_velocity_noise`]'s seed.
+const VELOCITY_STREAM: u64 = 0xbb67_ae85_84ca_a73b;
+
 /// Mixed into [`jitter_stamps`]' seed, so that its draws are not the joint
 /// noise's of the same seed.
 const JITTER_STREAM: u64 = 0x6a09_e667_f3bc_c908;

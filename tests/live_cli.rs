@@ -212,6 +212,54 @@ fn the_window_configuration_and_the_flags_reach_the_stream_alike() {
     );
 }
 
+/// A recording with `v.` columns streams its velocities as measured ones
+/// (one period of lag); `--no-velocities` and `window.velocities = false`
+/// give the differentiated angles' hypotheses, the recording without the
+/// columns'.
+#[test]
+fn velocity_columns_reach_the_stream_unless_turned_off() {
+    let with_v = dir().join("seq_v.csv");
+    ok(&run(&[
+        "simulate",
+        "--scenario",
+        SEQ,
+        "-q",
+        "--velocities",
+        "--out",
+        with_v.to_str().unwrap(),
+    ]));
+    let csv = with_v.to_str().unwrap();
+    let measured = lines(&ok(&run(&["analyze", csv, "--live", "--json"])));
+    assert!(!measured.is_empty());
+    for h in &measured {
+        let lag = h["lag"].as_f64().unwrap();
+        assert!((lag - 0.005).abs() < 1e-9, "one period: {h}");
+    }
+    let angles = live_json(&[]);
+    let off = lines(&ok(&run(&[
+        "analyze",
+        csv,
+        "--live",
+        "--json",
+        "--no-velocities",
+    ])));
+    assert_eq!(off, angles);
+    let cfg = dir().join("novel.toml");
+    let text =
+        revctl::config::DEFAULT_DAEMON_TOML.replace("velocities = true", "velocities = false");
+    assert!(text.contains("velocities = false"));
+    std::fs::write(&cfg, text).unwrap();
+    let by_config = lines(&ok(&run(&[
+        "analyze",
+        csv,
+        "--live",
+        "--json",
+        "--config",
+        cfg.to_str().unwrap(),
+    ])));
+    assert_eq!(by_config, angles);
+}
+
 #[test]
 fn analyze_live_bad_usage_is_one_line_and_exit_2() {
     let csv = clean_csv().to_str().unwrap();
@@ -219,10 +267,6 @@ fn analyze_live_bad_usage_is_one_line_and_exit_2() {
     usage_error(
         &["analyze", csv, "--live", "--plot", "d"],
         &["--plot", "--live"],
-    );
-    usage_error(
-        &["analyze", csv, "--live", "--no-velocities"],
-        &["--no-velocities"],
     );
     usage_error(
         &["analyze", csv, "--live", "--smooth", "fast"],
@@ -249,6 +293,21 @@ fn analyze_live_bad_usage_is_one_line_and_exit_2() {
     usage_error(&["evaluate", "--quantize", "12"], &["--live"]);
     usage_error(&["evaluate", "--live", "--quantize", "2"], &["--quantize"]);
     usage_error(&["evaluate", "--live", "--dt", "1"], &["--dt"]);
+    usage_error(&["evaluate", "--velocity-noise", "0.01"], &["--live"]);
+    usage_error(
+        &["simulate", "--scenario", SEQ, "--velocity-noise", "0.01"],
+        &["--velocities"],
+    );
+    usage_error(
+        &[
+            "simulate",
+            "--scenario",
+            SEQ,
+            "--velocities",
+            "--velocity-noise=-1",
+        ],
+        &["--velocity-noise"],
+    );
 }
 
 #[test]

@@ -235,8 +235,46 @@ fn timeline(hyps: &[At]) -> String {
     ignore = "an unoptimised daemon cannot keep up with 200 Hz: cargo test --release"
 )]
 fn sequence_at_200_hz_follows_each_phase_within_300_ms_without_flicker() {
+    follow_the_sequence("sequence", &["--rate", "200"]);
+}
+
+/// The same controller sending the velocities it commands with each
+/// sample (`FLAG_VELOCITIES`), read as a sensor reads them (0.01 rad/s of
+/// noise), and 1 mrad on its angles: the daemon takes them as the motion.
+#[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "an unoptimised daemon cannot keep up with 200 Hz: cargo test --release"
+)]
+fn measured_velocities_at_200_hz_follow_each_phase() {
+    let raw = follow_the_sequence(
+        "velocities",
+        &[
+            "--rate",
+            "200",
+            "--velocities",
+            "--velocity-noise",
+            "0.01",
+            "--noise",
+            "0.001",
+            "--seed",
+            "1",
+        ],
+    );
+    // each hypothesis describes the motion up to one sample before its
+    // newest: the velocities' own, not smoothed angles (half a window)
+    for v in &raw {
+        let lag = v["stamp_ns"].as_u64().unwrap() - v["window"][1].as_u64().unwrap();
+        assert_eq!(lag, PERIOD_NS, "{v}");
+    }
+}
+
+/// `simulate --publish` with `controller` arguments → `revctld` →
+/// `watch --json`: every phase reached within [`BOUND_S`], no flicker;
+/// the hypotheses as watch printed them.
+fn follow_the_sequence(name: &str, controller: &[&str]) -> Vec<Value> {
     let _serial = serial();
-    let env = Env::new("sequence", |t| t);
+    let env = Env::new(name, |t| t);
     let (phases, samples) = phases(&env);
 
     // Every child is a `Proc`: SIGTERM (then SIGKILL) and waited on when
@@ -248,7 +286,7 @@ fn sequence_at_200_hz_follows_each_phase_within_300_ms_without_flicker() {
     let mut watch = env.watch();
     // The watcher's subscriber connected before the first hypothesis.
     std::thread::sleep(Duration::from_millis(300));
-    let mut controller = env.controller(SCENARIO, &["--rate", "200"]);
+    let mut controller = env.controller(SCENARIO, controller);
     let status = controller
         .wait_for(Duration::from_secs(60))
         .expect("controller ends");
@@ -387,4 +425,5 @@ fn sequence_at_200_hz_follows_each_phase_within_300_ms_without_flicker() {
         daemon_log.contains("controller session starts"),
         "{daemon_log}"
     );
+    raw
 }

@@ -273,6 +273,10 @@ pub struct EvaluateArgs {
     /// (noise-free, --seeds seeds).
     #[arg(long, value_name = "F", num_args = 1.., value_parser = Within(limits::JITTER), requires = "live")]
     pub jitter: Vec<f64>,
+    /// With --live: measured joint velocities (rad/s of noise on the commanded ones), one
+    /// condition per level and --noise level, the samples carrying them as FLAG_VELOCITIES.
+    #[arg(long, value_name = "SIGMA_V", num_args = 1.., value_parser = Within(limits::VELOCITY_NOISE), requires = "live")]
+    pub velocity_noise: Vec<f64>,
     /// With --live: control period of the sequences, instead of theirs (1 kHz: 0.001).
     #[arg(long, value_name = "S", value_parser = Within(limits::DT), requires = "live")]
     pub dt: Option<f64>,
@@ -318,7 +322,7 @@ pub struct AnalyzeArgs {
     #[arg(long, value_name = "S", value_parser = SmoothIn)]
     pub smooth: Option<Smoothing>,
     /// Ignore the recording's velocity columns: differentiate positions.
-    #[arg(long, conflicts_with = "live")]
+    #[arg(long)]
     pub no_velocities: bool,
     /// One JSON object (layout in docs/commands.md); with --live, one per hypothesis per line.
     #[arg(long)]
@@ -366,9 +370,14 @@ pub struct SimulateArgs {
     /// Write the motion even if a joint leaves its limits or a held task drifts.
     #[arg(long)]
     pub allow_unphysical: bool,
-    /// Also write the commanded joint velocities as `v.JOINT` columns.
+    /// Also write the commanded joint velocities as `v.JOINT` columns; with
+    /// --publish, send them in each JointState (FLAG_VELOCITIES; the
+    /// free-flyer's: the difference to the next sample).
     #[arg(long)]
     pub velocities: bool,
+    /// Gaussian noise of SIGMA rad/s added to the velocities of --velocities.
+    #[arg(long, value_name = "SIGMA", requires = "velocities", value_parser = Within(limits::VELOCITY_NOISE))]
+    pub velocity_noise: Option<f64>,
     /// No summary on stderr.
     #[arg(long, short)]
     pub quiet: bool,

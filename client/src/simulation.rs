@@ -34,6 +34,8 @@ pub struct Generated {
     pub q: Vec<Vec<f64>>,
     /// The samples' stamps: their times, with the requested jitter.
     pub stamps: Vec<f64>,
+    /// The commanded joint velocities with the requested velocity noise.
+    pub qdot: Vec<Vec<f64>>,
 }
 
 impl Generated {
@@ -61,14 +63,6 @@ impl Generated {
         }
     }
 
-    /// Commanded joint velocities, one per sample.
-    pub fn qdot(&self) -> &[Vec<f64>] {
-        match &self.program {
-            Program::Scenario(_, sim) => &sim.qdot,
-            Program::Sequence(_, sim) => &sim.qdot,
-        }
-    }
-
     /// The recording's metadata: robot, scenario, its stack (a sequence:
     /// its phases), dt, the sensors of `args`.
     pub fn metadata(&self, args: &SimulateArgs) -> Vec<(String, String)> {
@@ -91,6 +85,12 @@ impl Generated {
         };
         if let Some(sigma) = args.noise {
             meta.push(noise_metadata(sigma, args.seed));
+        }
+        if let Some(sigma) = args.velocity_noise {
+            meta.push((
+                "velocity_noise".to_owned(),
+                format!("sigma={sigma} rad/s, seed={}", args.seed),
+            ));
         }
         if let Some(f) = args.jitter {
             meta.push((
@@ -165,6 +165,15 @@ fn sensors(model: &Model, q: &mut [Vec<f64>], args: &SimulateArgs) {
     }
 }
 
+/// The velocities of `--velocity-noise` on the commanded ones.
+fn velocity_sensor(qdot: &[Vec<f64>], args: &SimulateArgs) -> Vec<Vec<f64>> {
+    let mut v = qdot.to_vec();
+    if let Some(sigma) = args.velocity_noise {
+        revctl::noise::add_velocity_noise(&mut v, sigma, args.seed);
+    }
+    v
+}
+
 /// The stamps of `--jitter` on the sample times.
 fn stamps(times: &[f64], args: &SimulateArgs) -> Vec<f64> {
     revctl::noise::jitter_stamps(times, args.jitter.unwrap_or(0.0), args.seed)
@@ -203,12 +212,14 @@ fn generate_sequence(path: &Path, args: &SimulateArgs) -> Result<Generated> {
     let mut q = s.q.clone();
     sensors(&robot.model, &mut q, args);
     let stamps = stamps(&s.times, args);
+    let qdot = velocity_sensor(&s.qdot, args);
     Ok(Generated {
         robot,
         pool,
         program: Program::Sequence(seq, s),
         q,
         stamps,
+        qdot,
     })
 }
 
@@ -250,11 +261,13 @@ pub fn generate(path: &Path, args: &SimulateArgs) -> Result<Generated> {
     let mut q = sim.q.clone();
     sensors(model, &mut q, args);
     let stamps = stamps(&sim.times, args);
+    let qdot = velocity_sensor(&sim.qdot, args);
     Ok(Generated {
         robot: l.robot,
         pool: l.pool,
         program: Program::Scenario(l.scenario, sim),
         q,
         stamps,
+        qdot,
     })
 }

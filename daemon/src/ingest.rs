@@ -241,7 +241,12 @@ impl Ingest {
         }
         let session = self.session.as_mut().expect("session");
         let t = (s.stamp_ns as i128 - session.origin_ns as i128) as f64 * 1e-9;
-        match self.stream.push(t, s.positions()) {
+        // the actuated joints' velocities, if the controller measures them
+        let model = self.stream.model();
+        let velocities = s
+            .has_velocities()
+            .then(|| &s.v[model.actuated_idx_v()..model.nv.min(s.v.len())]);
+        match self.stream.push_state(t, s.positions(), velocities) {
             Ok(_) => {
                 session.last_stamp_ns = s.stamp_ns;
                 self.newest_stamp_ns = s.stamp_ns;
@@ -358,6 +363,35 @@ mod tests {
         assert_eq!(c.rejected, one_each);
         assert_eq!(c.dropped, 0);
         assert_eq!(c.sessions, 1);
+    }
+
+    /// `FLAG_VELOCITIES`: the velocities after the free-flyer's go to the
+    /// stream as measured ones; a NaN among them is refused as a NaN.
+    #[test]
+    fn measured_velocities_are_used_and_checked() {
+        let (mut i, q) = ingest();
+        let nv = i.stream.model().nv;
+        let mut v = vec![0.0; nv];
+        let with = |i: &Ingest, seq: u64, v: &[f64]| {
+            JointState::new(seq, 1_000 + seq * MS5, i.layout_hash(), &q, Some(v)).unwrap()
+        };
+        assert!(matches!(
+            i.push(1, &with(&i, 0, &v)),
+            Verdict::Accepted { .. }
+        ));
+        assert!(i.stream.measured_velocities());
+        v[nv - 1] = f64::NAN;
+        assert_eq!(i.push(1, &with(&i, 1, &v)), Verdict::Rejected(Reject::Nan));
+        // the free-flyer's velocity is not used: not checked either
+        v[nv - 1] = 0.0;
+        v[0] = f64::NAN;
+        assert!(matches!(
+            i.push(1, &with(&i, 2, &v)),
+            Verdict::Accepted { .. }
+        ));
+        let s = sample(&i, 3, 1_000 + 3 * MS5, &q);
+        assert!(matches!(i.push(1, &s), Verdict::Accepted { .. }));
+        assert!(!i.stream.measured_velocities());
     }
 
     /// One sample on the wire: a good one with some fields replaced, or

@@ -80,6 +80,23 @@ fn check_velocity(model: &Model, v: &[f64]) -> Result<(), ModelError> {
     check_finite(model, "velocity", v, false)
 }
 
+/// Checks size and finiteness of the actuated joints' velocities (the
+/// model's velocity after the free-flyer, `nv − actuated_idx_v` values);
+/// an error names the joint.
+pub fn check_joint_velocities(model: &Model, v: &[f64]) -> Result<(), ModelError> {
+    let first = model.actuated_idx_v();
+    check_size("joint velocity", model.nv - first, v.len())?;
+    if let Some((index, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        return Err(ModelError::NonFinite {
+            what: "joint velocity",
+            index,
+            coordinate: velocity_name(model, first + index),
+            value,
+        });
+    }
+    Ok(())
+}
+
 /// The neutral configuration: free-flyer at the origin with identity
 /// orientation, every joint at 0.
 pub fn neutral(model: &Model) -> Vec<f64> {

@@ -23,8 +23,8 @@ pub mod se3;
 mod urdf;
 
 pub use configuration::{
-    check_configuration, difference, integrate, neutral, normalize, random_configuration,
-    QUATERNION_NORM_TOLERANCE,
+    check_configuration, check_joint_velocities, difference, integrate, neutral, normalize,
+    random_configuration, QUATERNION_NORM_TOLERANCE,
 };
 pub use data::Data;
 pub use error::ModelError;

@@ -480,20 +480,17 @@ pub fn recognize(
     })
 }
 
-/// Noise of measured velocities: robust first differences,
-/// `σ_v = 1.4826 median|Δv| / √2`, pooled over the joints (the median
-/// absolute deviation about zero, the differences' expectation).
+/// Noise of measured velocities: their first differences' trimmed spread
+/// over √2 (white noise), pooled over the joints
+/// ([`noise::measured_velocity_sigma`], the stream's rule).
 fn measured_velocity_noise(qdot: &[DVector<f64>]) -> f64 {
-    let mut d: Vec<f64> = qdot
-        .windows(2)
-        .flat_map(|w| w[1].iter().zip(w[0].iter()).map(|(a, b)| (a - b).abs()))
-        .collect();
-    if d.is_empty() {
-        return 0.0;
+    let mut h = noise::NoiseHistogram::default();
+    for w in qdot.windows(2) {
+        for (a, b) in w[1].iter().zip(w[0].iter()) {
+            h.update(a - b, 1.0);
+        }
     }
-    let mid = d.len() / 2;
-    d.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
-    1.4826 * d[mid] / std::f64::consts::SQRT_2
+    noise::measured_velocity_sigma(&h)
 }
 
 /// The Gaze point on the last optical axis whose depth best fits the behaviour.

@@ -373,6 +373,17 @@ impl NoiseHistogram {
     /// The joint-angle noise σ (rad): the trimmed mean square of the
     /// values, over the third-difference gain, corrected for the trim.
     pub fn sigma(&self) -> f64 {
+        self.trimmed(THIRD_DIFFERENCE_GAIN)
+    }
+
+    /// The root of the trimmed mean square of the values, corrected for
+    /// the trim: the standard deviation of Gaussian values.
+    pub fn rms(&self) -> f64 {
+        self.trimmed(1.0)
+    }
+
+    /// The root of the trimmed mean square over `gain` and the trim's share.
+    fn trimmed(&self, gain: f64) -> f64 {
         if self.total == 0 {
             return 0.0;
         }
@@ -395,8 +406,15 @@ impl NoiseHistogram {
         if n == 0 {
             return 0.0;
         }
-        (sum / n as f64 / (THIRD_DIFFERENCE_GAIN * trimmed_share_of_trim())).sqrt()
+        (sum / n as f64 / (gain * trimmed_share_of_trim())).sqrt()
     }
+}
+
+/// The noise σ_v (rad/s) of measured joint velocities from their first
+/// differences `vₖ₊₁ − vₖ` in `differences`: their spread over √2 (white
+/// noise; the motion's own change is far smaller at a control rate).
+pub fn measured_velocity_sigma(differences: &NoiseHistogram) -> f64 {
+    differences.rms() / std::f64::consts::SQRT_2
 }
 
 /// [`trimmed_share`] of [`TRIM`], computed once (its bisection costs 80

@@ -10,7 +10,7 @@ use super::levels::LevelTerms;
 use super::Stream;
 use crate::linalg::basis::{self, axpy, dot};
 use crate::model::ModelError;
-use crate::recognize::noise::{with_quantisation, Filter, DEGREE};
+use crate::recognize::noise::{measured_velocity_sigma, with_quantisation, Filter, DEGREE};
 use crate::recognize::samples::fit_signal;
 use crate::recognize::select::LevelStats;
 use crate::recognize::velocity::increment_weights;
@@ -25,6 +25,11 @@ pub(super) struct Raw {
     pub(super) q: Vec<f64>,
     /// Its joints' third differences, once the sample is the fourth of four.
     pub(super) d3: Vec<f64>,
+    /// Its measured joint velocities (n; empty when the stream
+    /// differentiates the angles), and their first differences from the
+    /// previous sample's (the measured velocities' noise estimate).
+    pub(super) v: Vec<f64>,
+    pub(super) dv: Vec<f64>,
     /// Whether the Jacobians and the chain are made.
     pub(super) evaluated: bool,
     /// Every task's `Jᵢ`, stacked in pool order, column-major (rows × n).
@@ -41,8 +46,13 @@ pub(super) struct Raw {
     pub(super) jv: Vec<f64>,
     /// Per level, per task `‖Jᵢ U_ℓ‖²` ((levels + 1) × tasks).
     pub(super) ju2: Vec<f64>,
-    /// The increment to the next sample (n), once known.
+    /// The increment to the next sample (n), once known: the angles'
+    /// `(qⱼ₊₁ − qⱼ)/dt`, or with measured velocities the sample's own.
     pub(super) u: Vec<f64>,
+    /// With measured velocities, the angles' increment to the next sample
+    /// (n): the stop test sums the motion into angle changes, whose noise
+    /// is the angles' (a sum of measured velocities walks).
+    pub(super) w: Vec<f64>,
     /// Per level `P^{A_ℓ} u` (levels × n).
     pub(super) p: Vec<f64>,
     /// Per level `J P^{A_ℓ} u` (levels × rows).
@@ -104,8 +114,9 @@ pub(super) struct Scratch {
 }
 
 /// A raw sample as a subset sees it: basis (dropped once the increment is
-/// projected), rank, and its projected increment once known.
-pub(super) type SubsetRaw = (Vec<f64>, usize, Option<Vec<f64>>);
+/// projected), rank, its projected increment once known, and with measured
+/// velocities its projected angle increment ([`Raw::w`], the stop test's).
+pub(super) type SubsetRaw = (Vec<f64>, usize, Option<Vec<f64>>, Option<Vec<f64>>);
 
 /// A subset of the pool's tasks whose motion left the minimal explanation
 /// asks for ([`Evidence::subset`](crate::recognize::select::Evidence::subset)): kept over the window like a level,
@@ -155,6 +166,21 @@ impl Stream {
             }
         }
         self.raws[i].d3 = d3;
+        if i > 0 && !self.raws[i - 1].v.is_empty() {
+            let mut dv = std::mem::take(&mut self.raws[i].dv);
+            dv.clear();
+            let (a, b) = (&self.raws[i - 1].v, &self.raws[i].v);
+            dv.extend(b.iter().zip(a).map(|(b, a)| b - a));
+            for &x in &dv {
+                self.velocity_noise.update(x, 1.0);
+            }
+            self.raws[i].dv = dv;
+        }
+    }
+
+    /// The measured velocities' noise σ_v (rad/s), the batch's rule.
+    pub(super) fn velocity_sigma(&self) -> f64 {
+        measured_velocity_sigma(&self.velocity_noise)
     }
 
     /// Makes raw sample `abs`'s Jacobians, features and chain, if not yet.
@@ -274,8 +300,17 @@ impl Stream {
         scratch.r.extend_from_slice(&raws[i + 1].q[f..]);
         let raw = &mut raws[i];
         raw.u.clear();
-        raw.u
+        raw.w.clear();
+        raw.w
             .extend(scratch.r.iter().zip(&raw.q[f..]).map(|(b, a)| (b - a) / dt));
+        if self.measured {
+            // measured velocities: the "increment" is the sample's own
+            // velocity, smoothed by a one-hot kernel ([`Stream::kernel`])
+            raw.u.extend_from_slice(&raw.v);
+        } else {
+            std::mem::swap(&mut raw.u, &mut raw.w);
+            raw.w.clear();
+        }
         raw.p.clear();
         raw.p.extend_from_slice(&raw.u);
         raw.z.clear();
@@ -316,7 +351,7 @@ impl Stream {
             basis::add_rows(&mut basis, n, &sc.task, threshold, &mut sc.rows);
         }
         let rank = basis.len() / n.max(1);
-        self.subsets[s].raws[slot] = Some((basis, rank, None));
+        self.subsets[s].raws[slot] = Some((basis, rank, None, None));
         if !self.raws[abs - self.raw_base].u.is_empty() {
             self.subset_increment(s, abs);
         }
@@ -325,18 +360,24 @@ impl Stream {
     /// Subset `s`'s projected increment at raw sample `abs`.
     pub(super) fn subset_increment(&mut self, s: usize, abs: usize) {
         let n = self.n;
-        let u = &self.raws[abs - self.raw_base].u;
+        let raw = &self.raws[abs - self.raw_base];
         let sub = &mut self.subsets[s];
         let slot = abs - sub.raw_base;
-        if let Some((basis, _, p @ None)) = sub.raws[slot].as_mut() {
-            if u.len() == n {
-                let mut v = u.clone();
-                for b in basis.chunks_exact(n) {
-                    let c = dot(b, &v);
-                    axpy(-c, b, &mut v);
+        if let Some((basis, _, p @ None, pw)) = sub.raws[slot].as_mut() {
+            if raw.u.len() == n {
+                let project = |u: &[f64]| {
+                    let mut v = u.to_vec();
+                    for b in basis.chunks_exact(n) {
+                        let c = dot(b, &v);
+                        axpy(-c, b, &mut v);
+                    }
+                    v
+                };
+                *p = Some(project(&raw.u));
+                if raw.w.len() == n {
+                    *pw = Some(project(&raw.w));
                 }
-                *p = Some(v);
-                // the projected increment is all the outputs need
+                // the projected increments are all the outputs need
                 *basis = Vec::new();
             }
         }
@@ -355,7 +396,7 @@ impl Stream {
             return false;
         };
         let own = match sub.raws.get(o.raw - sub.raw_base) {
-            Some(Some((_, rank, _))) => *rank,
+            Some(Some((_, rank, _, _))) => *rank,
             _ => return false,
         };
         let sc = &mut self.scratch;
@@ -363,7 +404,7 @@ impl Stream {
         sc.r.resize(n, 0.0);
         for (c, j) in kernel.1.iter().zip(o.first..o.first + len) {
             match sub.raws.get(j - sub.raw_base) {
-                Some(Some((_, _, Some(p)))) => axpy(*c, p, &mut sc.r),
+                Some(Some((_, _, Some(p), _))) => axpy(*c, p, &mut sc.r),
                 _ => return false,
             }
         }
@@ -469,6 +510,16 @@ impl Stream {
     /// batch's rule, within the live lag) and its kernels.
     pub(super) fn choose_smoothing(&mut self) -> bool {
         if self.h > 0 {
+            return true;
+        }
+        if self.measured {
+            // each output its sample's own velocity (the batch's
+            // [`velocity::measured`](crate::recognize::velocity::measured)),
+            // one sample after it: its increment slot is filled when the
+            // next sample arrives, as a difference's is
+            self.h = 1;
+            self.centred = Filter::measured();
+            self.kernels = vec![Some((1.0, vec![1.0])), Some((1.0, vec![0.0, 1.0]))];
             return true;
         }
         if self.noise.len() < 4 * self.n as u64 || self.raws.len() < 5 {
@@ -671,6 +722,9 @@ impl Stream {
             let r = self.raws.pop_front().expect("front");
             for &x in &r.d3 {
                 self.noise.update(x, -1.0);
+            }
+            for &x in &r.dv {
+                self.velocity_noise.update(x, -1.0);
             }
             self.spare_raws.push(r);
             self.raw_base += 1;

@@ -13,6 +13,10 @@ impl Stream {
         let dt = self.period();
         let nw = self.outs.len();
         let mut m = NoiseModel::new(self.sigma(), &self.centred, dt, nw);
+        if self.measured {
+            // measured velocities carry their own noise, white
+            m.velocity = self.velocity_sigma().powi(2);
+        }
         if self.weight_sq > 0.0 {
             m.samples = self.weight_sum * self.weight_sum / self.weight_sq;
         }

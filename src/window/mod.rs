@@ -192,6 +192,16 @@ pub struct Stream {
     kernels: Vec<Option<(f64, Vec<f64>)>>,
     centred: Filter,
     noise: NoiseHistogram,
+    /// The session's samples carry measured joint velocities, used as the
+    /// outputs' velocities instead of differentiated angles
+    /// ([`Stream::push_state`]).
+    measured: bool,
+    /// The measured velocities' first differences.
+    velocity_noise: NoiseHistogram,
+    /// With measured velocities, the half-width the angles' noise would
+    /// smooth them with (0 until the noise is known): the velocity-jump
+    /// test's blocks, which average the angles as that smoothing would.
+    jump_h: usize,
     /// Encoder quantisation seen in the joint angles, undone as each
     /// sample arrives.
     dequantiser: Dequantiser,
@@ -295,6 +305,9 @@ impl Stream {
             kernels: Vec::new(),
             centred: Filter::centred(1),
             noise: NoiseHistogram::default(),
+            measured: false,
+            velocity_noise: NoiseHistogram::default(),
+            jump_h: 0,
             dequantiser: Dequantiser::default(),
             weight_sum: 0.0,
             weight_sq: 0.0,
@@ -370,6 +383,8 @@ impl Stream {
         self.release = None;
         self.release_block = None;
         self.noise.clear();
+        self.velocity_noise.clear();
+        self.jump_h = 0;
         self.dequantiser.clear();
         self.smoothing_noise = None;
         self.anchor = None;
@@ -445,9 +460,39 @@ impl Stream {
         &self.raws[abs - self.raw_base]
     }
 
+    /// Whether the outputs are measured velocities ([`Stream::push_state`]).
+    pub fn measured_velocities(&self) -> bool {
+        self.measured
+    }
+
     /// Adds a sample at time `t` (s); every hop returns a new hypothesis.
     pub fn push(&mut self, t: f64, q: &[f64]) -> Result<Option<Hypothesis>, SampleError> {
+        self.push_state(t, q, None)
+    }
+
+    /// Adds a sample with, if the controller measures them, its actuated
+    /// joints' velocities `v` (rad/s, the model's velocity order after the
+    /// free-flyer), as `analyze` takes a recording's `v.` columns. With
+    /// [`Settings::use_velocities`] they are the outputs' velocities, each
+    /// its own sample's (one sample's lag, no smoothing) and their noise
+    /// estimated from their first differences; otherwise the angles are
+    /// differentiated. A session whose samples start or stop carrying
+    /// velocities restarts the stream: one window is one source.
+    pub fn push_state(
+        &mut self,
+        t: f64,
+        q: &[f64],
+        v: Option<&[f64]>,
+    ) -> Result<Option<Hypothesis>, SampleError> {
         self.validate(t, q)?;
+        if let Some(v) = v {
+            crate::model::check_joint_velocities(&self.model, v)?;
+        }
+        let measured = v.is_some() && self.settings.recognize.use_velocities;
+        if measured != self.measured {
+            self.reset();
+            self.measured = measured;
+        }
         if let (Some(prev), Some(step)) = (self.last_t, self.last_step) {
             let gap = t - prev;
             if gap > 0.5 || gap > self.settings.gap_factor * step {
@@ -476,8 +521,14 @@ impl Stream {
         self.dequantiser
             .push(t, &mut raw.q[self.first..], || noise.sigma());
         raw.d3.clear();
+        raw.v.clear();
+        raw.dv.clear();
+        if measured {
+            raw.v.extend_from_slice(v.expect("velocities"));
+        }
         raw.evaluated = false;
         raw.u.clear();
+        raw.w.clear();
         raw.p.clear();
         raw.z.clear();
         raw.rank.clear();
@@ -491,6 +542,10 @@ impl Stream {
         }
         let newest = self.newest().expect("a sample");
         self.account_noise(newest);
+        if self.measured && self.jump_h == 0 && self.noise.len() >= 4 * self.n as u64 {
+            let dt = self.period();
+            self.jump_h = self.settings.recognize.half_width(self.sigma(), dt);
+        }
         if newest > self.raw_base {
             self.increment(newest - 1);
             if self.settings.detect_switches && self.jumped() {

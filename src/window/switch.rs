@@ -103,7 +103,11 @@ pub(super) struct ReleaseTest {
 impl Stream {
     /// Increments per block of the velocity-jump test.
     pub(super) fn jump_block(&self) -> usize {
-        self.h.max(3)
+        if self.measured {
+            self.jump_h.max(3)
+        } else {
+            self.h.max(3)
+        }
     }
 
     /// Whether the velocity jumped within the newest blocks: the third
@@ -114,7 +118,7 @@ impl Stream {
     /// [`SWITCH_CONFIDENCE`]) plus the square of [`JUMP`] of the motion's
     /// own speed (the curvature of a fast motion), the two summed.
     pub(super) fn jumped(&self) -> bool {
-        if self.h == 0 {
+        if self.h == 0 || (self.measured && self.jump_h == 0) {
             return false;
         }
         let m = self.jump_block();
@@ -440,13 +444,19 @@ impl Stream {
         // the samples from `lo`: newest first, at most a budget of new
         // ones per test
         let (a, b, rows) = (self.offsets[task], self.offsets[task + 1], self.rows);
+        let measured = self.measured;
         let mut counted = 0;
         let mut lo = end;
         while lo > start {
             let k = lo - 1;
             let sub = &self.subsets[s];
-            let Some(Some((_, _, Some(p)))) = sub.raws.get(k - sub.raw_base) else {
+            // the angles' increments: with measured velocities, their own
+            let Some(Some((_, _, Some(p), pw))) = sub.raws.get(k - sub.raw_base) else {
                 break;
+            };
+            let p = match pw {
+                Some(w) if measured => w,
+                _ => p,
             };
             let raw = &self.raws[k - self.raw_base];
             let entry = self.stop_caches[c].at(k, self.raw_base);

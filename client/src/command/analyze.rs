@@ -220,7 +220,17 @@ fn live(args: AnalyzeArgs) -> Result<()> {
         None => None,
     };
     let spinner = spinner(traj.q.len());
-    let hyps = super::live::stream(model, pool, settings, &traj.times, &traj.q);
+    if args.no_velocities {
+        settings.recognize.use_velocities = false;
+    }
+    let hyps = super::live::stream(
+        model,
+        pool,
+        settings,
+        &traj.times,
+        &traj.q,
+        traj.qdot.as_deref(),
+    );
     if let Some(pb) = spinner {
         pb.finish_and_clear();
     }

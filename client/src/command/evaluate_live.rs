@@ -48,31 +48,39 @@ struct Case {
     context: usize,
     times: Vec<f64>,
     q: Vec<Vec<f64>>,
+    /// The commanded joint velocities (the measured-velocity conditions').
+    qdot: Vec<Vec<f64>>,
     phases: Vec<(f64, TaskSet)>,
     /// Random sequences: draws made.
     attempts: Option<usize>,
 }
 
 /// A sensor condition: noise σ, or a quantisation or a stamp jitter
-/// (a fraction of the period) at σ = 0.
+/// (a fraction of the period) at σ = 0; with `velocity`, the samples carry
+/// the commanded velocities with that noise (rad/s), as measured ones.
 #[derive(Clone, Copy, PartialEq)]
 struct Condition {
     sigma: f64,
     bits: Option<u32>,
     jitter: f64,
+    velocity: Option<f64>,
 }
 
 impl Condition {
     fn label(&self) -> String {
-        match self.bits {
+        let sensor = match self.bits {
             Some(b) => format!("{b} bits"),
             None if self.jitter > 0.0 => format!("jitter {}", self.jitter),
             None => format!("σ={}", self.sigma),
+        };
+        match self.velocity {
+            Some(v) => format!("{sensor} v={v}"),
+            None => sensor,
         }
     }
     /// Whether its runs draw from a seed (noise or jitter).
     fn seeded(&self) -> bool {
-        self.sigma > 0.0 || self.jitter > 0.0
+        self.sigma > 0.0 || self.jitter > 0.0 || self.velocity.is_some_and(|v| v > 0.0)
     }
     fn grace(&self) -> f64 {
         if self.sigma >= GRACE_NOISE - 1e-12 {
@@ -153,6 +161,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
             sigma,
             bits: None,
             jitter: 0.0,
+            velocity: None,
         };
         if !conditions.contains(&c) {
             conditions.push(c);
@@ -163,6 +172,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
             sigma: 0.0,
             bits: Some(b as u32),
             jitter: 0.0,
+            velocity: None,
         };
         if !conditions.contains(&c) {
             conditions.push(c);
@@ -173,9 +183,24 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
             sigma: 0.0,
             bits: None,
             jitter,
+            velocity: None,
         };
         if !conditions.contains(&c) {
             conditions.push(c);
+        }
+    }
+    // measured velocities: each level at each joint-angle noise level
+    for &v in &args.velocity_noise {
+        for &sigma in &args.noise {
+            let c = Condition {
+                sigma,
+                bits: None,
+                jitter: 0.0,
+                velocity: Some(v),
+            };
+            if !conditions.contains(&c) {
+                conditions.push(c);
+            }
         }
     }
     anyhow::ensure!(
@@ -229,6 +254,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
             context: contexts.len() - 1,
             times: sim.times,
             q: sim.q,
+            qdot: sim.qdot,
             phases: as_sets(&sim.phases),
             attempts: None,
         });
@@ -254,6 +280,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
                 context: contexts.len() - 1,
                 times: d.simulation.times,
                 q: d.simulation.q,
+                qdot: d.simulation.qdot,
                 phases: as_sets(&d.simulation.phases),
                 attempts: Some(d.attempts),
             });
@@ -324,7 +351,12 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
             }
         };
         let names: Vec<String> = pool.tasks.iter().map(|t| t.name.clone()).collect();
-        match super::live::stream(model, pool, settings, &stamps, &q) {
+        let qdot = c.velocity.map(|sigma| {
+            let mut v = case.qdot.clone();
+            revctl::noise::add_velocity_noise(&mut v, sigma, job.seed.unwrap_or(0));
+            v
+        });
+        match super::live::stream(model, pool, settings, &stamps, &q, qdot.as_deref()) {
             Ok(hyps) => {
                 let tl: Vec<(f64, TaskSet)> = hyps
                     .iter()
@@ -352,6 +384,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         sigma: f64,
         bits: Option<u32>,
         jitter: f64,
+        velocity: Option<f64>,
         variant: &'static str,
         grace: f64,
         runs: usize,
@@ -375,6 +408,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
                 sigma: c.sigma,
                 bits: c.bits,
                 jitter: c.jitter,
+                velocity: c.velocity,
                 variant,
                 grace: c.grace(),
                 runs: 0,
@@ -478,6 +512,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
                     "sigma": r.sigma,
                     "quantize": r.bits,
                     "jitter": r.jitter,
+                    "velocity_noise": r.velocity,
                     "pool": r.variant,
                     "grace_s": r.grace,
                     "runs": r.runs,
@@ -508,6 +543,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
                     "sigma": c.sigma,
                     "quantize": c.bits,
                     "jitter": c.jitter,
+                    "velocity_noise": c.velocity,
                     "seed": job.seed,
                     "pool": VARIANTS[job.variant],
                     "share_right": s.share,

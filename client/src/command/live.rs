@@ -22,13 +22,16 @@ pub struct Refused {
 
 /// Streams `q` at `times` through a new stream on `model` and `pool` with
 /// `settings` (its `hop`: a hypothesis every `hop` samples); every
-/// hypothesis, in the recording's time.
+/// hypothesis, in the recording's time. `qdot`: the actuated joints'
+/// measured velocities, pushed with each sample (a recording's `v.`
+/// columns, as a controller sets `FLAG_VELOCITIES`).
 pub fn stream(
     model: &Model,
     pool: Pool,
     settings: StreamSettings,
     times: &[f64],
     q: &[Vec<f64>],
+    qdot: Option<&[Vec<f64>]>,
 ) -> Result<Vec<Hypothesis>, Refused> {
     let hop = settings.hop.max(1);
     let settings = StreamSettings {
@@ -40,7 +43,8 @@ pub fn stream(
     let mut out = Vec::with_capacity(times.len() / hop + 1);
     let mut since = 0usize;
     for (index, (&t, qk)) in times.iter().zip(q).enumerate() {
-        s.push(t - t0, qk)
+        let vk = qdot.and_then(|v| v.get(index)).map(|v| v.as_slice());
+        s.push_state(t - t0, qk, vk)
             .map_err(|error| Refused { index, t, error })?;
         since += 1;
         if since >= hop {

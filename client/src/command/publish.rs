@@ -55,7 +55,39 @@ struct Motion {
     name: String,
     dt: f64,
     q: Vec<Vec<f64>>,
+    /// With `--velocities`: each sample's velocity (nv), sent with
+    /// `FLAG_VELOCITIES`.
+    v: Option<Vec<Vec<f64>>>,
     layout_hash: u64,
+}
+
+/// The velocities a controller would send with its samples: the commanded
+/// joint velocities after the free-flyer's, which is the configuration's
+/// difference to the next sample over the period (the last sample's, the
+/// previous one's).
+fn measured_velocities(
+    model: &revctl::model::Model,
+    q: &[Vec<f64>],
+    qdot: &[Vec<f64>],
+    dt: f64,
+) -> Result<Vec<Vec<f64>>> {
+    let first = model.actuated_idx_v();
+    let mut out = Vec::with_capacity(q.len());
+    for (k, joints) in qdot.iter().enumerate().take(q.len()) {
+        let mut v = vec![0.0; model.nv];
+        if first > 0 && q.len() > 1 {
+            let (a, b) = if k + 1 < q.len() {
+                (k, k + 1)
+            } else {
+                (k - 1, k)
+            };
+            revctl::model::difference(model, &q[a], &q[b], &mut v)?;
+            v.iter_mut().for_each(|x| *x /= dt);
+        }
+        v[first..].copy_from_slice(joints);
+        out.push(v);
+    }
+    Ok(out)
 }
 
 /// `revctl simulate --publish`: the scenario files' motions, one after the
@@ -66,11 +98,17 @@ pub fn simulate_and_publish(args: &SimulateArgs) -> Result<()> {
     for path in &args.scenario {
         let g = generate(path, args)?;
         check_capacity(&g.robot.model).with_context(|| format!("file {}", path.display()))?;
+        let v = if args.velocities {
+            Some(measured_velocities(&g.robot.model, &g.q, &g.qdot, g.dt())?)
+        } else {
+            None
+        };
         motions.push(Motion {
             name: g.name().to_owned(),
             dt: g.dt(),
             layout_hash: layout_hash(&g.robot.model),
             q: g.q,
+            v,
         });
     }
     let (cfg, _) = ipc::load_config(args.config.as_deref())?;
@@ -143,7 +181,8 @@ fn publish_run(
             ipc::now_ns().max(last_stamp + 1)
         };
         last_stamp = stamp;
-        let sample = JointState::new(*seq, stamp, m.layout_hash, q, None).with_context(|| {
+        let v = m.v.as_ref().map(|v| v[k].as_slice());
+        let sample = JointState::new(*seq, stamp, m.layout_hash, q, v).with_context(|| {
             format!(
                 "scenario {}: nq {} exceeds the wire format's {MAX_NQ}",
                 m.name,

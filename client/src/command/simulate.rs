@@ -22,7 +22,7 @@ pub fn run(args: SimulateArgs) -> Result<()> {
     let g = generate(&args.scenario[0], &args)?;
     let model = &g.robot.model;
     let meta = g.metadata(&args);
-    let qdot = args.velocities.then_some(g.qdot());
+    let qdot = args.velocities.then_some(&g.qdot[..]);
     match &args.out {
         Some(p) if crate::motion::is_bag(p) => {
             let bytes = revctl::bag::write_trajectory(&meta, model, &g.stamps, &g.q, qdot)
