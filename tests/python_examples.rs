@@ -118,3 +118,69 @@ fn python_controller_feeds_revctld_and_the_listener_names_the_tasks() {
     assert!(s["hypotheses"].as_u64() > Some(20), "{s}");
     assert!(daemon.terminate().success(), "{}", daemon.log_text());
 }
+
+/// A recording with velocity columns: controller.py sends them with
+/// `FLAG_VELOCITIES`, and the daemon's hypotheses describe the motion up to
+/// the sample before the newest (the velocities' own lag) where on the
+/// angles alone, at 1 mrad, they lag by the smoothing (40 ms at 200 Hz).
+#[test]
+fn python_controller_sends_measured_velocities() {
+    let _serial = serial();
+    let env = Env::new("python-v", |t| t);
+    let recording = env.dir.join("2b-v.csv");
+    let out = env
+        .command(REVCTL)
+        .args(["simulate", "-q", "--scenario"])
+        .arg(Path::new(venv_support::ROOT).join("config/scenarios/2b.toml"))
+        .args([
+            "--noise",
+            "0.001",
+            "--velocities",
+            "--velocity-noise",
+            "0.01",
+            "--seed",
+            "1",
+            "--out",
+        ])
+        .arg(&recording)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut daemon = env.daemon_up("revctld.log");
+    let mut watch = env.watch();
+    std::thread::sleep(Duration::from_millis(500));
+    let out = example(&env, "controller.py")
+        .arg(&recording)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "controller.py: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = env.status_until(Duration::from_secs(5), "every sample accepted", |s| {
+        s["accepted"] == 601
+    });
+    assert_eq!(s["rejected"]["total"], 0, "{s}");
+    std::thread::sleep(Duration::from_millis(300));
+    let hyps: Vec<serde_json::Value> = watch.hypotheses().into_iter().map(|(_, v)| v).collect();
+    watch.proc.terminate();
+    assert!(hyps.len() > 100, "{} hypotheses", hyps.len());
+    // the stamps are the send times (time.sleep pacing): one period, jittered
+    for h in &hyps {
+        let lag = h["stamp_ns"].as_u64().unwrap() - h["window"][1].as_u64().unwrap();
+        assert!(lag > 0 && lag < 15_000_000, "lag {lag} ns: {h}");
+    }
+    let last = stream_support::active(hyps.last().unwrap());
+    assert_eq!(
+        last,
+        ["com", "left_grab", "right_grab", "twofeet"],
+        "{:?}",
+        hyps.last()
+    );
+    assert!(daemon.terminate().success(), "{}", daemon.log_text());
+}

@@ -8,7 +8,7 @@ import ctypes
 import time
 
 import iceoryx2 as iox2
-from revctl_msg import MAX_NQ, Description, DescriptionRequest, JointState, fnv1a64, services
+from revctl_msg import FLAG_VELOCITIES, MAX_NQ, Description, DescriptionRequest, JointState, fnv1a64, services
 
 ap = argparse.ArgumentParser()
 ap.add_argument("recording")
@@ -41,6 +41,13 @@ missing = [n for n in names if n not in header]
 assert not missing, f"{args.recording} lacks the daemon's coordinates {missing}"
 columns = [header.index(n) for n in names]
 rows = [[float(x) for x in l.split(",")] for l in lines[1:]]
+# v.JOINT columns (simulate --velocities) are sent as measured velocities:
+# v holds nv values, the free-flyer's 6 first (not in a recording; revctld
+# does not use them), then the joints'
+joints = [n for n in names if not n.startswith("root.")]
+vcols = [header.index("v." + n) for n in joints if "v." + n in header]
+measured = len(vcols) == len(joints)
+base = [0.0] * (6 if len(joints) < len(names) else 0)
 
 joint_state = node.service_builder(iox2.ServiceName.new(svc["joint_state"]))
 publisher = joint_state.publish_subscribe(JointState).open().publisher_builder().create()
@@ -51,9 +58,11 @@ for seq, row in enumerate(rows):
     due = start + round((row[0] - rows[0][0]) * 1e9)
     node.wait(iox2.Duration.from_nanos(max(0, due - time.clock_gettime_ns(time.CLOCK_MONOTONIC))))
     q = (ctypes.c_double * MAX_NQ)(*(row[c] for c in columns))
+    v = (ctypes.c_double * MAX_NQ)(*(base + [row[c] for c in vcols] if measured else []))
     stamp = time.clock_gettime_ns(time.CLOCK_MONOTONIC)  # the real clock, at send time
     sample = publisher.loan_uninit()
-    sample.write_payload(JointState(seq, stamp, layout_hash, len(names), 0, q)).send()
+    flags = FLAG_VELOCITIES if measured else 0
+    sample.write_payload(JointState(seq, stamp, layout_hash, len(names), flags, q, v)).send()
     notifier.notify()
 print(f"published {len(rows)} samples of {len(names)} coordinates on {svc['joint_state']}")
 node.wait(iox2.Duration.from_millis(200))

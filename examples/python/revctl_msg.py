@@ -11,6 +11,7 @@ MAX_ACTIVE = 16
 NAME_LEN = 64
 KIND_LEN = 16
 MAX_TASKS = 64
+FLAG_VELOCITIES = 1  # JointState.flags bit 0: v holds nv valid velocities
 
 
 class JointState(ctypes.Structure):
