@@ -212,52 +212,46 @@ fn the_window_configuration_and_the_flags_reach_the_stream_alike() {
     );
 }
 
-/// A recording with `v.` columns streams its velocities as measured ones
-/// (one period of lag); `--no-velocities` and `window.velocities = false`
-/// give the differentiated angles' hypotheses, the recording without the
-/// columns'.
+/// A recording with `v.` columns (the commanded velocities, with 1 mrad
+/// on its angles) streams its velocities as measured ones (one period of
+/// lag; the angles' smoothing lags 40 ms); `--no-velocities` and
+/// `window.velocities = false` give the recording without the columns'
+/// hypotheses.
 #[test]
 fn velocity_columns_reach_the_stream_unless_turned_off() {
-    let with_v = dir().join("seq_v.csv");
-    ok(&run(&[
-        "simulate",
-        "--scenario",
-        SEQ,
-        "-q",
-        "--velocities",
-        "--out",
-        with_v.to_str().unwrap(),
-    ]));
+    let simulate = |name: &str, velocities: bool| {
+        let p = dir().join(name);
+        let mut args = vec!["simulate", "--scenario", SEQ, "-q", "--noise", "0.001"];
+        if velocities {
+            args.push("--velocities");
+        }
+        args.extend(["--seed", "1", "--out", p.to_str().unwrap()]);
+        ok(&run(&args));
+        p
+    };
+    let with_v = simulate("seq_v.csv", true);
+    let angles_only = simulate("seq_nov.csv", false);
     let csv = with_v.to_str().unwrap();
-    let measured = lines(&ok(&run(&["analyze", csv, "--live", "--json"])));
+    let live = |file: &str, extra: &[&str]| {
+        let mut args = vec!["analyze", file, "--live", "--json"];
+        args.extend_from_slice(extra);
+        lines(&ok(&run(&args)))
+    };
+    let measured = live(csv, &[]);
     assert!(!measured.is_empty());
     for h in &measured {
         let lag = h["lag"].as_f64().unwrap();
         assert!((lag - 0.005).abs() < 1e-9, "one period: {h}");
     }
-    let angles = live_json(&[]);
-    let off = lines(&ok(&run(&[
-        "analyze",
-        csv,
-        "--live",
-        "--json",
-        "--no-velocities",
-    ])));
-    assert_eq!(off, angles);
+    let angles = live(angles_only.to_str().unwrap(), &[]);
+    assert!(angles.iter().any(|h| h["lag"].as_f64() > Some(0.03)));
+    assert_eq!(live(csv, &["--no-velocities"]), angles);
     let cfg = dir().join("novel.toml");
     let text =
         revctl::config::DEFAULT_DAEMON_TOML.replace("velocities = true", "velocities = false");
     assert!(text.contains("velocities = false"));
     std::fs::write(&cfg, text).unwrap();
-    let by_config = lines(&ok(&run(&[
-        "analyze",
-        csv,
-        "--live",
-        "--json",
-        "--config",
-        cfg.to_str().unwrap(),
-    ])));
-    assert_eq!(by_config, angles);
+    assert_eq!(live(csv, &["--config", cfg.to_str().unwrap()]), angles);
 }
 
 #[test]

@@ -24,15 +24,15 @@ fn example(env: &Env, script: &str) -> Command {
     c
 }
 
-#[test]
-fn python_controller_feeds_revctld_and_the_listener_names_the_tasks() {
-    let _serial = serial();
-    let env = Env::new("python", |t| t);
-    let recording = env.dir.join("2b.csv");
+/// Motion 2b simulated into `env`'s directory as `name`, with `extra`
+/// simulate arguments.
+fn record_2b(env: &Env, name: &str, extra: &[&str]) -> std::path::PathBuf {
+    let recording = env.dir.join(name);
     let out = env
         .command(REVCTL)
         .args(["simulate", "-q", "--scenario"])
         .arg(Path::new(venv_support::ROOT).join("config/scenarios/2b.toml"))
+        .args(extra)
         .arg("--out")
         .arg(&recording)
         .output()
@@ -42,6 +42,28 @@ fn python_controller_feeds_revctld_and_the_listener_names_the_tasks() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    recording
+}
+
+/// controller.py publishes `recording` (with `extra` arguments), and ends well.
+fn publish(env: &Env, recording: &Path, extra: &[&str]) {
+    let out = example(env, "controller.py")
+        .arg(recording)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "controller.py: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn python_controller_feeds_revctld_and_the_listener_names_the_tasks() {
+    let _serial = serial();
+    let env = Env::new("python", |t| t);
+    let recording = record_2b(&env, "2b.csv", &[]);
     let mut daemon = env.daemon_up("revctld.log");
     let log = env.dir.join("listener.log");
     let listener = example(&env, "listener.py")
@@ -56,15 +78,7 @@ fn python_controller_feeds_revctld_and_the_listener_names_the_tasks() {
     };
     std::thread::sleep(Duration::from_millis(500));
 
-    let out = example(&env, "controller.py")
-        .arg(&recording)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "controller.py: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    publish(&env, &recording, &[]);
     let s = env.status_until(Duration::from_secs(5), "every sample accepted", |s| {
         s["accepted"] == 601
     });
@@ -100,17 +114,7 @@ fn python_controller_feeds_revctld_and_the_listener_names_the_tasks() {
     let layout = env.dir.join("layout.txt");
     let out = env.command(REVCTLD).arg("--print-layout").output().unwrap();
     std::fs::write(&layout, &out.stdout).unwrap();
-    let out = example(&env, "controller.py")
-        .arg(&recording)
-        .arg("--layout")
-        .arg(&layout)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    publish(&env, &recording, &["--layout", layout.to_str().unwrap()]);
     let s = env.status_until(Duration::from_secs(5), "the second run", |s| {
         s["accepted"] == 1202
     });
@@ -127,41 +131,23 @@ fn python_controller_feeds_revctld_and_the_listener_names_the_tasks() {
 fn python_controller_sends_measured_velocities() {
     let _serial = serial();
     let env = Env::new("python-v", |t| t);
-    let recording = env.dir.join("2b-v.csv");
-    let out = env
-        .command(REVCTL)
-        .args(["simulate", "-q", "--scenario"])
-        .arg(Path::new(venv_support::ROOT).join("config/scenarios/2b.toml"))
-        .args([
+    let recording = record_2b(
+        &env,
+        "2b-v.csv",
+        &[
             "--noise",
             "0.001",
             "--velocities",
             "--velocity-noise",
-            "0.01",
+            "0.005",
             "--seed",
             "1",
-            "--out",
-        ])
-        .arg(&recording)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        ],
     );
     let mut daemon = env.daemon_up("revctld.log");
     let mut watch = env.watch();
     std::thread::sleep(Duration::from_millis(500));
-    let out = example(&env, "controller.py")
-        .arg(&recording)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "controller.py: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    publish(&env, &recording, &[]);
     let s = env.status_until(Duration::from_secs(5), "every sample accepted", |s| {
         s["accepted"] == 601
     });

@@ -239,8 +239,8 @@ fn sequence_at_200_hz_follows_each_phase_within_300_ms_without_flicker() {
 }
 
 /// The same controller sending the velocities it commands with each
-/// sample (`FLAG_VELOCITIES`), read as a sensor reads them (0.01 rad/s of
-/// noise), and 1 mrad on its angles: the daemon takes them as the motion.
+/// sample (`FLAG_VELOCITIES`), read as a sensor reads them (0.005 rad/s of
+/// noise, less than the smoothed angles' 0.0099), and 1 mrad on its angles: the daemon takes them as the motion.
 #[test]
 #[cfg_attr(
     debug_assertions,
@@ -254,7 +254,7 @@ fn measured_velocities_at_200_hz_follow_each_phase() {
             "200",
             "--velocities",
             "--velocity-noise",
-            "0.01",
+            "0.005",
             "--noise",
             "0.001",
             "--seed",

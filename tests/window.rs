@@ -358,46 +358,73 @@ fn jittered_stamps_are_one_more_noise() {
     }
 }
 
-/// Through 12- and 14-bit joint encoders (quanta of 1.5 and 0.38 mrad):
-/// the stream dequantises the staircase of the slow joints
-/// (src/recognize/dequantise.rs) and adds no task while the hand reaches
-/// and while the second hand joins (before, 12 bits gave gaze, head and a
-/// screw for a grab: 29.9 % right); both phases within 150 ms and then
-/// right throughout. The release at 4 s is not asserted: a converged
-/// hand's release moves no joint by a 12-bit quantum within 0.15 s, and
-/// neither encoder's is found yet (docs/live.md).
-/// Measured velocities (a controller's `FLAG_VELOCITIES`) are the
-/// outputs' velocities, one sample behind, unsmoothed: exact ones find
-/// every phase of `seq_reach_release` within 50 ms (differentiated angles:
-/// 75 ms), and with 1 mrad on the angles and 0.01 rad/s on the velocities
-/// the joins within 65 ms, the release within 210 / 130 ms (seeds 1 / 2).
-/// The stop test sums the angles' increments, not the velocities (whose
-/// sum walks): on the velocities it never found the release.
+/// Measured velocities (a controller's `FLAG_VELOCITIES`) at most as
+/// noisy as the differentiated angles are the outputs' velocities, one
+/// sample behind, unsmoothed: exact ones on noise-free angles find the
+/// switches of `seq_reach_release` within 50 ms (40 / 50 ms, the start
+/// 75 ms, as the angles); with
+/// 1 mrad on the angles (whose smoothing gives 0.0099 rad/s) and exact or
+/// 0.005 rad/s velocities the joins within 100 ms (measured 45–75 ms), the
+/// release within 250 ms (210 / 130 ms for seeds 1 / 2 at 0.005 rad/s, as
+/// the angles' 215 / 115 ms; the issue asks for 150). The stop test sums
+/// the angles' increments, not the velocities (whose sum walks): on the
+/// velocities it never found the release. Noisier velocities (0.05 rad/s
+/// at 1 mrad) change nothing: the stream differentiates the angles, with
+/// the same hypotheses as without velocities.
 #[test]
 fn measured_velocities_follow_the_sequence() {
     let robot = Robot::hrp2();
     let sim = reach_and_release(&robot);
-    for phase in 0..3 {
-        let found = phase_found(&robot, &sim, Some(&sim.qdot), 1, phase);
-        assert_phase(
-            found,
-            &format!("exact velocities, phase {phase}"),
-            0.06,
-            1.0,
-        );
-    }
-    for seed in [1, 2] {
+    for (sigma, sigma_v, seed) in [
+        (0.0, 0.0, 0),
+        (1e-3, 0.0, 1),
+        (1e-3, 0.005, 1),
+        (1e-3, 0.005, 2),
+    ] {
         let mut noisy = sim.clone();
-        revctl::noise::add_joint_noise(&mut noisy.q, 7, 1e-3, seed);
-        revctl::noise::add_velocity_noise(&mut noisy.qdot, 0.01, seed);
+        revctl::noise::add_joint_noise(&mut noisy.q, 7, sigma, seed);
+        revctl::noise::add_velocity_noise(&mut noisy.qdot, sigma_v, seed);
+        let (_, measured) = stream_all(&robot, &noisy, Some(&noisy.qdot));
+        let what = format!("{sigma} rad, {sigma_v} rad/s, seed {seed}");
+        assert!(measured, "{what}: the velocities used");
         for phase in 0..3 {
             let found = phase_found(&robot, &noisy, Some(&noisy.qdot), 1, phase);
-            let what = format!("1 mrad, 0.01 rad/s, seed {seed}, phase {phase}");
-            // the release as the angles' path finds it (not the 150 ms asked)
-            let bound = if phase == 2 { 0.25 } else { 0.1 };
-            assert_phase(found, &what, bound, 0.98);
+            let bound = match (sigma > 0.0, phase) {
+                // the start: the noise estimate (7 samples) and 10 outputs
+                (false, 0) => 0.08,
+                (false, _) => 0.06,
+                (true, 2) => 0.25,
+                (true, _) => 0.1,
+            };
+            assert_phase(found, &format!("{what}, phase {phase}"), bound, 0.98);
         }
     }
+    let mut noisy = sim.clone();
+    revctl::noise::add_joint_noise(&mut noisy.q, 7, 1e-3, 1);
+    revctl::noise::add_velocity_noise(&mut noisy.qdot, 0.05, 1);
+    let (with, measured) = stream_all(&robot, &noisy, Some(&noisy.qdot));
+    assert!(!measured, "0.05 rad/s at 1 mrad: the angles used");
+    let (without, _) = stream_all(&robot, &noisy, None);
+    assert!(
+        with == without,
+        "0.05 rad/s at 1 mrad: as without velocities"
+    );
+}
+
+/// Every hypothesis of `sim` streamed (its samples carrying `qdot` if
+/// some), and whether the stream took the velocities.
+fn stream_all(
+    robot: &Robot,
+    sim: &SequenceSimulation,
+    qdot: Option<&[Vec<f64>]>,
+) -> (Vec<revctl::window::Hypothesis>, bool) {
+    let mut s = stream(robot);
+    let mut out = Vec::new();
+    for (k, (t, q)) in sim.times.iter().zip(&sim.q).enumerate() {
+        let v = qdot.map(|v| v[k].as_slice());
+        out.extend(s.push_state(*t, q, v).unwrap());
+    }
+    (out, s.measured_velocities())
 }
 
 /// A sample whose velocities are the wrong count or not finite is refused
@@ -411,7 +438,6 @@ fn measured_velocities_are_checked_and_one_source_per_window() {
     let n = robot.model.nv - 6;
     let v = vec![0.0; n];
     s.push_state(0.0, &q, Some(&v)).unwrap();
-    assert!(s.measured_velocities());
     let short = s.push_state(0.005, &q, Some(&v[..n - 1]));
     assert!(
         matches!(&short, Err(SampleError::Model(e)) if e.to_string().contains("joint velocity")),
@@ -422,14 +448,26 @@ fn measured_velocities_are_checked_and_one_source_per_window() {
     let e = s.push_state(0.005, &q, Some(&nan)).unwrap_err().to_string();
     let joint = &robot.model.joints[robot.model.column_joint[6 + 3]].name;
     assert!(e.contains(joint.as_str()), "{e}");
-    s.push_state(0.005, &q, Some(&v)).unwrap();
-    assert_eq!(s.len(), 1, "the first sample's velocity, one sample behind");
+    // a still robot: no noise in either, the velocities are the motion
+    for k in 1..20 {
+        s.push_state(0.005 * k as f64, &q, Some(&v)).unwrap();
+    }
+    assert!(s.measured_velocities());
+    assert!(!s.is_empty());
     // the angles only from here: a new stream, no output yet
-    s.push(0.010, &q).unwrap();
+    s.push(0.1, &q).unwrap();
     assert!(!s.measured_velocities());
     assert_eq!(s.len(), 0);
 }
 
+/// Through 12- and 14-bit joint encoders (quanta of 1.5 and 0.38 mrad):
+/// the stream dequantises the staircase of the slow joints
+/// (src/recognize/dequantise.rs) and adds no task while the hand reaches
+/// and while the second hand joins (before, 12 bits gave gaze, head and a
+/// screw for a grab: 29.9 % right); both phases within 150 ms and then
+/// right throughout. The release at 4 s is not asserted: a converged
+/// hand's release moves no joint by a 12-bit quantum within 0.15 s, and
+/// neither encoder's is found yet (docs/live.md).
 #[test]
 fn quantised_joint_states_add_no_task() {
     let robot = Robot::hrp2();
@@ -573,11 +611,12 @@ fn the_stream_and_analyze_agree_on_the_same_window() {
 }
 
 /// With the velocities measured (a controller's `FLAG_VELOCITIES`, a
-/// recording's `v.` columns; 0.01 rad/s of white noise on them), both use
+/// recording's `v.` columns; 0.005 rad/s of white noise on them, less than
+/// the smoothed angles' 0.0099 rad/s at 1 mrad), both use
 /// them, each sample's own.
 #[test]
 fn the_stream_and_analyze_agree_on_measured_velocities() {
-    agree_on_the_same_window(Some(0.01));
+    agree_on_the_same_window(Some(0.005));
 }
 
 /// The stream's hypothesis over the first 1.5 s of each paper motion at
@@ -631,6 +670,7 @@ fn agree_on_the_same_window(velocity_noise: Option<f64>) {
                 s.push_state(*t, qk, v).unwrap();
             }
             assert_eq!(s.measured_velocities(), velocity_noise.is_some());
+            assert_eq!(batch.smooth_half_width == 0, velocity_noise.is_some());
             let h = s.hypothesis().expect("a hypothesis");
             assert!(
                 !h.held,

@@ -375,21 +375,20 @@ mod tests {
         let with = |i: &Ingest, seq: u64, v: &[f64]| {
             JointState::new(seq, 1_000 + seq * MS5, i.layout_hash(), &q, Some(v)).unwrap()
         };
-        assert!(matches!(
-            i.push(1, &with(&i, 0, &v)),
-            Verdict::Accepted { .. }
-        ));
+        // a still robot: no noise in either, the velocities are the motion
+        for seq in 0..12 {
+            let s = with(&i, seq, &v);
+            assert!(matches!(i.push(1, &s), Verdict::Accepted { .. }));
+        }
         assert!(i.stream.measured_velocities());
         v[nv - 1] = f64::NAN;
-        assert_eq!(i.push(1, &with(&i, 1, &v)), Verdict::Rejected(Reject::Nan));
+        assert_eq!(i.push(1, &with(&i, 12, &v)), Verdict::Rejected(Reject::Nan));
         // the free-flyer's velocity is not used: not checked either
         v[nv - 1] = 0.0;
         v[0] = f64::NAN;
-        assert!(matches!(
-            i.push(1, &with(&i, 2, &v)),
-            Verdict::Accepted { .. }
-        ));
-        let s = sample(&i, 3, 1_000 + 3 * MS5, &q);
+        let s = with(&i, 13, &v);
+        assert!(matches!(i.push(1, &s), Verdict::Accepted { .. }));
+        let s = sample(&i, 14, 1_000 + 14 * MS5, &q);
         assert!(matches!(i.push(1, &s), Verdict::Accepted { .. }));
         assert!(!i.stream.measured_velocities());
     }

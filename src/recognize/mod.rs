@@ -106,6 +106,17 @@ impl Settings {
         }
     }
 
+    /// Whether measured velocities of noise `sigma_v` (rad/s, white) are
+    /// the motion, rather than the joint angles (noise `sigma`, rad)
+    /// differentiated at period `dt`: with [`Settings::use_velocities`],
+    /// when they are at most as noisy as the differentiator's output at the
+    /// half-width it would use ([`Settings::half_width`]), `σ √Σw² / dt`.
+    /// Velocities noisier than what the angles give would only lose.
+    pub fn prefer_measured(&self, sigma_v: f64, sigma: f64, dt: f64) -> bool {
+        let filter = Filter::centred(self.half_width(sigma, dt));
+        self.use_velocities && sigma_v <= sigma * filter.gain.sqrt() / dt
+    }
+
     /// The smoothing half-width for joint-angle noise `sigma` at period
     /// `dt`: the given window, or the rule within [`Settings::max_lag`].
     pub fn half_width(&self, sigma: f64, dt: f64) -> usize {
@@ -216,7 +227,8 @@ pub struct Recognition {
     pub epsilon: f64,
     /// Estimated joint-angle noise σ (rad).
     pub noise_sigma: f64,
-    /// Smoother half-width (samples); 0 with velocity columns.
+    /// Smoother half-width (samples); 0 with velocity columns (when used,
+    /// [`Settings::prefer_measured`]).
     pub smooth_half_width: usize,
     /// Samples trimmed at each edge.
     pub trimmed: usize,
@@ -289,9 +301,12 @@ pub fn recognize(
     let sigma = noise::with_quantisation(white, &quantisation);
     // quantised joints put back between their steps ([`dequantise`]), as the stream does
     let q_estimated = dequantise::dequantised(&traj.times, &traj.q, first, &quantisation, white);
-    // Velocities: the recording's columns, or the smoothed increments.
+    // Velocities: the recording's columns if less noisy than the smoothed
+    // increments, or these.
+    let sigma_v = traj.qdot.as_deref().map(measured_velocity_noise);
+    let measured = sigma_v.is_some_and(|s| settings.prefer_measured(s, sigma, dt));
     let (filter, increments, outputs): (Filter, Vec<DVector<f64>>, Vec<velocity::Output>) =
-        match (&traj.qdot, settings.use_velocities) {
+        match (&traj.qdot, measured) {
             (Some(v), true) => (
                 Filter::measured(),
                 v.iter().map(|x| DVector::from_column_slice(x)).collect(),
@@ -323,8 +338,7 @@ pub fn recognize(
     let tau: Vec<f64> = times.iter().map(|t| t - times[0]).collect();
     // measured velocities: their own noise, from first differences
     let noise = NoiseModel::new(sigma, &filter, dt, outputs.len());
-    let noise = if h == 0 {
-        let sigma_v = measured_velocity_noise(&qdot);
+    let noise = if let (0, Some(sigma_v)) = (h, sigma_v) {
         NoiseModel {
             velocity: sigma_v * sigma_v,
             correlation: 1.0,
@@ -480,15 +494,13 @@ pub fn recognize(
     })
 }
 
-/// Noise of measured velocities: their first differences' trimmed spread
-/// over √2 (white noise), pooled over the joints
-/// ([`noise::measured_velocity_sigma`], the stream's rule).
-fn measured_velocity_noise(qdot: &[DVector<f64>]) -> f64 {
+/// Noise of measured velocities: their third differences' trimmed spread,
+/// pooled over the joints ([`noise::measured_velocity_sigma`], the
+/// stream's rule).
+fn measured_velocity_noise(qdot: &[Vec<f64>]) -> f64 {
     let mut h = noise::NoiseHistogram::default();
-    for w in qdot.windows(2) {
-        for (a, b) in w[1].iter().zip(w[0].iter()) {
-            h.update(a - b, 1.0);
-        }
+    for w in qdot.windows(4) {
+        h.update_third_differences([&w[0], &w[1], &w[2], &w[3]], 1.0);
     }
     noise::measured_velocity_sigma(&h)
 }

@@ -410,11 +410,12 @@ impl NoiseHistogram {
     }
 }
 
-/// The noise σ_v (rad/s) of measured joint velocities from their first
-/// differences `vₖ₊₁ − vₖ` in `differences`: their spread over √2 (white
-/// noise; the motion's own change is far smaller at a control rate).
+/// The noise σ_v (rad/s) of measured joint velocities from their third
+/// differences in `differences`, as the angles' ([`NoiseHistogram::sigma`]:
+/// white noise; a motion's own third difference is its jerk times dt³,
+/// where a first difference would hold its acceleration times dt).
 pub fn measured_velocity_sigma(differences: &NoiseHistogram) -> f64 {
-    differences.rms() / std::f64::consts::SQRT_2
+    differences.sigma()
 }
 
 /// [`trimmed_share`] of [`TRIM`], computed once (its bisection costs 80

@@ -10,7 +10,9 @@ use super::levels::LevelTerms;
 use super::Stream;
 use crate::linalg::basis::{self, axpy, dot};
 use crate::model::ModelError;
-use crate::recognize::noise::{measured_velocity_sigma, with_quantisation, Filter, DEGREE};
+use crate::recognize::noise::{
+    measured_velocity_sigma, third_differences, with_quantisation, Filter, DEGREE,
+};
 use crate::recognize::samples::fit_signal;
 use crate::recognize::select::LevelStats;
 use crate::recognize::velocity::increment_weights;
@@ -25,9 +27,9 @@ pub(super) struct Raw {
     pub(super) q: Vec<f64>,
     /// Its joints' third differences, once the sample is the fourth of four.
     pub(super) d3: Vec<f64>,
-    /// Its measured joint velocities (n; empty when the stream
-    /// differentiates the angles), and their first differences from the
-    /// previous sample's (the measured velocities' noise estimate).
+    /// Its measured joint velocities (n; empty without), and their third
+    /// differences once it is the fourth of four with some (the measured
+    /// velocities' noise estimate).
     pub(super) v: Vec<f64>,
     pub(super) dv: Vec<f64>,
     /// Whether the Jacobians and the chain are made.
@@ -166,11 +168,16 @@ impl Stream {
             }
         }
         self.raws[i].d3 = d3;
-        if i > 0 && !self.raws[i - 1].v.is_empty() {
+        if i >= 3 && (i - 3..=i).all(|j| !self.raws[j].v.is_empty()) {
             let mut dv = std::mem::take(&mut self.raws[i].dv);
             dv.clear();
-            let (a, b) = (&self.raws[i - 1].v, &self.raws[i].v);
-            dv.extend(b.iter().zip(a).map(|(b, a)| b - a));
+            let r = &self.raws;
+            dv.extend(third_differences([
+                &r[i - 3].v,
+                &r[i - 2].v,
+                &r[i - 1].v,
+                &r[i].v,
+            ]));
             for &x in &dv {
                 self.velocity_noise.update(x, 1.0);
             }
@@ -537,6 +544,25 @@ impl Stream {
         };
         self.smoothing_noise = Some((sigma, values));
         let h = self.settings.recognize.half_width(sigma, dt);
+        if !self.source_chosen && self.velocities && self.settings.recognize.use_velocities {
+            self.source_chosen = true;
+            if self
+                .settings
+                .recognize
+                .prefer_measured(self.velocity_sigma(), sigma, dt)
+            {
+                self.measured = true;
+                self.jump_h = h;
+                // the increments held so far become the velocities
+                let newest = self.newest().expect("samples");
+                for abs in self.raw_base..newest {
+                    if !self.raws[abs - self.raw_base].u.is_empty() {
+                        self.increment(abs);
+                    }
+                }
+                return self.choose_smoothing();
+            }
+        }
         self.h = h.max(1);
         self.centred = Filter::centred(self.h);
         self.kernels = vec![None; self.h + 1];

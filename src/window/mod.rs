@@ -192,11 +192,15 @@ pub struct Stream {
     kernels: Vec<Option<(f64, Vec<f64>)>>,
     centred: Filter,
     noise: NoiseHistogram,
-    /// The session's samples carry measured joint velocities, used as the
-    /// outputs' velocities instead of differentiated angles
+    /// The session's samples carry measured joint velocities
     /// ([`Stream::push_state`]).
+    velocities: bool,
+    /// Whether the session's source of motion was chosen (once the angles'
+    /// noise is known), and whether it is the measured velocities (the
+    /// outputs' velocities, instead of the differentiated angles).
+    source_chosen: bool,
     measured: bool,
-    /// The measured velocities' first differences.
+    /// The measured velocities' third differences.
     velocity_noise: NoiseHistogram,
     /// With measured velocities, the half-width the angles' noise would
     /// smooth them with (0 until the noise is known): the velocity-jump
@@ -305,6 +309,8 @@ impl Stream {
             kernels: Vec::new(),
             centred: Filter::centred(1),
             noise: NoiseHistogram::default(),
+            velocities: false,
+            source_chosen: false,
             measured: false,
             velocity_noise: NoiseHistogram::default(),
             jump_h: 0,
@@ -385,6 +391,8 @@ impl Stream {
         self.noise.clear();
         self.velocity_noise.clear();
         self.jump_h = 0;
+        self.source_chosen = false;
+        self.measured = false;
         self.dequantiser.clear();
         self.smoothing_noise = None;
         self.anchor = None;
@@ -460,7 +468,8 @@ impl Stream {
         &self.raws[abs - self.raw_base]
     }
 
-    /// Whether the outputs are measured velocities ([`Stream::push_state`]).
+    /// Whether the outputs are measured velocities ([`Stream::push_state`];
+    /// false until the source is chosen).
     pub fn measured_velocities(&self) -> bool {
         self.measured
     }
@@ -472,10 +481,12 @@ impl Stream {
 
     /// Adds a sample with, if the controller measures them, its actuated
     /// joints' velocities `v` (rad/s, the model's velocity order after the
-    /// free-flyer), as `analyze` takes a recording's `v.` columns. With
-    /// [`Settings::use_velocities`] they are the outputs' velocities, each
-    /// its own sample's (one sample's lag, no smoothing) and their noise
-    /// estimated from their first differences; otherwise the angles are
+    /// free-flyer), as `analyze` takes a recording's `v.` columns. Once the
+    /// angles' noise is known (before the first output), the session's
+    /// source is chosen by the batch's rule ([`Settings::prefer_measured`]):
+    /// the velocities, if they are at most as noisy as the differentiated
+    /// angles, are the outputs' velocities, each its own sample's (one
+    /// sample's lag, no smoothing); otherwise the angles are
     /// differentiated. A session whose samples start or stop carrying
     /// velocities restarts the stream: one window is one source.
     pub fn push_state(
@@ -488,10 +499,9 @@ impl Stream {
         if let Some(v) = v {
             crate::model::check_joint_velocities(&self.model, v)?;
         }
-        let measured = v.is_some() && self.settings.recognize.use_velocities;
-        if measured != self.measured {
+        if v.is_some() != self.velocities {
             self.reset();
-            self.measured = measured;
+            self.velocities = v.is_some();
         }
         if let (Some(prev), Some(step)) = (self.last_t, self.last_step) {
             let gap = t - prev;
@@ -523,8 +533,8 @@ impl Stream {
         raw.d3.clear();
         raw.v.clear();
         raw.dv.clear();
-        if measured {
-            raw.v.extend_from_slice(v.expect("velocities"));
+        if let Some(v) = v.filter(|_| self.settings.recognize.use_velocities) {
+            raw.v.extend_from_slice(v);
         }
         raw.evaluated = false;
         raw.u.clear();
@@ -542,10 +552,7 @@ impl Stream {
         }
         let newest = self.newest().expect("a sample");
         self.account_noise(newest);
-        if self.measured && self.jump_h == 0 && self.noise.len() >= 4 * self.n as u64 {
-            let dt = self.period();
-            self.jump_h = self.settings.recognize.half_width(self.sigma(), dt);
-        }
+
         if newest > self.raw_base {
             self.increment(newest - 1);
             if self.settings.detect_switches && self.jumped() {

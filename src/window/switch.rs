@@ -118,7 +118,7 @@ impl Stream {
     /// [`SWITCH_CONFIDENCE`]) plus the square of [`JUMP`] of the motion's
     /// own speed (the curvature of a fast motion), the two summed.
     pub(super) fn jumped(&self) -> bool {
-        if self.h == 0 || (self.measured && self.jump_h == 0) {
+        if self.h == 0 {
             return false;
         }
         let m = self.jump_block();
