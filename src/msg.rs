@@ -39,6 +39,9 @@ pub const FLAG_VELOCITIES: u32 = 1;
 pub const HYPOTHESIS_SWITCHED: u32 = 1;
 /// [`Hypothesis::flags`]: the previous hypothesis, held.
 pub const HYPOTHESIS_HELD: u32 = 2;
+/// [`Hypothesis::flags`]: the motion is the controller's measured
+/// velocities ([`FLAG_VELOCITIES`]), not its differentiated angles.
+pub const HYPOTHESIS_MEASURED: u32 = 4;
 /// [`StatusRequest::kind`]: ask for the status.
 pub const REQUEST_STATUS: u32 = 0;
 

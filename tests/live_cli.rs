@@ -242,8 +242,10 @@ fn velocity_columns_reach_the_stream_unless_turned_off() {
     for h in &measured {
         let lag = h["lag"].as_f64().unwrap();
         assert!((lag - 0.005).abs() < 1e-9, "one period: {h}");
+        assert_eq!(h["measured_velocities"], true, "{h}");
     }
     let angles = live(angles_only.to_str().unwrap(), &[]);
+    assert!(angles.iter().all(|h| h["measured_velocities"] == false));
     assert!(angles.iter().any(|h| h["lag"].as_f64() > Some(0.03)));
     assert_eq!(live(csv, &["--no-velocities"]), angles);
     let cfg = dir().join("novel.toml");

@@ -160,6 +160,7 @@ fn python_controller_sends_measured_velocities() {
     for h in &hyps {
         let lag = h["stamp_ns"].as_u64().unwrap() - h["window"][1].as_u64().unwrap();
         assert!(lag > 0 && lag < 15_000_000, "lag {lag} ns: {h}");
+        assert_eq!(h["measured_velocities"], true, "{h}");
     }
     let last = stream_support::active(hyps.last().unwrap());
     assert_eq!(

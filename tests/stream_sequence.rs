@@ -266,6 +266,7 @@ fn measured_velocities_at_200_hz_follow_each_phase() {
     for v in &raw {
         let lag = v["stamp_ns"].as_u64().unwrap() - v["window"][1].as_u64().unwrap();
         assert_eq!(lag, PERIOD_NS, "{v}");
+        assert_eq!(v["measured_velocities"], true, "{v}");
     }
 }
 

@@ -54,6 +54,7 @@ pub fn hypothesis_json(h: &Hypothesis, names: &Names, latency_us: f64) -> serde_
         "latency_us": (latency_us * 10.0).round() / 10.0,
         "switched": h.flags & revctl::msg::HYPOTHESIS_SWITCHED != 0,
         "held": h.flags & revctl::msg::HYPOTHESIS_HELD != 0,
+        "measured_velocities": h.flags & revctl::msg::HYPOTHESIS_MEASURED != 0,
         "samples": h.samples,
         "norm_initial": h.norm_initial,
         "norm_final": h.norm_final,

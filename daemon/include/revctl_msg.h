@@ -34,6 +34,7 @@ extern "C" {
 /* revctl_Hypothesis.flags: window restarted at a task switch; previous hypothesis held */
 #define REVCTL_HYPOTHESIS_SWITCHED 1u
 #define REVCTL_HYPOTHESIS_HELD 2u
+#define REVCTL_HYPOTHESIS_MEASURED 4u
 /* StatusRequest.kind */
 #define REVCTL_REQUEST_STATUS 0u
 /* Description: name fields (NUL-padded UTF-8), task capacity, request kind, flags */
@@ -61,7 +62,7 @@ typedef struct revctl_Hypothesis {
     uint64_t layout_hash;
     uint64_t pool_hash;
     uint32_t n_active;        /* valid entries of active, residues, gains */
-    uint32_t flags;           /* REVCTL_HYPOTHESIS_SWITCHED | REVCTL_HYPOTHESIS_HELD */
+    uint32_t flags;           /* REVCTL_HYPOTHESIS_SWITCHED | _HELD | _MEASURED */
     uint8_t active[REVCTL_MAX_ACTIVE]; /* pool indices, selection order */
     double residues[REVCTL_MAX_ACTIVE];
     double gains[REVCTL_MAX_ACTIVE];

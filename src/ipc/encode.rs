@@ -3,7 +3,9 @@
 //! ns, pool indices as bytes, fixed capacity). Here rather than in `msg`,
 //! so that the wire format does not depend on the recogniser.
 
-use crate::msg::{Hypothesis, HYPOTHESIS_HELD, HYPOTHESIS_SWITCHED, MAX_ACTIVE};
+use crate::msg::{
+    Hypothesis, HYPOTHESIS_HELD, HYPOTHESIS_MEASURED, HYPOTHESIS_SWITCHED, MAX_ACTIVE,
+};
 use crate::window;
 
 /// Encodes the engine's hypothesis. Its times are seconds after
@@ -23,7 +25,8 @@ pub fn encode_hypothesis(
         window_start_ns: to_ns(h.window.0),
         window_end_ns: to_ns(h.window.1),
         flags: if h.switched { HYPOTHESIS_SWITCHED } else { 0 }
-            | if h.held { HYPOTHESIS_HELD } else { 0 },
+            | if h.held { HYPOTHESIS_HELD } else { 0 }
+            | if h.measured { HYPOTHESIS_MEASURED } else { 0 },
         norm_initial: h.norm_initial,
         norm_final: h.norm_final,
         samples: h.samples.min(u32::MAX as usize) as u32,
@@ -64,6 +67,7 @@ mod tests {
             held: false,
             lag: 0.0,
             noise_sigma: 0.0,
+            measured: true,
         };
         let m = encode_hypothesis(&h, 9, 2_000_000_000, 1_000_000_000);
         assert_eq!(m.active(), &[3, 1]);
@@ -71,5 +75,6 @@ mod tests {
         assert_eq!(m.window_start_ns, 1_500_000_000);
         assert_eq!(m.window_end_ns, 2_000_000_000);
         assert_eq!(m.norms_after(), &[0.5, 0.01]);
+        assert_eq!(m.flags, crate::msg::HYPOTHESIS_MEASURED);
     }
 }

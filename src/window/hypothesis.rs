@@ -140,6 +140,7 @@ impl Stream {
             held: false,
             lag: stamp - t_end,
             noise_sigma: noise.position.sqrt(),
+            measured: self.measured,
         };
         // a switch: motion left unexplained by the hypothesis over the newest outputs
         if self.settings.detect_switches {
@@ -254,6 +255,7 @@ mod tests {
             held: false,
             lag: 0.05,
             noise_sigma: 1e-3,
+            measured: false,
         };
         s.last = Some(h.clone());
         s.last_t = Some(1.5);

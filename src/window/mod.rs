@@ -159,6 +159,9 @@ pub struct Hypothesis {
     pub lag: f64,
     /// The estimated joint-angle noise (rad).
     pub noise_sigma: f64,
+    /// Whether its motion is the controller's measured velocities
+    /// ([`Stream::push_state`]), not the differentiated angles.
+    pub measured: bool,
 }
 
 /// The streaming recogniser.

@@ -259,6 +259,7 @@ fn live(args: AnalyzeArgs) -> Result<()> {
                 "active": names,
                 "held": h.held,
                 "switched": h.switched,
+                "measured_velocities": h.measured,
                 "lag": h.lag,
                 "noise_sigma": h.noise_sigma,
                 "gains": per(&h.gains),

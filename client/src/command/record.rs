@@ -23,7 +23,9 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use revctl::bag::{BagWriter, BASE_POSE_TOPIC, HYPOTHESIS_TOPIC, JOINT_STATES_TOPIC};
 use revctl::description::Description;
-use revctl::msg::{Hypothesis, JointState, HYPOTHESIS_HELD, HYPOTHESIS_SWITCHED};
+use revctl::msg::{
+    Hypothesis, JointState, HYPOTHESIS_HELD, HYPOTHESIS_MEASURED, HYPOTHESIS_SWITCHED,
+};
 use serde_json::{json, Value};
 
 use crate::cli::RecordArgs;
@@ -326,8 +328,9 @@ pub fn hypothesis_schema(tasks: &[String]) -> Value {
                 "properties": {
                     "switched": {"type": "boolean", "description": "the window restarted at a task switch since the previous hypothesis"},
                     "held": {"type": "boolean", "description": "repeats the previous hypothesis"},
+                    "measured_velocities": {"type": "boolean", "description": "the motion is the controller's measured velocities, not its differentiated angles"},
                 },
-                "required": ["switched", "held"],
+                "required": ["switched", "held", "measured_velocities"],
                 "additionalProperties": false,
             },
             "accepted": counter,
@@ -383,6 +386,7 @@ pub fn hypothesis_json(h: &Hypothesis, tasks: &[String]) -> Value {
         "flags": {
             "switched": h.flags & HYPOTHESIS_SWITCHED != 0,
             "held": h.flags & HYPOTHESIS_HELD != 0,
+            "measured_velocities": h.flags & HYPOTHESIS_MEASURED != 0,
         },
         "accepted": h.accepted,
         "rejected": h.rejected,
