@@ -254,6 +254,11 @@ fn velocity_columns_reach_the_stream_unless_turned_off() {
     assert!(text.contains("velocities = false"));
     std::fs::write(&cfg, text).unwrap();
     assert_eq!(live(csv, &["--config", cfg.to_str().unwrap()]), angles);
+    // the text summary names the source
+    let text = ok(&run(&["analyze", csv, "--live"]));
+    assert!(text.contains("motion: measured velocities"), "{text}");
+    let text = ok(&run(&["analyze", csv, "--live", "--no-velocities"]));
+    assert!(text.contains("motion: differentiated angles"), "{text}");
 }
 
 #[test]

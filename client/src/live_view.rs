@@ -387,9 +387,15 @@ fn draw_latency(f: &mut Frame, area: Rect, v: &View, status: Option<&Status>) {
         // The smoothing lag: the motion described ends this long before
         // the newest sample, on top of the processing latency.
         Line::from(format!(
-            " + lag      p50 {}  p99 {}  (window end → newest sample)",
+            " + lag      p50 {}  p99 {}  (window end → newest sample; {})",
             us(v.lag_us.quantile(0.5)),
-            us(v.lag_us.quantile(0.99))
+            us(v.lag_us.quantile(0.99)),
+            match &v.latest {
+                Some(h) if h.flags & revctl::msg::HYPOTHESIS_MEASURED != 0 => {
+                    "measured velocities"
+                }
+                _ => "differentiated angles",
+            }
         )),
     ];
     if let Some(s) = status {

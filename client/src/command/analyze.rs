@@ -327,9 +327,14 @@ fn live(args: AnalyzeArgs) -> Result<()> {
             1e3 * lags[lags.len() - 1]
         )
     };
+    let motion = if hyps.last().is_some_and(|h| h.measured) {
+        "measured velocities"
+    } else {
+        "differentiated angles"
+    };
     writeln!(
         w,
-        "{} hypotheses ({held} held, {switched} after a switch), {changes} changes of the active set, noise sigma {:.2e} rad, {lag}",
+        "{} hypotheses ({held} held, {switched} after a switch), {changes} changes of the active set, noise sigma {:.2e} rad, {lag}, motion: {motion}",
         hyps.len(),
         hyps.last().map_or(0.0, |h| h.noise_sigma),
     )?;
