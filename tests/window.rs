@@ -193,6 +193,18 @@ fn phase_found(
     hop: usize,
     phase: usize,
 ) -> Option<(f64, f64)> {
+    let (s, hyps) = stream_all(robot, sim, qdot, hop);
+    phase_of(&s, &hyps, sim, phase)
+}
+
+/// Every hypothesis of `sim` streamed with a hypothesis every `hop`
+/// samples (its samples carrying `qdot` if some), and the stream after.
+fn stream_all(
+    robot: &Robot,
+    sim: &SequenceSimulation,
+    qdot: Option<&[Vec<f64>]>,
+    hop: usize,
+) -> (Stream, Vec<revctl::window::Hypothesis>) {
     let mut s = Stream::new(
         robot.model.clone(),
         Pool::humanoid(&robot.model).unwrap(),
@@ -201,19 +213,32 @@ fn phase_found(
             ..StreamSettings::default()
         },
     );
+    let mut out = Vec::new();
+    for (k, (t, q)) in sim.times.iter().zip(&sim.q).enumerate() {
+        let v = qdot.map(|v| v[k].as_slice());
+        out.extend(s.push_state(*t, q, v).unwrap());
+    }
+    (s, out)
+}
+
+/// Phase `phase` of `sim` in the hypotheses `hyps` of stream `s`: the
+/// delay from its start to its first right hypothesis, and the share of
+/// right ones from there to its end; `None` if never right.
+fn phase_of(
+    s: &Stream,
+    hyps: &[revctl::window::Hypothesis],
+    sim: &SequenceSimulation,
+    phase: usize,
+) -> Option<(f64, f64)> {
     let (start, stack) = sim.phases[phase].clone();
     let end = sim.phases.get(phase + 1).map_or(f64::INFINITY, |p| p.0);
     let mut want = stack;
     want.sort();
-    let mut inside = Vec::new();
-    for (k, (t, q)) in sim.times.iter().zip(&sim.q).enumerate() {
-        let v = qdot.map(|v| v[k].as_slice());
-        if let Some(h) = s.push_state(*t, q, v).unwrap() {
-            if h.stamp >= start && h.stamp < end {
-                inside.push((h.stamp, names(&s, &h.active)));
-            }
-        }
-    }
+    let inside: Vec<(f64, Vec<String>)> = hyps
+        .iter()
+        .filter(|h| h.stamp >= start && h.stamp < end)
+        .map(|h| (h.stamp, names(s, &h.active)))
+        .collect();
     let first = inside.iter().position(|(_, n)| *n == want)?;
     let right = inside[first..].iter().filter(|(_, n)| *n == want).count();
     Some((
@@ -384,11 +409,11 @@ fn measured_velocities_follow_the_sequence() {
         let mut noisy = sim.clone();
         revctl::noise::add_joint_noise(&mut noisy.q, 7, sigma, seed);
         revctl::noise::add_velocity_noise(&mut noisy.qdot, sigma_v, seed);
-        let (_, measured) = stream_all(&robot, &noisy, Some(&noisy.qdot));
+        let (s, hyps) = stream_all(&robot, &noisy, Some(&noisy.qdot), 1);
         let what = format!("{sigma} rad, {sigma_v} rad/s, seed {seed}");
-        assert!(measured, "{what}: the velocities used");
+        assert!(s.measured_velocities(), "{what}: the velocities used");
         for phase in 0..3 {
-            let found = phase_found(&robot, &noisy, Some(&noisy.qdot), 1, phase);
+            let found = phase_of(&s, &hyps, &noisy, phase);
             let bound = match (sigma > 0.0, phase) {
                 // the start: the noise estimate (7 samples) and 10 outputs
                 (false, 0) => 0.08,
@@ -402,29 +427,16 @@ fn measured_velocities_follow_the_sequence() {
     let mut noisy = sim.clone();
     revctl::noise::add_joint_noise(&mut noisy.q, 7, 1e-3, 1);
     revctl::noise::add_velocity_noise(&mut noisy.qdot, 0.05, 1);
-    let (with, measured) = stream_all(&robot, &noisy, Some(&noisy.qdot));
-    assert!(!measured, "0.05 rad/s at 1 mrad: the angles used");
-    let (without, _) = stream_all(&robot, &noisy, None);
+    let (s, with) = stream_all(&robot, &noisy, Some(&noisy.qdot), 1);
+    assert!(
+        !s.measured_velocities(),
+        "0.05 rad/s at 1 mrad: the angles used"
+    );
+    let (_, without) = stream_all(&robot, &noisy, None, 1);
     assert!(
         with == without,
         "0.05 rad/s at 1 mrad: as without velocities"
     );
-}
-
-/// Every hypothesis of `sim` streamed (its samples carrying `qdot` if
-/// some), and whether the stream took the velocities.
-fn stream_all(
-    robot: &Robot,
-    sim: &SequenceSimulation,
-    qdot: Option<&[Vec<f64>]>,
-) -> (Vec<revctl::window::Hypothesis>, bool) {
-    let mut s = stream(robot);
-    let mut out = Vec::new();
-    for (k, (t, q)) in sim.times.iter().zip(&sim.q).enumerate() {
-        let v = qdot.map(|v| v[k].as_slice());
-        out.extend(s.push_state(*t, q, v).unwrap());
-    }
-    (out, s.measured_velocities())
 }
 
 /// A sample whose velocities are the wrong count or not finite is refused

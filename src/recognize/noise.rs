@@ -373,17 +373,6 @@ impl NoiseHistogram {
     /// The joint-angle noise σ (rad): the trimmed mean square of the
     /// values, over the third-difference gain, corrected for the trim.
     pub fn sigma(&self) -> f64 {
-        self.trimmed(THIRD_DIFFERENCE_GAIN)
-    }
-
-    /// The root of the trimmed mean square of the values, corrected for
-    /// the trim: the standard deviation of Gaussian values.
-    pub fn rms(&self) -> f64 {
-        self.trimmed(1.0)
-    }
-
-    /// The root of the trimmed mean square over `gain` and the trim's share.
-    fn trimmed(&self, gain: f64) -> f64 {
         if self.total == 0 {
             return 0.0;
         }
@@ -406,7 +395,7 @@ impl NoiseHistogram {
         if n == 0 {
             return 0.0;
         }
-        (sum / n as f64 / (gain * trimmed_share_of_trim())).sqrt()
+        (sum / n as f64 / (THIRD_DIFFERENCE_GAIN * trimmed_share_of_trim())).sqrt()
     }
 }
 
