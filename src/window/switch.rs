@@ -227,7 +227,7 @@ impl Stream {
         let Some(raw) = self.outs.back().map(|o| o.raw) else {
             return false;
         };
-        let every = ((RELEASE_PERIOD / self.period()).round() as usize).max(1);
+        let every = self.release_every();
         let due = match self.release_checked {
             Some(c) if c < raw => raw / every > c / every,
             _ => raw % every == 0,
@@ -259,21 +259,30 @@ impl Stream {
         });
     }
 
-    /// The release test under way, a bounded share of it: its tasks' two
-    /// tests one by one (the drift, then the stop), at least one, until
-    /// the window's blocks tested reach [`RELEASE_WORK`] times the period.
-    /// [`Stream::prepare`] does it between samples, or the next sample
-    /// before anything else: each test sees the same window either way.
+    /// Samples per release test ([`RELEASE_PERIOD`]).
+    fn release_every(&self) -> usize {
+        ((RELEASE_PERIOD / self.period()).round() as usize).max(1)
+    }
+
+    /// The release test under way, its share of this sample: its tasks'
+    /// two tests one by one (the drift, then the stop), spread evenly over
+    /// the test's period, so that it ends as the next one is due and no
+    /// sample does more of it than another (at 1 kHz one test per sample,
+    /// at 200 Hz half of them). [`Stream::prepare`] does it between
+    /// samples, or the next sample before anything else: each test sees
+    /// the same window either way.
     pub(super) fn release_work(&mut self) {
         let Some(mut test) = self.release.take() else {
             return;
         };
-        let budget = (RELEASE_WORK * self.period()).round() as usize;
-        let mut work = 0;
-        while test.next < 2 * test.active.len() && (work == 0 || work < budget) {
+        let tests = 2 * test.active.len();
+        let share = tests.div_ceil(self.release_every()).max(1);
+        for _ in 0..share {
+            if test.next >= tests {
+                break;
+            }
             let (i, stop) = (test.next / 2, test.next % 2 == 1);
             test.next += 1;
-            work += (self.outs.len() / self.release_block()).max(1);
             self.release_task(&mut test, i, stop);
         }
         self.release = Some(test);
@@ -770,12 +779,6 @@ const RELEASE_PERIOD: f64 = 0.01;
 /// The release tests' period at most (s): at higher rates the samples
 /// are taken in blocks.
 const RELEASE_STEP: f64 = 0.005;
-
-/// Blocks a release test tests per second of the sample period, at least
-/// one task's drift or stop per sample: two of a 1 s window at 1 kHz
-/// (0.2–0.4 ms), all of them at 200 Hz. Between samples, off the latency
-/// path; the answer comes a few samples later.
-const RELEASE_WORK: f64 = 400_000.0;
 
 /// A velocity jump between blocks of increments counts as a task switch
 /// above this fraction of the motion's speed (an exponential motion's
