@@ -338,7 +338,10 @@ impl DaemonConfig {
             if let Some((other, _)) = names[..k].iter().find(|(_, o)| o == v) {
                 return bad(
                     key,
-                    format!("'{v}' is also {other}: each service needs its own name"),
+                    format!(
+                        "'{}' is also {other}: each service needs its own name",
+                        v.escape_debug()
+                    ),
                 );
             }
         }
@@ -565,6 +568,18 @@ mod tests {
         assert_eq!(
             e,
             "key 'services.status': 'revctl/joint_state' is also services.joint_state: each service needs its own name"
+        );
+        // a name with a line break (found by tests/fuzz.rs) is shown escaped, on one line
+        let text = DEFAULT_DAEMON_TOML
+            .replace(
+                "joint_state = \"revctl/joint_state\"",
+                "joint_state = \"multi\\nline\"",
+            )
+            .replace("status = \"revctl/status\"", "status = \"multi\\nline\"");
+        let e = DaemonConfig::from_toml(&text).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "key 'services.status': 'multi\\nline' is also services.joint_state: each service needs its own name"
         );
     }
 
