@@ -168,7 +168,6 @@ impl Stream {
             .as_ref()
             .map(|h| h.active.clone())
             .unwrap_or_default();
-        self.kept = self.prior.clone();
         self.restart_window(at);
         self.switched = true;
         self.switches += 1;
@@ -212,7 +211,6 @@ impl Stream {
         self.stop_since = test.newest;
         let gone = h.active[i];
         self.prior.retain(|&t| t != gone);
-        self.kept.retain(|&t| t != gone);
         h.active.remove(i);
         h.residues.remove(i);
         h.gains.remove(i);
