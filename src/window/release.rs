@@ -342,12 +342,11 @@ fn stop_statistic(
 }
 
 /// A task's behaviour (eq. 8, `c + a e^(−λ (t − t₀))`, `t₀` the first of
-/// the times `t`) fitted at rate `rate` to its feature `y` (`m`
-/// coordinates per sample): the amplitude `a`, per coordinate.
-pub fn amplitude(t: &[f64], y: &[f64], m: usize, rate: f64) -> Vec<f64> {
-    let t0 = t.first().copied().unwrap_or(0.0);
-    let phi: Vec<f64> = t.iter().map(|&tk| (-rate * (tk - t0)).exp()).collect();
-    Line::fit(|k| phi[k], y, m, t.len()).slope
+/// the samples' times) fitted at rate `λ` to its feature `y` (`m`
+/// coordinates per sample), given its decay `phi` = `e^(−λ (t − t₀))` at
+/// the samples: the amplitude `a`, per coordinate.
+pub fn amplitude(phi: &[f64], y: &[f64], m: usize) -> Vec<f64> {
+    Line::fit(|k| phi[k], y, m, phi.len()).slope
 }
 
 /// The least-squares line of each of `m` coordinates (sample-major) on a
@@ -371,16 +370,24 @@ impl Line {
         let mean_x = (0..count).map(&x).sum::<f64>() / nf;
         let cxx: f64 = (0..count).map(|k| (x(k) - mean_x).powi(2)).sum();
         let varies = cxx > 1e-12 * nf;
+        // sample by sample, every coordinate at once
+        let rows = || y.chunks_exact(m.max(1)).take(count);
         let mut mean_y = vec![0.0; m];
-        let mut slope = vec![0.0; m];
-        for d in 0..m {
-            mean_y[d] = (0..count).map(|k| y[k * m + d]).sum::<f64>() / nf;
-            if varies {
-                let cxy: f64 = (0..count)
-                    .map(|k| (x(k) - mean_x) * (y[k * m + d] - mean_y[d]))
-                    .sum();
-                slope[d] = cxy / cxx;
+        for row in rows() {
+            for (s, v) in mean_y.iter_mut().zip(row) {
+                *s += v;
             }
+        }
+        mean_y.iter_mut().for_each(|s| *s /= nf);
+        let mut slope = vec![0.0; m];
+        if varies {
+            for (k, row) in rows().enumerate() {
+                let dx = x(k) - mean_x;
+                for ((s, v), mean) in slope.iter_mut().zip(row).zip(&mean_y) {
+                    *s += dx * (v - mean);
+                }
+            }
+            slope.iter_mut().for_each(|s| *s /= cxx);
         }
         Self {
             mean_x,

@@ -21,6 +21,14 @@ pub(super) struct StopCache {
     others: Vec<usize>,
     base: usize,
     samples: VecDeque<StopSample>,
+    /// The task's dimension `m`.
+    dim: usize,
+    /// `Jₖ N₍A∖k₎ u` (m per raw sample from `base`, after the first
+    /// `offset` values; zero where not [`StopSample::moved`]), `u` the
+    /// increment to the next sample per second: in one piece, which the
+    /// test reads over the whole window.
+    motions: Vec<f64>,
+    offset: usize,
 }
 
 /// One raw sample of a [`StopCache`].
@@ -28,8 +36,8 @@ pub(super) struct StopCache {
 struct StopSample {
     /// `Jₖ J₍A∖k₎⁺` (m × the others' rows).
     gain: Option<DMatrix<f64>>,
-    /// `Jₖ N₍A∖k₎ u` (m), `u` the increment to the next sample per second.
-    motion: Option<Vec<f64>>,
+    /// Whether its motion is made.
+    moved: bool,
     /// Whether a test counted it in its budget.
     tested: bool,
 }
@@ -41,14 +49,32 @@ impl StopCache {
         while self.base < first && !self.samples.is_empty() {
             self.samples.pop_front();
             self.base += 1;
+            self.offset += self.dim;
         }
         if self.samples.is_empty() {
             self.base = first.max(self.base);
+            self.motions.clear();
+            self.offset = 0;
+        } else if self.offset > self.motions.len() / 2 {
+            self.motions.drain(..self.offset);
+            self.offset = 0;
         }
         while self.base + self.samples.len() <= k {
             self.samples.push_back(StopSample::default());
+            self.motions.resize(self.motions.len() + self.dim, 0.0);
         }
         &mut self.samples[k - self.base]
+    }
+
+    /// Raw sample `k`'s motion (`base ≤ k`, an entry made).
+    fn motion(&self, k: usize) -> &[f64] {
+        let at = self.offset + (k - self.base) * self.dim;
+        &self.motions[at..at + self.dim]
+    }
+
+    fn motion_mut(&mut self, k: usize) -> &mut [f64] {
+        let at = self.offset + (k - self.base) * self.dim;
+        &mut self.motions[at..at + self.dim]
     }
 }
 
@@ -98,6 +124,51 @@ pub(super) struct ReleaseTest {
     drift: Option<usize>,
     /// The task whose stop explains its tail best, and how well.
     stop: Option<(usize, f64)>,
+    /// Its tasks' behaviours' decays at the window's raw samples.
+    decays: Decays,
+}
+
+/// `e^(−gⱼ (tₖ − T))` of every task `j` of a [`ReleaseTest`] (gain `gⱼ`)
+/// at the raw samples `k` from `base`, `T` the time of its newest raw
+/// sample when it began: made once per test for all of its tests, each of
+/// which scales them to its window's first time `t₀`
+/// ([`Decays::from`]).
+#[derive(Debug, Clone, Default)]
+struct Decays {
+    reference: f64,
+    base: usize,
+    /// Per task, per raw sample from `base`.
+    values: Vec<Vec<f64>>,
+}
+
+impl Decays {
+    /// The decays from raw sample `first` up to `newest` (inclusive),
+    /// `time` a raw sample's time.
+    fn extend(&mut self, gains: &[f64], first: usize, newest: usize, time: impl Fn(usize) -> f64) {
+        self.values.resize(gains.len(), Vec::new());
+        if self.values.iter().all(Vec::is_empty) {
+            self.base = first;
+        }
+        let decay = |g: f64, k: usize| (-g * (time(k) - self.reference)).exp();
+        let base = self.base.min(first);
+        for (&g, values) in gains.iter().zip(&mut self.values) {
+            if first < self.base {
+                // a switch restarted the window before the test's
+                values.splice(0..0, (first..self.base).map(|k| decay(g, k)));
+            }
+            for k in base + values.len()..=newest {
+                values.push(decay(g, k));
+            }
+        }
+        self.base = base;
+    }
+
+    /// Task `j`'s decay from `t₀`, `e^(−gⱼ (tₖ − t₀))`, at raw sample `k`
+    /// (from `base`, up to the newest extended).
+    fn from(&self, j: usize, gain: f64, t0: f64) -> impl Fn(usize) -> f64 + '_ {
+        let scale = (-gain * (self.reference - t0)).exp();
+        move |k| self.values[j][k - self.base] * scale
+    }
 }
 
 impl Stream {
@@ -256,6 +327,11 @@ impl Stream {
             next: 0,
             drift: None,
             stop: None,
+            decays: Decays {
+                reference: self.raw(newest).t,
+                base: newest,
+                values: Vec::new(),
+            },
         });
     }
 
@@ -334,6 +410,10 @@ impl Stream {
         // every task's behaviour, for the stop test: its amplitude at the
         // rate it was recognised with
         let mut amplitudes = Vec::with_capacity(test.active.len());
+        if stop {
+            test.decays
+                .extend(&test.gains, self.outs[0].raw, newest, |k| self.raw(k).t);
+        }
         let mut drifted = false;
         for (j, &task) in test.active.iter().enumerate() {
             if !stop && j != i {
@@ -355,7 +435,15 @@ impl Stream {
                 }
             }
             if stop {
-                amplitudes.push(release::amplitude(&times, y, m, test.gains[j]));
+                let decay = test.decays.from(j, test.gains[j], times[0]);
+                let phi: Vec<f64> = self
+                    .outs
+                    .iter()
+                    .map(|o| o.raw)
+                    .chain(after.clone())
+                    .map(decay)
+                    .collect();
+                amplitudes.push(release::amplitude(&phi, y, m));
                 continue;
             }
             // the behaviour: once the robot has converged, the rate the
@@ -477,16 +565,17 @@ impl Stream {
                 counted += 1;
                 entry.tested = true;
             }
-            if entry.motion.is_none() {
-                let mut motion = vec![0.0; b - a];
+            let moved = std::mem::replace(&mut entry.moved, true);
+            let gained = entry.gain.is_some();
+            if !moved {
+                let motion = self.stop_caches[c].motion_mut(k);
                 for (col, &x) in raw.jac.chunks_exact(rows.max(1)).zip(p) {
                     for (v, j) in motion.iter_mut().zip(&col[a..b]) {
                         *v += j * x;
                     }
                 }
-                entry.motion = Some(motion);
             }
-            if centre && entry.gain.is_none() {
+            if centre && !gained {
                 let gain = self.stop_gain(k, task, &others);
                 self.stop_caches[c].at(k, self.raw_base).gain = Some(gain);
             }
@@ -508,23 +597,22 @@ impl Stream {
         times.push(self.raw(lo).t);
         y.resize(m, 0.0);
         pred.resize(m, 0.0);
-        // task j's behaviour's velocity at raw sample k, coordinate by
-        // coordinate
-        let velocity = |j: usize, k: usize| {
-            let g = gains[j];
-            let e = (-g * (self.raw(k).t - t0)).exp();
-            amplitudes[j].iter().map(move |a| -g * a * e)
-        };
+        // task j's behaviour's velocity at raw sample k is `−gⱼ aⱼ eⱼ(k)`,
+        // `eⱼ(k) = exp(−gⱼ (tₖ − t₀))`: its running sums over a block are
+        // the amplitude's times those of the scalar `eⱼ`
+        let decays: Vec<_> = (0..active.len())
+            .map(|j| test.decays.from(j, gains[j], t0))
+            .collect();
         let cache = &self.stop_caches[c];
         let ro: usize = (0..active.len())
             .filter(|&j| j != i)
             .map(|j| amplitudes[j].len())
             .sum();
         // per block: the running sums of the task's motion (y, carried
-        // over), of its own velocity and of the others' (from the block's
-        // start), and their sums over the block's samples (for the means)
+        // over) and of every task's `eⱼ dt` (from the block's start), and
+        // their sums over the block's samples (for the means)
         let (mut cy, mut sy) = (vec![0.0; m], vec![0.0; m]);
-        let (mut cv, mut sv) = (vec![0.0; m], vec![0.0; m]);
+        let (mut ce, mut se) = (vec![0.0; active.len()], vec![0.0; active.len()]);
         let (mut co, mut so) = (vec![0.0; ro], vec![0.0; ro]);
         let (mut pred_end, mut kv, mut kc) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
         let scale = 1.0 / size as f64;
@@ -534,32 +622,32 @@ impl Stream {
                 break;
             };
             sy.fill(0.0);
-            cv.fill(0.0);
-            sv.fill(0.0);
-            co.fill(0.0);
-            so.fill(0.0);
+            ce.fill(0.0);
+            se.fill(0.0);
             let mut t = 0.0;
             for k in first..first + size {
-                let Some(motion) = &cache.samples[k - cache.base].motion else {
+                if !cache.samples[k - cache.base].moved {
                     break 'blocks;
-                };
-                for ((c, s), v) in cy.iter_mut().zip(sy.iter_mut()).zip(motion) {
+                }
+                for ((c, s), v) in cy.iter_mut().zip(sy.iter_mut()).zip(cache.motion(k)) {
                     *c += v * dt;
                     *s += *c;
                 }
-                let mut col = 0;
-                for j in (0..active.len()).filter(|&j| j != i) {
-                    for v in velocity(j, k) {
-                        co[col] += v * dt;
-                        so[col] += co[col];
-                        col += 1;
-                    }
-                }
-                for ((c, s), v) in cv.iter_mut().zip(sv.iter_mut()).zip(velocity(i, k)) {
-                    *c += v * dt;
+                for (j, (c, s)) in ce.iter_mut().zip(se.iter_mut()).enumerate() {
+                    *c += decays[j](k) * dt;
                     *s += *c;
                 }
                 t += self.raw(k + 1).t;
+            }
+            // the others' velocities' running sums, coordinate by coordinate
+            let mut col = 0;
+            for j in (0..active.len()).filter(|&j| j != i) {
+                for a in &amplitudes[j] {
+                    let v = -gains[j] * a;
+                    co[col] = v * ce[j];
+                    so[col] = v * se[j];
+                    col += 1;
+                }
             }
             // Jₖ J₍A∖k₎⁺ v₍A∖k₎ at the block's centre, column by column
             // (the gain is column-major): over the block's means and its end
@@ -572,9 +660,12 @@ impl Stream {
                 }
             }
             y.extend(sy.iter().map(|s| s * scale));
-            for r in 0..m {
-                pred.push(pred_end[r] + (sv[r] - kv[r]) * scale);
-                pred_end[r] += cv[r] - kc[r];
+            // the task's own velocity's running sums
+            let own = -gains[i];
+            for (r, a) in amplitudes[i].iter().enumerate() {
+                let (cv, sv) = (own * a * ce[i], own * a * se[i]);
+                pred.push(pred_end[r] + (sv - kv[r]) * scale);
+                pred_end[r] += cv - kc[r];
             }
             times.push(t * scale);
         }
@@ -640,6 +731,9 @@ impl Stream {
             others: others.to_vec(),
             base: self.raw_base,
             samples: VecDeque::new(),
+            dim: self.dims[task],
+            motions: Vec::new(),
+            offset: 0,
         });
         self.stop_caches.len() - 1
     }
@@ -844,5 +938,29 @@ mod tests {
         let at = (step / 0.005) as usize;
         assert!(jumps[..at].iter().all(|j| !j), "before the step: {jumps:?}");
         assert!(jumps[at..].iter().any(|&j| j), "after the step: {jumps:?}");
+    }
+
+    /// A release test's decays, scaled to a window's first time, are the
+    /// exponentials themselves, also once a restart moved the window's
+    /// start before the test's first one.
+    #[test]
+    fn decays_are_the_behaviours_exponentials() {
+        let time = |k: usize| 0.001 * k as f64 + 1e-5 * (k % 3) as f64;
+        let gains = [2.0, 9.0];
+        let mut d = super::Decays {
+            reference: time(40),
+            base: 40,
+            values: Vec::new(),
+        };
+        d.extend(&gains, 10, 40, time);
+        d.extend(&gains, 4, 45, time);
+        for (j, &g) in gains.iter().enumerate() {
+            let t0 = time(4);
+            let decay = d.from(j, g, t0);
+            for k in 4..=45 {
+                let direct = (-g * (time(k) - t0)).exp();
+                assert!((decay(k) - direct).abs() <= 1e-14 * direct, "task {j}, sample {k}");
+            }
+        }
     }
 }
