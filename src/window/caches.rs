@@ -143,6 +143,10 @@ pub(super) struct Subset {
     pub(super) idle: usize,
 }
 
+/// Raw samples' caches of retired subsets freed per sample
+/// ([`Stream::free_retired`]).
+pub(super) const RETIRED_SHARE: usize = 256;
+
 /// A subset asked for over at most this many outputs is made at once.
 pub(super) const EAGER_OUTPUTS: usize = 64;
 
@@ -486,7 +490,8 @@ impl Stream {
                     if idle == 0 {
                         return None;
                     }
-                    self.subsets.swap_remove(lru);
+                    let gone = self.subsets.swap_remove(lru);
+                    self.retired.push(gone);
                 }
                 self.subsets.push(Subset {
                     tasks: tasks.to_vec(),
@@ -511,6 +516,24 @@ impl Stream {
             free: sub.free.max(0.0) * dt,
             rank: sub.rank / nw.max(1) as f64,
         })
+    }
+
+    /// Frees a share ([`RETIRED_SHARE`] raw samples) of the retired
+    /// subsets' caches, newest retired first.
+    pub(super) fn free_retired(&mut self) {
+        let mut left = RETIRED_SHARE;
+        while let Some(sub) = self.retired.last_mut() {
+            let n = sub.raws.len().min(left);
+            sub.raws.drain(..n);
+            left -= n;
+            if !sub.raws.is_empty() {
+                return;
+            }
+            self.retired.pop();
+            if left == 0 {
+                return;
+            }
+        }
     }
 
     /// Chooses the segment's smoothing from the noise seen so far (the
@@ -744,13 +767,34 @@ impl Stream {
             .front()
             .map_or(self.segment.max(self.raw_base), |o| o.first)
             .min(newest.saturating_sub(4 * self.jump_block() + 3));
+        let leaving = keep_from
+            .saturating_sub(self.raw_base)
+            .min(self.raws.len() - 1);
+        // after a restart most of the window leaves at once: counting
+        // what stays is then the shorter way (and exact: the histograms
+        // hold the third differences of the raw samples kept, no others)
+        let recount = leaving > self.raws.len() - leaving;
+        if recount {
+            self.noise.clear();
+            self.velocity_noise.clear();
+            for r in self.raws.range(leaving..) {
+                for &x in &r.d3 {
+                    self.noise.update(x, 1.0);
+                }
+                for &x in &r.dv {
+                    self.velocity_noise.update(x, 1.0);
+                }
+            }
+        }
         while self.raw_base < keep_from && self.raws.len() > 1 {
             let r = self.raws.pop_front().expect("front");
-            for &x in &r.d3 {
-                self.noise.update(x, -1.0);
-            }
-            for &x in &r.dv {
-                self.velocity_noise.update(x, -1.0);
+            if !recount {
+                for &x in &r.d3 {
+                    self.noise.update(x, -1.0);
+                }
+                for &x in &r.dv {
+                    self.velocity_noise.update(x, -1.0);
+                }
             }
             self.spare_raws.push(r);
             self.raw_base += 1;

@@ -97,7 +97,8 @@ impl Stream {
         for sub in &mut self.subsets {
             sub.idle += 1;
         }
-        self.subsets.retain(|s| s.idle <= SUBSET_IDLE);
+        let idle = self.subsets.extract_if(.., |s| s.idle > SUBSET_IDLE);
+        self.retired.extend(idle);
         let Some(sel) = sel else {
             self.unanswered += 1;
             return self.hold();

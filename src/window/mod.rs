@@ -228,6 +228,11 @@ pub struct Stream {
     release_checked: Option<usize>,
     /// The subsets the minimal explanation asked for.
     subsets: Vec<Subset>,
+    /// Subsets let go of, freed a share at a time between samples
+    /// ([`Stream::free_retired`]): one holds an allocation per raw sample
+    /// of the window, and freeing a window's worth at a switch took
+    /// 0.5–0.6 ms of the push.
+    retired: Vec<Subset>,
     sums: LevelSums,
     fits: FitWindow,
     last_t: Option<f64>,
@@ -325,6 +330,7 @@ impl Stream {
             prior: Vec::new(),
             release_checked: None,
             subsets: Vec::new(),
+            retired: Vec::new(),
             sums: LevelSums::new(k),
             fits,
             last_t: None,
@@ -418,7 +424,7 @@ impl Stream {
         self.sums.clear();
         self.fits.clear();
         self.order.clear();
-        self.subsets.clear();
+        self.retired.append(&mut self.subsets);
         self.release = None;
         self.weight_sum = 0.0;
         self.weight_sq = 0.0;
@@ -524,6 +530,7 @@ impl Stream {
         if !std::mem::take(&mut self.prepared) {
             self.rebuild(self.settings.rebuild_budget);
             self.release_work();
+            self.free_retired();
         }
         let mut raw = self.spare_raws.pop().unwrap_or_default();
         raw.t = t;
@@ -589,6 +596,7 @@ impl Stream {
         if !self.prepared {
             self.rebuild(self.settings.rebuild_budget);
             self.release_work();
+            self.free_retired();
             self.prepared = true;
         }
         self.prepare_stops();

@@ -940,6 +940,64 @@ mod tests {
         assert!(jumps[at..].iter().any(|&j| j), "after the step: {jumps:?}");
     }
 
+    /// A restart drops most of the window's raw samples at once, and the
+    /// noise estimate is then counted again from the ones it keeps: it is
+    /// the estimate of those samples' third differences, and no others.
+    #[test]
+    fn a_restart_keeps_the_noise_of_the_samples_it_keeps() {
+        let (mut s, q0) = stream();
+        let mut seed = 7u64;
+        let mut noise = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2e-5
+        };
+        let f = s.first;
+        for i in 0..1500 {
+            let t = i as f64 * 0.001;
+            let mut q = q0.clone();
+            for v in &mut q[f..] {
+                *v += 0.2 * t + noise();
+            }
+            s.push(t, &q).expect("a valid sample");
+        }
+        let (before, newest) = (s.raws.len(), s.newest().expect("samples"));
+        s.switch_at(newest - 3);
+        assert!(
+            2 * s.raws.len() < before,
+            "{} of {before} kept, block {}",
+            s.raws.len(),
+            s.jump_block()
+        );
+        let mut fresh = crate::recognize::noise::NoiseHistogram::default();
+        for r in &s.raws {
+            for &x in &r.d3 {
+                fresh.update(x, 1.0);
+            }
+        }
+        assert!(!fresh.is_empty());
+        assert_eq!(s.noise.len(), fresh.len());
+        assert_eq!(s.noise.sigma(), fresh.sigma());
+    }
+
+    /// Retired subsets are freed a share at a time, the newest first.
+    #[test]
+    fn retired_subsets_go_a_share_at_a_time() {
+        let (mut s, _) = stream();
+        let share = super::super::caches::RETIRED_SHARE;
+        let subset = |raws: usize| super::super::caches::Subset {
+            raws: (0..raws)
+                .map(|_| Some((vec![1.0; 8], 1, None, None)))
+                .collect(),
+            ..Default::default()
+        };
+        s.retired = vec![subset(share + share / 2), subset(share / 4)];
+        s.free_retired();
+        assert_eq!(s.retired.len(), 1);
+        assert_eq!(s.retired[0].raws.len(), share / 2 + share / 4);
+        s.free_retired();
+        assert!(s.retired.is_empty());
+    }
+
     /// A release test's decays, scaled to a window's first time, are the
     /// exponentials themselves, also once a restart moved the window's
     /// start before the test's first one.
@@ -959,7 +1017,10 @@ mod tests {
             let decay = d.from(j, g, t0);
             for k in 4..=45 {
                 let direct = (-g * (time(k) - t0)).exp();
-                assert!((decay(k) - direct).abs() <= 1e-14 * direct, "task {j}, sample {k}");
+                assert!(
+                    (decay(k) - direct).abs() <= 1e-14 * direct,
+                    "task {j}, sample {k}"
+                );
             }
         }
     }
