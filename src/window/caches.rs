@@ -141,6 +141,10 @@ pub(super) struct Subset {
     pub(super) count: usize,
     /// Hypotheses since it was last asked for.
     pub(super) idle: usize,
+    /// Whether a rebuild found every raw sample and output made: the
+    /// samples evaluated and outputs made since make their own, so while
+    /// every output is in, a rebuild has nothing to look for.
+    pub(super) complete: bool,
 }
 
 /// Raw samples' caches of retired subsets freed per sample
@@ -437,6 +441,10 @@ impl Stream {
         let Some(newest) = self.newest() else {
             return 0;
         };
+        let nw = self.outs.len();
+        if self.subsets[s].complete && self.subsets[s].count == nw {
+            return 0;
+        }
         // the raw samples the window's outputs (and the next ones) use
         let first = self
             .outs
@@ -461,6 +469,7 @@ impl Stream {
                 spent += 1;
             }
         }
+        self.subsets[s].complete = self.subsets[s].count == nw;
         spent
     }
 
@@ -646,7 +655,7 @@ impl Stream {
         o.weight = gain / self.centred.gain;
         o.first = k - before;
         o.before = before;
-        o.levels.clear();
+        self.spare_terms.append(&mut o.levels);
         o.jn2.clear();
         o.jn2.extend_from_slice(&self.raw(k).jn2);
         // the fit signal, from the segment's reference
@@ -697,7 +706,7 @@ impl Stream {
         if !ready || self.raws[own - self.raw_base].chain_levels() < level {
             return false;
         }
-        let Some(kernel) = self.kernels[o.before].as_ref().map(|k| k.1.clone()) else {
+        let Some((_, kernel)) = self.kernels[o.before].as_ref() else {
             return false;
         };
         let sc = &mut self.scratch;
@@ -715,14 +724,13 @@ impl Stream {
         let norm = dot(&sc.r, &sc.r);
         let rank = raw.rank[level] as f64;
         let w = self.outs[idx].weight;
-        let mut terms = LevelTerms {
-            norm,
-            free: w * (n as f64 - rank),
-            rank,
-            den: Vec::with_capacity(k),
-            trace: Vec::with_capacity(k),
-            iso: Vec::with_capacity(k),
-        };
+        let mut terms = self.spare_terms.pop().unwrap_or_default();
+        terms.norm = norm;
+        terms.free = w * (n as f64 - rank);
+        terms.rank = rank;
+        terms.den.clear();
+        terms.trace.clear();
+        terms.iso.clear();
         for (t, win) in self.offsets.windows(2).enumerate() {
             let zt = &sc.z[win[0]..win[1]];
             terms.den.push(dot(zt, zt));
@@ -875,7 +883,8 @@ impl Stream {
             r.truncate(level, n, rows, k);
         }
         for o in self.outs.iter_mut() {
-            o.levels.truncate(level + 1);
+            self.spare_terms
+                .extend(o.levels.drain((level + 1).min(o.levels.len())..));
         }
     }
 }
@@ -903,6 +912,60 @@ pub(super) fn project_level(raw: &mut Raw, n: usize, rows: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A subset made once is kept up sample by sample (its raw samples at
+    /// evaluation, its outputs as they are made), so a rebuild skips it
+    /// while it is complete: after 300 more samples it holds what a subset
+    /// made from scratch over the same window holds.
+    #[test]
+    fn a_complete_subset_stays_complete() {
+        let model = crate::robot::Robot::hrp2().model;
+        let q0 = crate::model::neutral(&model);
+        let pool = crate::task::Pool::humanoid(&model).unwrap();
+        let settings = super::super::StreamSettings {
+            detect_switches: false,
+            ..Default::default()
+        };
+        let mut s = Stream::new(model, pool, settings);
+        let f = s.first;
+        let mut push = |s: &mut Stream, i: usize| {
+            let t = i as f64 * 0.005;
+            let mut q = q0.clone();
+            for (j, v) in q[f..].iter_mut().enumerate() {
+                *v += 0.3 * (t * (1.0 + 0.1 * j as f64)).sin();
+            }
+            s.push(t, &q).expect("a valid sample");
+            s.prepare();
+        };
+        for i in 0..100 {
+            push(&mut s, i);
+        }
+        let tasks = [0, 2];
+        let dt = s.period();
+        assert!(s.subset_stats(&tasks, dt, 0).is_some(), "made at once");
+        for i in 100..400 {
+            push(&mut s, i);
+            // asked for (kept), not made: it is there
+            let _ = s.subset_stats(&tasks, dt, 48);
+        }
+        let kept = s
+            .subsets
+            .iter()
+            .position(|x| x.tasks == tasks)
+            .expect("kept");
+        assert!(s.subsets[kept].complete);
+        let (energy, count) = (s.subsets[kept].energy, s.subsets[kept].count);
+        assert_eq!(count, s.outs.len());
+        s.subsets.swap_remove(kept);
+        let fresh = s.subset_stats(&tasks, dt, 0).expect("made at once");
+        assert_eq!(s.subsets.last().expect("fresh").count, count);
+        assert!(
+            (fresh.energy - energy.max(0.0) * dt).abs() <= 1e-9 * fresh.energy,
+            "{} vs {}",
+            fresh.energy,
+            energy * dt
+        );
+    }
 
     /// Two levels of orthonormal directions over `n = 4` joints: `project_level`
     /// gives `u − V Vᵀ u` over every direction so far, and `J` of it through

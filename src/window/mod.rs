@@ -186,6 +186,9 @@ pub struct Stream {
     spare_raws: Vec<Raw>,
     outs: VecDeque<Out>,
     spare_outs: Vec<Out>,
+    /// Level terms of outputs gone or truncated, for the next ones' (their
+    /// per-task buffers kept: an output's levels allocate nothing).
+    spare_terms: Vec<levels::LevelTerms>,
     /// Absolute raw index where the current segment (window) starts.
     segment: usize,
     /// The segment's fit signals' reference: its first sample's features.
@@ -311,6 +314,7 @@ impl Stream {
             spare_raws: Vec::new(),
             outs: VecDeque::new(),
             spare_outs: Vec::new(),
+            spare_terms: Vec::new(),
             segment: 0,
             reference: None,
             h: 0,
