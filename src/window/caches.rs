@@ -928,7 +928,7 @@ mod tests {
         };
         let mut s = Stream::new(model, pool, settings);
         let f = s.first;
-        let mut push = |s: &mut Stream, i: usize| {
+        let push = |s: &mut Stream, i: usize| {
             let t = i as f64 * 0.005;
             let mut q = q0.clone();
             for (j, v) in q[f..].iter_mut().enumerate() {
