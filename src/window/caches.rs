@@ -11,7 +11,7 @@ use super::Stream;
 use crate::linalg::basis::{self, axpy, dot};
 use crate::model::ModelError;
 use crate::recognize::noise::{
-    measured_velocity_sigma, third_differences, with_quantisation, Filter, DEGREE,
+    measured_velocity_sigma, third_differences, with_quantisation, Filter, NoiseHistogram, DEGREE,
 };
 use crate::recognize::samples::fit_signal;
 use crate::recognize::select::LevelStats;
@@ -62,6 +62,17 @@ pub(super) struct Raw {
 }
 
 impl Raw {
+    /// Adds (`sign > 0`) or removes its third differences, of the angles
+    /// and of the measured velocities, in the noise histograms.
+    fn count_noise(&self, angles: &mut NoiseHistogram, velocities: &mut NoiseHistogram, sign: f64) {
+        for &x in &self.d3 {
+            angles.update(x, sign);
+        }
+        for &x in &self.dv {
+            velocities.update(x, sign);
+        }
+    }
+
     /// Levels of the chain built (0: nothing selected).
     pub(super) fn chain_levels(&self) -> usize {
         self.rank.len().saturating_sub(1)
@@ -786,23 +797,13 @@ impl Stream {
             self.noise.clear();
             self.velocity_noise.clear();
             for r in self.raws.range(leaving..) {
-                for &x in &r.d3 {
-                    self.noise.update(x, 1.0);
-                }
-                for &x in &r.dv {
-                    self.velocity_noise.update(x, 1.0);
-                }
+                r.count_noise(&mut self.noise, &mut self.velocity_noise, 1.0);
             }
         }
-        while self.raw_base < keep_from && self.raws.len() > 1 {
+        for _ in 0..leaving {
             let r = self.raws.pop_front().expect("front");
             if !recount {
-                for &x in &r.d3 {
-                    self.noise.update(x, -1.0);
-                }
-                for &x in &r.dv {
-                    self.velocity_noise.update(x, -1.0);
-                }
+                r.count_noise(&mut self.noise, &mut self.velocity_noise, -1.0);
             }
             self.spare_raws.push(r);
             self.raw_base += 1;
