@@ -383,6 +383,46 @@ fn jittered_stamps_are_one_more_noise() {
     }
 }
 
+/// Lost samples (a controller's late cycle, a dropped message: a step of
+/// two periods) are slots on the line between their neighbours, as a
+/// bag's are: they restart no window. Without that, on the noise-free
+/// sequence with every 97th sample lost, each loss was a velocity jump (its
+/// increment over two periods read as one): 15 switches instead of 3.
+#[test]
+fn lost_samples_are_no_switch() {
+    let robot = Robot::hrp2();
+    let sim = reach_and_release(&robot);
+    let mut lossy = sim.clone();
+    let kept = |k: &usize| k % 97 != 50;
+    lossy.q = (0..sim.q.len())
+        .filter(kept)
+        .map(|k| sim.q[k].clone())
+        .collect();
+    lossy.times = (0..sim.times.len())
+        .filter(kept)
+        .map(|k| sim.times[k])
+        .collect();
+    assert!(lossy.q.len() + 10 < sim.q.len(), "samples lost");
+    let (plain, plain_hyps) = stream_all(&robot, &sim, None, 1);
+    let (lost, lost_hyps) = stream_all(&robot, &lossy, None, 1);
+    assert_eq!(
+        lost.switches(),
+        plain.switches(),
+        "restarts with lost samples"
+    );
+    for phase in 0..sim.phases.len() {
+        let (delay, share) = phase_of(&lost, &lost_hyps, &lossy, phase)
+            .unwrap_or_else(|| panic!("phase {phase} never right with lost samples"));
+        let (plain_delay, _) = phase_of(&plain, &plain_hyps, &sim, phase).expect("right");
+        eprintln!("phase {phase}: {delay} s, {share} right; {plain_delay} s without losses");
+        assert!(
+            delay <= plain_delay + 0.02,
+            "phase {phase}: right after {delay} s"
+        );
+        assert!(share >= 0.98, "phase {phase}: right {share}");
+    }
+}
+
 /// Measured velocities (a controller's `FLAG_VELOCITIES`) at most as
 /// noisy as the differentiated angles are the outputs' velocities, one
 /// sample behind, unsmoothed: exact ones on noise-free angles find the

@@ -79,10 +79,14 @@ impl Stream {
         // caches change faster than they are made (noise-fitted orders
         // and subsets, every hop different) would never end: after
         // `STARVED` s without one, the hop makes what it asks for at once
-        let budget = if self.last.is_none() || self.unanswered as f64 * dt >= STARVED {
+        // over a window of at most `STARVED_AT_ONCE` outputs; over a
+        // longer one (1 kHz), where that took 5-126 ms in one hop, its
+        // budget doubles for each further `STARVED` s instead
+        let starved = (self.unanswered as f64 * dt / STARVED) as u32;
+        let budget = if self.last.is_none() || (starved > 0 && nw <= STARVED_AT_ONCE) {
             0
         } else {
-            self.settings.rebuild_budget
+            self.settings.rebuild_budget << starved.min(STARVED_DOUBLINGS)
         };
         let sel = {
             let mut caches = Caches {
@@ -230,6 +234,13 @@ pub(super) const STILL: f64 = 0.1;
 /// counted as hops of one period (a caller that asks for a hypothesis
 /// every k samples, as revctld with `hop = k`, waits k times as long).
 const STARVED: f64 = 0.05;
+
+/// The most outputs a starved hop makes its selection's caches over at
+/// once; over a longer window the hop's budget doubles instead.
+const STARVED_AT_ONCE: usize = 256;
+
+/// The most times a starved stream's rebuild budget doubles.
+const STARVED_DOUBLINGS: u32 = 3;
 
 #[cfg(test)]
 mod tests {

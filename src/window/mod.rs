@@ -52,6 +52,7 @@ mod switch;
 
 use std::collections::VecDeque;
 
+use crate::bag::resample::GAP_STEPS;
 use crate::model::se3::Se3;
 use crate::model::{Data, Model, ModelError};
 use crate::recognize::dequantise::Dequantiser;
@@ -516,14 +517,18 @@ impl Stream {
             self.reset();
             self.velocities = v.is_some();
         }
+        // the periods the step spans: more than one where samples were lost
+        let mut slots = 1;
         if let (Some(prev), Some(step)) = (self.last_t, self.last_step) {
             let gap = t - prev;
             if gap > 0.5 || gap > self.settings.gap_factor * step {
                 self.reset();
+            } else {
+                slots = self.slots(gap);
             }
         }
         if let Some(prev) = self.last_t {
-            self.last_step = Some(t - prev);
+            self.last_step = Some((t - prev) / slots as f64);
         }
         self.last_t = Some(t);
         // the previous sample's caches and the rebuild's share, if
@@ -536,20 +541,48 @@ impl Stream {
             self.release_work();
             self.free_retired();
         }
-        let mut raw = self.spare_raws.pop().unwrap_or_default();
-        raw.t = t;
-        raw.q.clear();
+        let mut raw = self.fresh_raw(t);
         raw.q.extend_from_slice(q);
         crate::model::normalize(&self.model, &mut raw.q);
         let noise = &self.noise;
         self.dequantiser
             .push(t, &mut raw.q[self.first..], || noise.sigma());
-        raw.d3.clear();
-        raw.v.clear();
-        raw.dv.clear();
         if let Some(v) = v.filter(|_| self.settings.recognize.use_velocities) {
             raw.v.extend_from_slice(v);
         }
+        if slots > 1 {
+            self.fill_slots(&raw, slots)?;
+        }
+        self.append(raw)?;
+        self.since_hop += 1;
+        if self.since_hop < self.settings.hop.max(1) {
+            return Ok(None);
+        }
+        self.since_hop = 0;
+        Ok(self.hypothesis())
+    }
+
+    /// The nominal periods a step of `gap` s spans, rounded, as a bag's
+    /// slots are counted (`bag::resample`): 1 for a step of at most
+    /// [`GAP_STEPS`] periods (jittered stamps are one period each), more
+    /// where samples were lost on the way. The period is the mean of the
+    /// samples held (at least four).
+    fn slots(&self, gap: f64) -> usize {
+        let period = self.period();
+        if self.raws.len() < 4 || period <= 0.0 || gap <= GAP_STEPS * period {
+            return 1;
+        }
+        (gap / period).round().max(1.0) as usize
+    }
+
+    /// A raw sample at `t`, from the spare buffers, with nothing made yet.
+    fn fresh_raw(&mut self, t: f64) -> Raw {
+        let mut raw = self.spare_raws.pop().unwrap_or_default();
+        raw.t = t;
+        raw.q.clear();
+        raw.d3.clear();
+        raw.v.clear();
+        raw.dv.clear();
         raw.evaluated = false;
         raw.u.clear();
         raw.w.clear();
@@ -560,6 +593,44 @@ impl Stream {
         raw.basis.clear();
         raw.jv.clear();
         raw.ju2.clear();
+        raw
+    }
+
+    /// The free slots of a step over `slots` periods to `next` (lost
+    /// samples), filled on the line from the newest sample to `next` (its
+    /// angles as measured and dequantised, a free-flyer's quaternion
+    /// normalised after, the measured velocities likewise), as a bag's are
+    /// by `bag::resample::interpolate`: the differentiator, the jump test
+    /// and the noise estimate count in periods.
+    fn fill_slots(&mut self, next: &Raw, slots: usize) -> Result<(), SampleError> {
+        let Some(newest) = self.newest() else {
+            return Ok(());
+        };
+        let (t0, q0, v0) = {
+            let last = self.raw(newest);
+            (last.t, last.q.clone(), last.v.clone())
+        };
+        for i in 1..slots {
+            let f = i as f64 / slots as f64;
+            let mut fill = self.fresh_raw(t0 + f * (next.t - t0));
+            fill.q
+                .extend(q0.iter().zip(&next.q).map(|(a, b)| a + f * (b - a)));
+            crate::model::normalize(&self.model, &mut fill.q);
+            if v0.len() == next.v.len() {
+                fill.v
+                    .extend(v0.iter().zip(&next.v).map(|(a, b)| a + f * (b - a)));
+            }
+            self.append(fill)?;
+        }
+        Ok(())
+    }
+
+    /// Appends a raw sample to the window: its noise, the increment from
+    /// the one before (evaluated first), the jump test, the new output.
+    fn append(&mut self, raw: Raw) -> Result<(), SampleError> {
+        if let Some(prev) = self.newest() {
+            self.evaluate(prev)?;
+        }
         self.raws.push_back(raw);
         for sub in &mut self.subsets {
             sub.raws.push_back(None);
@@ -575,12 +646,7 @@ impl Stream {
             }
             self.produce();
         }
-        self.since_hop += 1;
-        if self.since_hop < self.settings.hop.max(1) {
-            return Ok(None);
-        }
-        self.since_hop = 0;
-        Ok(self.hypothesis())
+        Ok(())
     }
 
     /// Does ahead, between samples, the work the next sample does not
