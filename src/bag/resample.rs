@@ -65,7 +65,7 @@ pub fn timing(t: &[f64]) -> Timing {
         if step > GAP_STEPS * nominal {
             gaps += 1;
         }
-        k += ((step / nominal).round() as u64).max(1);
+        k += slots_spanned(step, nominal) as u64;
         slots.push(k);
     }
     // least squares t ≈ a + kΔ, centred for accuracy
@@ -94,6 +94,12 @@ pub fn timing(t: &[f64]) -> Timing {
         missing: (k as usize + 1) - n,
         longest_step,
     }
+}
+
+/// The slots a step of `step` s spans at a nominal `period`: its periods,
+/// rounded, at least 1 (more than one where messages were lost).
+pub fn slots_spanned(step: f64, period: f64) -> usize {
+    ((step / period).round() as usize).max(1)
 }
 
 /// The uniform grid `t₀ + jΔ` up to the last time.

@@ -52,7 +52,7 @@ mod switch;
 
 use std::collections::VecDeque;
 
-use crate::bag::resample::GAP_STEPS;
+use crate::bag::resample;
 use crate::model::se3::Se3;
 use crate::model::{Data, Model, ModelError};
 use crate::recognize::dequantise::Dequantiser;
@@ -562,17 +562,16 @@ impl Stream {
         Ok(self.hypothesis())
     }
 
-    /// The nominal periods a step of `gap` s spans, rounded, as a bag's
-    /// slots are counted (`bag::resample`): 1 for a step of at most
-    /// [`GAP_STEPS`] periods (jittered stamps are one period each), more
-    /// where samples were lost on the way. The period is the mean of the
-    /// samples held (at least four).
+    /// The periods a step of `gap` s spans, as a bag's slots are counted
+    /// ([`resample::slots_spanned`]; jittered stamps are one period each, lost
+    /// samples leave slots free), at the mean period of the samples held
+    /// (at least four).
     fn slots(&self, gap: f64) -> usize {
         let period = self.period();
-        if self.raws.len() < 4 || period <= 0.0 || gap <= GAP_STEPS * period {
+        if self.raws.len() < 4 || period <= 0.0 {
             return 1;
         }
-        (gap / period).round().max(1.0) as usize
+        resample::slots_spanned(gap, period)
     }
 
     /// A raw sample at `t`, from the spare buffers, with nothing made yet.
@@ -597,28 +596,29 @@ impl Stream {
     }
 
     /// The free slots of a step over `slots` periods to `next` (lost
-    /// samples), filled on the line from the newest sample to `next` (its
-    /// angles as measured and dequantised, a free-flyer's quaternion
-    /// normalised after, the measured velocities likewise), as a bag's are
-    /// by `bag::resample::interpolate`: the differentiator, the jump test
-    /// and the noise estimate count in periods.
+    /// samples), filled on the line from the newest sample to `next`
+    /// ([`resample::interpolate`], as a bag's: its angles as measured and
+    /// dequantised, a free-flyer's quaternion normalised after, the
+    /// measured velocities likewise): the differentiator, the jump test and
+    /// the noise estimate count in periods.
     fn fill_slots(&mut self, next: &Raw, slots: usize) -> Result<(), SampleError> {
         let Some(newest) = self.newest() else {
             return Ok(());
         };
-        let (t0, q0, v0) = {
-            let last = self.raw(newest);
-            (last.t, last.q.clone(), last.v.clone())
-        };
-        for i in 1..slots {
-            let f = i as f64 / slots as f64;
-            let mut fill = self.fresh_raw(t0 + f * (next.t - t0));
-            fill.q
-                .extend(q0.iter().zip(&next.q).map(|(a, b)| a + f * (b - a)));
+        let last = self.raw(newest);
+        let ends = [last.t, next.t];
+        let at: Vec<f64> = (1..slots)
+            .map(|i| last.t + i as f64 / slots as f64 * (next.t - last.t))
+            .collect();
+        let q = resample::interpolate(&ends, &[last.q.clone(), next.q.clone()], &at);
+        let v = (last.v.len() == next.v.len())
+            .then(|| resample::interpolate(&ends, &[last.v.clone(), next.v.clone()], &at));
+        for (i, (t, q)) in at.into_iter().zip(q).enumerate() {
+            let mut fill = self.fresh_raw(t);
+            fill.q.extend_from_slice(&q);
             crate::model::normalize(&self.model, &mut fill.q);
-            if v0.len() == next.v.len() {
-                fill.v
-                    .extend(v0.iter().zip(&next.v).map(|(a, b)| a + f * (b - a)));
+            if let Some(v) = &v {
+                fill.v.extend_from_slice(&v[i]);
             }
             self.append(fill)?;
         }
