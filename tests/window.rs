@@ -269,22 +269,51 @@ fn release_under_noise(dt: Option<f64>, seed: u64) -> (f64, f64) {
         .unwrap_or_else(|| panic!("never right after the release (seed {seed})"))
 }
 
-/// Under 5 mrad at 200 Hz the left reach joining at 2 s is found: the
-/// selection over a noise-fitted window changes its order and subsets
-/// every hop, and within the hop's rebuild budget it never completed (the
-/// phase-0 hypothesis was held through the whole phase for seed 2); a
-/// stream now completes one after 50 ms without. The reach joins a
-/// converged stack, whose hypothesis is held: the window restarts when
-/// the newest 0.1 s move beyond the noise (`resumed_switch`), where the
-/// window's average took 0.395 and 0.46 s to leave the hold (now 0.32
-/// and 0.345 s: the new window's first selections have no motion of the
-/// converged right hand to see; the issue asks for 0.3 s).
+/// Under 5 mrad at 200 Hz the left reach joining at 2 s is found within
+/// the issue's 300 ms: the selection over a noise-fitted window changes
+/// its order and subsets every hop, and within the hop's rebuild budget it
+/// never completed (the phase-0 hypothesis was held through the whole
+/// phase for seed 2); a stream now completes one after 50 ms without. The
+/// reach joins a converged stack, whose hypothesis is held: the window
+/// restarts when the newest 0.1 s move beyond the noise
+/// (`resumed_switch`). The new window's first selections have no motion
+/// of the converged right hand to see (0.32 and 0.345 s until they did);
+/// the right hand is now kept from before the switch while its coordinates
+/// do not move (`Stream::carry`): 0.105 and 0.125 s.
 #[test]
 fn a_task_joining_under_5_mrad_is_found() {
     for seed in 1..=2 {
         let found = phase_under_noise(None, 5e-3, seed, 1);
-        assert_phase(found, &format!("seed {seed}"), 0.36, 0.9);
+        assert_phase(found, &format!("seed {seed}"), 0.3, 0.9);
     }
+}
+
+/// Random sequence `index` of seed 1 (as `evaluate --live` draws it),
+/// noise-free, streamed: phase `phase` as [`phase_of`].
+fn random_phase(index: usize, phase: usize) -> Option<(f64, f64)> {
+    let robot = Robot::hrp2();
+    let pool = Pool::humanoid(&robot.model).unwrap();
+    let sim = revctl::sot::random_sequence(&robot, &pool, 1, index, None)
+        .unwrap()
+        .simulation;
+    let (s, hyps) = stream_all(&robot, &sim, None, 1);
+    phase_of(&s, &hyps, &sim, phase)
+}
+
+/// A switch keeps the tasks of the hypothesis before it whose coordinates
+/// do not move (`Stream::carry`), and only those. Random sequence 4 adds
+/// the left hand's reach at 3.55 s to a stack whose gaze has converged:
+/// the new window has no motion of the gaze to see, and its selection
+/// left it out for 160 ms; kept, the stack is right after 40 ms. Random
+/// sequence 2 releases the gaze at 6.45 s as the right hand's reach
+/// joins: the gaze moves with what the reach does to the head, and the
+/// released gaze is left out 85 ms after the switch (40 ms when nothing
+/// was kept: a converged task's release costs the time its coordinates
+/// take to move beyond the noise).
+#[test]
+fn a_switch_keeps_the_tasks_whose_coordinates_do_not_move() {
+    assert_phase(random_phase(4, 2), "join (random 4)", 0.05, 0.9);
+    assert_phase(random_phase(2, 3), "swap (random 2)", 0.1, 0.98);
 }
 
 /// Under 1 mrad at 200 Hz the left reach joining at 2 s is right within

@@ -5,7 +5,9 @@ use super::caches::SUBSET_IDLE;
 use super::fit_sums;
 use super::{Hypothesis, Stream};
 use crate::recognize::noise::NoiseModel;
-use crate::recognize::select::{select, CandidateStats, Evidence, LevelStats, SelectSettings};
+use crate::recognize::select::{
+    select, Candidate, CandidateStats, Evidence, LevelStats, SelectSettings,
+};
 
 impl Stream {
     /// The noise model of the window.
@@ -131,7 +133,7 @@ impl Stream {
                 .map_or(f64::NAN, |it| it.score)
         };
         let rate = |t: usize| fits[t].1;
-        let h = Hypothesis {
+        let mut h = Hypothesis {
             stamp,
             window: (t_start, t_end),
             residues: sel.detected.iter().map(|&t| score(t)).collect(),
@@ -147,12 +149,67 @@ impl Stream {
             noise_sigma: noise.position.sqrt(),
             measured: self.measured,
         };
+        if let Some(first) = sel.iterations.first() {
+            self.carry(&mut h, &first.candidates);
+        }
         // a switch: motion left unexplained by the hypothesis over the newest outputs
         if self.settings.detect_switches {
             self.unexplained_switch(sel.iterations.len(), &noise, sel.energy_initial);
         }
         self.last = Some(h.clone());
         Some(h)
+    }
+}
+
+impl Stream {
+    /// The tasks active before the latest switch ([`Stream::prior`]) that
+    /// the window's selection left out but nothing in it contradicts, kept
+    /// in `h`: a stack changes one task at a time, a task added at its
+    /// bottom moves only in the null space of those above it, and a held
+    /// task whose feature has converged shows no motion of its own, so
+    /// that a window after a switch sees no evidence of it, held or not.
+    /// A prior task is kept while its own feature shows no significant
+    /// motion (`first`: the selection's first iteration, whose candidates
+    /// are the tasks' unprojected motion `∫‖Jᵢ q̇‖²`), and leaves the prior
+    /// once it has (for the selection's preference too): released with a task
+    /// moving below it, its coordinates move with what that task does
+    /// (significant motion the selection gives to other tasks, and it is
+    /// left out); released with nothing to move them, neither the window
+    /// nor any test can tell it from a held one until the release test of
+    /// a held hypothesis (eq. 8) does. A task of the same family as a
+    /// selected one (a Grab and its Screw) is not kept. Its gain and
+    /// residue are those it had before the switch; it comes before the
+    /// tasks new since (the stack's order: added at the bottom).
+    fn carry(&mut self, h: &mut Hypothesis, first: &[Candidate]) {
+        // a prior task left out whose coordinates moved is gone for good:
+        // a noise-level motion near the test's limit does not take it in
+        // and out hop after hop
+        self.prior
+            .retain(|&t| h.active.contains(&t) || first.get(t).is_some_and(|c| c.score.is_none()));
+        let Some(last) = self.last.as_ref() else {
+            return;
+        };
+        let contains = &self.contains;
+        let kept: Vec<usize> = self
+            .prior
+            .iter()
+            .copied()
+            .filter(|&t| !h.active.contains(&t))
+            .filter(|&t| !h.active.iter().any(|&a| contains[a][t] || contains[t][a]))
+            .collect();
+        let at = h
+            .active
+            .iter()
+            .position(|t| !self.prior.contains(t))
+            .unwrap_or(h.active.len());
+        for (n, t) in kept.into_iter().enumerate() {
+            let before = last.active.iter().position(|&a| a == t);
+            h.active.insert(at + n, t);
+            h.residues
+                .insert(at + n, before.map_or(f64::NAN, |i| last.residues[i]));
+            h.gains
+                .insert(at + n, before.map_or(f64::NAN, |i| last.gains[i]));
+        }
     }
 }
 

@@ -225,7 +225,9 @@ pub struct Stream {
     order: Vec<usize>,
     /// The active tasks when the window last restarted at a switch (less
     /// those released since): the selection's prior
-    /// ([`Evidence::prior`](crate::recognize::select::Evidence::prior)).
+    /// ([`Evidence::prior`](crate::recognize::select::Evidence::prior)),
+    /// and the tasks a hypothesis keeps while their coordinates do not
+    /// move ([`Stream::carry`]).
     prior: Vec<usize>,
     /// The newest output's raw index at the previous hop
     /// ([`Stream::release_due`]).
