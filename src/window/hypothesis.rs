@@ -170,8 +170,8 @@ impl Stream {
     /// that a window after a switch sees no evidence of it, held or not.
     /// A prior task is kept while its own feature shows no significant
     /// motion (`first`: the selection's first iteration, whose candidates
-    /// are the tasks' unprojected motion `∫‖Jᵢ q̇‖²`), and leaves the prior
-    /// once it has (for the selection's preference too): released with a task
+    /// are the tasks' unprojected motion `∫‖Jᵢ q̇‖²`), and is not kept again
+    /// once it has (the selection's prior still prefers it): released with a task
     /// moving below it, its coordinates move with what that task does
     /// (significant motion the selection gives to other tasks, and it is
     /// left out); released with nothing to move them, neither the window
@@ -184,14 +184,14 @@ impl Stream {
         // a prior task left out whose coordinates moved is gone for good:
         // a noise-level motion near the test's limit does not take it in
         // and out hop after hop
-        self.prior
+        self.kept
             .retain(|&t| h.active.contains(&t) || first.get(t).is_some_and(|c| c.score.is_none()));
         let Some(last) = self.last.as_ref() else {
             return;
         };
         let contains = &self.contains;
         let kept: Vec<usize> = self
-            .prior
+            .kept
             .iter()
             .copied()
             .filter(|&t| !h.active.contains(&t))

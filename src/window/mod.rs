@@ -225,10 +225,11 @@ pub struct Stream {
     order: Vec<usize>,
     /// The active tasks when the window last restarted at a switch (less
     /// those released since): the selection's prior
-    /// ([`Evidence::prior`](crate::recognize::select::Evidence::prior)),
-    /// and the tasks a hypothesis keeps while their coordinates do not
-    /// move ([`Stream::carry`]).
+    /// ([`Evidence::prior`](crate::recognize::select::Evidence::prior)).
     prior: Vec<usize>,
+    /// The prior's tasks a hypothesis may keep while their coordinates do
+    /// not move ([`Stream::carry`]): less those whose coordinates have moved.
+    kept: Vec<usize>,
     /// The newest output's raw index at the previous hop
     /// ([`Stream::release_due`]).
     release_checked: Option<usize>,
@@ -335,6 +336,7 @@ impl Stream {
             jn2_sum: vec![0.0; k],
             order: Vec::new(),
             prior: Vec::new(),
+            kept: Vec::new(),
             release_checked: None,
             subsets: Vec::new(),
             retired: Vec::new(),
@@ -416,6 +418,7 @@ impl Stream {
         self.h = 0;
         self.last = None;
         self.prior.clear();
+        self.kept.clear();
         self.release_checked = None;
         self.last_t = None;
         self.last_step = None;

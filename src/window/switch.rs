@@ -239,6 +239,7 @@ impl Stream {
             .as_ref()
             .map(|h| h.active.clone())
             .unwrap_or_default();
+        self.kept = self.prior.clone();
         self.restart_window(at);
         self.switched = true;
         self.switches += 1;
@@ -282,6 +283,7 @@ impl Stream {
         self.stop_since = test.newest;
         let gone = h.active[i];
         self.prior.retain(|&t| t != gone);
+        self.kept.retain(|&t| t != gone);
         h.active.remove(i);
         h.residues.remove(i);
         h.gains.remove(i);
