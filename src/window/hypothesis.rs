@@ -184,31 +184,29 @@ impl Stream {
         // a prior task left out whose coordinates moved is gone for good:
         // a noise-level motion near the test's limit does not take it in
         // and out hop after hop
-        self.kept
-            .retain(|&t| h.active.contains(&t) || first.get(t).is_some_and(|c| c.score.is_none()));
-        let Some(last) = self.last.as_ref() else {
-            return;
-        };
+        self.kept.retain(|k| {
+            h.active.contains(&k.task) || first.get(k.task).is_some_and(|c| c.score.is_none())
+        });
         let contains = &self.contains;
-        let kept: Vec<usize> = self
-            .kept
-            .iter()
-            .copied()
-            .filter(|&t| !h.active.contains(&t))
-            .filter(|&t| !h.active.iter().any(|&a| contains[a][t] || contains[t][a]))
-            .collect();
         let at = h
             .active
             .iter()
             .position(|t| !self.prior.contains(t))
             .unwrap_or(h.active.len());
-        for (n, t) in kept.into_iter().enumerate() {
-            let before = last.active.iter().position(|&a| a == t);
-            h.active.insert(at + n, t);
-            h.residues
-                .insert(at + n, before.map_or(f64::NAN, |i| last.residues[i]));
-            h.gains
-                .insert(at + n, before.map_or(f64::NAN, |i| last.gains[i]));
+        let kept: Vec<_> = self
+            .kept
+            .iter()
+            .copied()
+            .filter(|k| {
+                !h.active
+                    .iter()
+                    .any(|&a| a == k.task || contains[a][k.task] || contains[k.task][a])
+            })
+            .collect();
+        for (n, k) in kept.into_iter().enumerate() {
+            h.active.insert(at + n, k.task);
+            h.residues.insert(at + n, k.residue);
+            h.gains.insert(at + n, k.gain);
         }
     }
 }

@@ -165,6 +165,14 @@ pub struct Hypothesis {
     pub measured: bool,
 }
 
+/// A task of the hypothesis before a switch, as [`Stream::carry`] keeps it.
+#[derive(Debug, Clone, Copy)]
+struct Kept {
+    task: usize,
+    gain: f64,
+    residue: f64,
+}
+
 /// The streaming recogniser.
 #[derive(Debug)]
 pub struct Stream {
@@ -228,8 +236,9 @@ pub struct Stream {
     /// ([`Evidence::prior`](crate::recognize::select::Evidence::prior)).
     prior: Vec<usize>,
     /// The prior's tasks a hypothesis may keep while their coordinates do
-    /// not move ([`Stream::carry`]): less those whose coordinates have moved.
-    kept: Vec<usize>,
+    /// not move ([`Stream::carry`]), with their gains and residues at the
+    /// switch: less those whose coordinates have moved.
+    kept: Vec<Kept>,
     /// The newest output's raw index at the previous hop
     /// ([`Stream::release_due`]).
     release_checked: Option<usize>,

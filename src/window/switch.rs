@@ -239,7 +239,15 @@ impl Stream {
             .as_ref()
             .map(|h| h.active.clone())
             .unwrap_or_default();
-        self.kept = self.prior.clone();
+        self.kept = self.last.as_ref().map_or_else(Vec::new, |h| {
+            (0..h.active.len())
+                .map(|i| super::Kept {
+                    task: h.active[i],
+                    gain: h.gains[i],
+                    residue: h.residues[i],
+                })
+                .collect()
+        });
         self.restart_window(at);
         self.switched = true;
         self.switches += 1;
@@ -283,7 +291,7 @@ impl Stream {
         self.stop_since = test.newest;
         let gone = h.active[i];
         self.prior.retain(|&t| t != gone);
-        self.kept.retain(|&t| t != gone);
+        self.kept.retain(|k| k.task != gone);
         h.active.remove(i);
         h.residues.remove(i);
         h.gains.remove(i);
@@ -354,11 +362,8 @@ impl Stream {
             return;
         };
         let tests = 2 * test.active.len();
-        let share = tests.div_ceil(self.release_every()).max(1);
-        for _ in 0..share {
-            if test.next >= tests {
-                break;
-            }
+        let end = (test.next + tests.div_ceil(self.release_every())).min(tests);
+        while test.next < end {
             let (i, stop) = (test.next / 2, test.next % 2 == 1);
             test.next += 1;
             self.release_task(&mut test, i, stop);
