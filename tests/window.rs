@@ -301,10 +301,15 @@ fn random_phase(index: usize, phase: usize) -> Option<(f64, f64)> {
 }
 
 /// A switch keeps the tasks of the hypothesis before it whose coordinates
-/// do not move (`Stream::carry`), and only those. Random sequence 4 adds
+/// do not move, or move beyond what the selected tasks explain
+/// (`Stream::carry`), and only those. Random sequence 4 adds
 /// the left hand's reach at 3.55 s to a stack whose gaze has converged:
 /// the new window has no motion of the gaze to see, and its selection
-/// left it out for 160 ms; kept, the stack is right after 40 ms. Random
+/// left it out for 160 ms; kept, the stack is right after 40 ms. The
+/// gaze's own slow motion shows after 90 ms, before the window's selection
+/// takes it (its two dimensions among the free ones): dropped there, the
+/// gaze was out for 70 ms (97 % right from the first right hypothesis);
+/// kept while the selected tasks do not explain its motion, 100 %. Random
 /// sequence 2 releases the gaze at 6.45 s as the right hand's reach
 /// joins: the gaze moves with what the reach does to the head, and the
 /// released gaze is left out 85 ms after the switch (40 ms when nothing
@@ -312,7 +317,7 @@ fn random_phase(index: usize, phase: usize) -> Option<(f64, f64)> {
 /// take to move beyond the noise).
 #[test]
 fn a_switch_keeps_the_tasks_whose_coordinates_do_not_move() {
-    assert_phase(random_phase(4, 2), "join (random 4)", 0.05, 0.9);
+    assert_phase(random_phase(4, 2), "join (random 4)", 0.05, 0.99);
     assert_phase(random_phase(2, 3), "swap (random 2)", 0.1, 0.98);
 }
 

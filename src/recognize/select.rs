@@ -111,6 +111,12 @@ pub trait Evidence {
     fn prior(&self) -> &[usize] {
         &[]
     }
+    /// Whether the selection reports what every task's space still holds
+    /// after it ([`Selection::remaining`]): the stream, while it keeps
+    /// tasks of its prior that a selection leaves out (none for a batch).
+    fn wants_remaining(&self) -> bool {
+        false
+    }
 }
 
 /// Settings of the selection.
@@ -199,6 +205,11 @@ pub struct Selection {
     pub implied: Vec<usize>,
     /// The noise model the tests used.
     pub noise: NoiseModel,
+    /// Where the evidence asks for it ([`Evidence::wants_remaining`]):
+    /// every candidate at the last level, after every selected task (pool
+    /// order), what each task's space still holds that the selection left
+    /// unexplained; empty otherwise.
+    pub remaining: Vec<Candidate>,
 }
 
 /// The statistical tests, for one evidence and settings.
@@ -262,6 +273,30 @@ impl Tests {
     }
 }
 
+/// Every pool task as a candidate at `level`, the level of `prefix`
+/// (`stats`: scratch for the evidence's statistics).
+fn candidates_at(
+    evidence: &mut dyn Evidence,
+    tests: &Tests,
+    prefix: &[usize],
+    level: &LevelStats,
+    stats: &mut Vec<CandidateStats>,
+) -> Vec<Candidate> {
+    evidence.candidates(prefix, stats);
+    let dims = evidence.dims();
+    (0..dims.len())
+        .map(|task| Candidate {
+            task,
+            score: if prefix.contains(&task) {
+                None
+            } else {
+                tests.score(&stats[task], dims[task], level)
+            },
+            stats: stats[task],
+        })
+        .collect()
+}
+
 /// Runs Algorithm 1 on `evidence`. `None` while the evidence cannot give a
 /// level it needs (the stream then holds its previous hypothesis).
 pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<Selection> {
@@ -281,18 +316,7 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
     let mut iterations: Vec<Iteration> = Vec::new();
     let mut stats = Vec::with_capacity(k);
     while prefix.len() < k && level.energy > tests.bound(&level) {
-        evidence.candidates(&prefix, &mut stats);
-        let candidates: Vec<Candidate> = (0..k)
-            .map(|task| Candidate {
-                task,
-                score: if prefix.contains(&task) {
-                    None
-                } else {
-                    tests.score(&stats[task], evidence.dims()[task], &level)
-                },
-                stats: stats[task],
-            })
-            .collect();
+        let candidates = candidates_at(evidence, &tests, &prefix, &level, &mut stats);
         let Some(best) = candidates
             .iter()
             .filter(|c| c.score.is_some())
@@ -353,6 +377,11 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
     }
     let threshold = tests.bound(&level);
     let converged = level.energy <= threshold;
+    let remaining = if evidence.wants_remaining() {
+        candidates_at(evidence, &tests, &prefix, &level, &mut stats)
+    } else {
+        Vec::new()
+    };
     // the minimal explanation: drop a task, or replace it by a sub-task
     // (Screw by its Grab), while no significant motion is left; the
     // change that removes the most task dimensions first, then the one
@@ -431,5 +460,6 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
         detected,
         implied,
         noise,
+        remaining,
     })
 }

@@ -150,7 +150,7 @@ impl Stream {
             measured: self.measured,
         };
         if let Some(first) = sel.iterations.first() {
-            self.carry(&mut h, &first.candidates);
+            self.carry(&mut h, &first.candidates, &sel.remaining);
         }
         // a switch: motion left unexplained by the hypothesis over the newest outputs
         if self.settings.detect_switches {
@@ -170,9 +170,13 @@ impl Stream {
     /// that a window after a switch sees no evidence of it, held or not.
     /// A prior task is kept while its own feature shows no significant
     /// motion (`first`: the selection's first iteration, whose candidates
-    /// are the tasks' unprojected motion `∫‖Jᵢ q̇‖²`), and is not kept again
-    /// once it has (the selection's prior still prefers it): released with a task
-    /// moving below it, its coordinates move with what that task does
+    /// are the tasks' unprojected motion `∫‖Jᵢ q̇‖²`), or motion that the
+    /// selected tasks do not explain (`remaining`: the candidates after
+    /// them; a task still converging, whose few dimensions the window's
+    /// stop test, over all the free ones, does not single out yet), and is
+    /// not kept again once its coordinates moved with what the selection
+    /// explains (the selection's prior still prefers it): released with a
+    /// task moving below it, its coordinates move with what that task does
     /// (significant motion the selection gives to other tasks, and it is
     /// left out); released with nothing to move them, neither the window
     /// nor any test can tell it from a held one until the release test of
@@ -180,12 +184,13 @@ impl Stream {
     /// selected one (a Grab and its Screw) is not kept. Its gain and
     /// residue are those it had before the switch; it comes before the
     /// tasks new since (the stack's order: added at the bottom).
-    fn carry(&mut self, h: &mut Hypothesis, first: &[Candidate]) {
-        // a prior task left out whose coordinates moved is gone for good:
-        // a noise-level motion near the test's limit does not take it in
-        // and out hop after hop
+    fn carry(&mut self, h: &mut Hypothesis, first: &[Candidate], remaining: &[Candidate]) {
+        // a prior task left out whose coordinates moved with the selected
+        // tasks is gone for good: a noise-level motion near the test's
+        // limit does not take it in and out hop after hop
+        let moves = |c: &[Candidate], t: usize| c.get(t).is_some_and(|c| c.score.is_some());
         self.kept.retain(|k| {
-            h.active.contains(&k.task) || first.get(k.task).is_some_and(|c| c.score.is_none())
+            h.active.contains(&k.task) || !moves(first, k.task) || moves(remaining, k.task)
         });
         let contains = &self.contains;
         let at = h
@@ -276,6 +281,10 @@ impl Evidence for Caches<'_> {
 
     fn prior(&self) -> &[usize] {
         &self.s.prior
+    }
+
+    fn wants_remaining(&self) -> bool {
+        !self.s.kept.is_empty()
     }
 }
 
