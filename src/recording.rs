@@ -5,8 +5,9 @@
 
 use std::fmt::Write as _;
 
+use crate::bag::resample::{self, Timing};
 use crate::limits::{self, OutOfRange};
-use crate::model::{Model, ModelError, QUATERNION_NORM_TOLERANCE};
+use crate::model::{normalize, Model, ModelError, QUATERNION_NORM_TOLERANCE};
 
 /// A recording that cannot be read, naming line and column.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -146,6 +147,41 @@ pub struct Trajectory {
     pub q: Vec<Vec<f64>>,
     /// Actuated-joint velocities, if the recording has `v.JOINT` columns for every joint.
     pub qdot: Option<Vec<Vec<f64>>>,
+}
+
+impl Trajectory {
+    /// The trajectory with its lost samples filled as a bag's are
+    /// ([`crate::bag::resample`]): each sample on a slot of the fitted
+    /// period, every coordinate (and velocity) interpolated linearly onto
+    /// the uniform grid, free-flyer quaternions normalised; with the
+    /// timing found. `None` when no slot is free (fewer than two samples,
+    /// or none lost: the recogniser takes a jitter as one more noise).
+    pub fn fill_lost(&self, model: &Model) -> Option<(Trajectory, Timing)> {
+        if self.times.len() < 2 {
+            return None;
+        }
+        let timing = resample::timing(&self.times);
+        if timing.missing == 0 {
+            return None;
+        }
+        let grid = resample::grid(&self.times, timing.period);
+        let mut q = resample::interpolate(&self.times, &self.q, &grid);
+        for qk in &mut q {
+            normalize(model, qk);
+        }
+        let qdot = self
+            .qdot
+            .as_ref()
+            .map(|v| resample::interpolate(&self.times, v, &grid));
+        Some((
+            Trajectory {
+                times: grid,
+                q,
+                qdot,
+            },
+            timing,
+        ))
+    }
 }
 
 impl Recording {

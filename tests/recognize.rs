@@ -237,6 +237,36 @@ fn jittered_stamps_are_one_more_noise() {
     assert!(e.to_string().contains("sample period varies"), "{e}");
 }
 
+/// Rows lost from a recording (every 23rd sample, under 1 mrad of noise):
+/// the recogniser refuses steps of two periods, and the trajectory with its
+/// lost samples filled as a bag's are (`Trajectory::fill_lost`, what
+/// `analyze` does with a recording) gives each motion's stack exactly.
+#[test]
+fn lost_rows_are_filled_as_a_bags_messages() {
+    for name in MOTIONS {
+        let (robot, pool, stack, mut traj) = run(name);
+        traj.qdot = None;
+        revctl::noise::add_joint_noise(&mut traj.q, 7, 1e-3, 5);
+        let n = traj.times.len();
+        let keep = |k: &usize| k % 23 != 11;
+        let lost = Trajectory {
+            times: (0..n).filter(keep).map(|k| traj.times[k]).collect(),
+            q: (0..n).filter(keep).map(|k| traj.q[k].clone()).collect(),
+            qdot: None,
+        };
+        let e = recognize(&robot.model, &pool, &lost, &Settings::default()).unwrap_err();
+        assert!(
+            e.to_string().contains("sample period varies"),
+            "{name}: {e}"
+        );
+        let (filled, timing) = lost.fill_lost(&robot.model).expect("free slots");
+        assert_eq!(timing.missing, n - lost.times.len(), "{name}");
+        assert_eq!(filled.times.len(), n, "{name}");
+        let r = recognize(&robot.model, &pool, &filled, &Settings::default()).unwrap();
+        assert_eq!(sorted(r.detected.clone()), sorted(stack), "{name}");
+    }
+}
+
 /// The nine motions read through 12- and 14-bit joint encoders (quanta of
 /// 1.5 and 0.38 mrad), velocities differentiated from the angles: the
 /// recogniser dequantises the slow joints' staircase

@@ -35,7 +35,24 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
     let pool = load::pool(args.pool.as_deref(), model)?;
     let file = format!("file {}", args.file.display());
     let loaded = crate::motion::load(&args.file, &args.bag, &robot, &pool)?;
-    let (traj, reference) = (loaded.trajectory, loaded.reference);
+    let (mut traj, reference) = (loaded.trajectory, loaded.reference);
+    // a recording's lost rows filled as a bag's messages (a bag is already)
+    let mut filled = None;
+    if loaded.bag.is_none() {
+        if let Some((t, timing)) = traj.fill_lost(model) {
+            if timing.missing > timing.samples {
+                anyhow::bail!(
+                    "{file}: {} samples lost in {} gaps (longest step {:.3} ms) against {} kept: too few to fill",
+                    timing.missing,
+                    timing.gaps,
+                    timing.longest_step * 1e3,
+                    timing.samples
+                );
+            }
+            traj = t;
+            filled = Some(timing);
+        }
+    }
     let mut settings = Settings {
         epsilon: args.epsilon,
         smooth: args.smooth.and_then(|s| s.seconds()),
@@ -89,12 +106,31 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
             "gaze_points": r.gaze_points.iter().map(|(n, p)| json!({"task": n, "point": [p.x, p.y, p.z]})).collect::<Vec<_>>(),
             "steps": steps,
             "bag": loaded.bag.as_ref().map(crate::motion::report_json),
+            "lost": filled.map(|t| json!({
+                "gaps": t.gaps,
+                "missing": t.missing,
+                "longest_step": t.longest_step,
+                "period": t.period,
+                "resampled": traj.times.len(),
+            })),
         });
         writeln!(w, "{}", serde_json::to_string(&out)?)?;
         return Ok(());
     }
     for line in loaded.bag.iter().flat_map(crate::motion::describe) {
         writeln!(w, "{}: {line}", args.file.display())?;
+    }
+    if let Some(t) = filled {
+        writeln!(
+            w,
+            "{}: {} samples lost in {} gaps (longest step {:.3} ms): resampled by linear interpolation onto a uniform {:.3} ms grid ({} samples), as a bag's",
+            args.file.display(),
+            t.missing,
+            t.gaps,
+            t.longest_step * 1e3,
+            t.period * 1e3,
+            traj.times.len()
+        )?;
     }
     writeln!(
         w,
