@@ -440,6 +440,12 @@ fn lost_samples_are_no_switch() {
     let (plain, plain_hyps) = stream_all(&robot, &sim, None, 1);
     let (lost, lost_hyps) = stream_all(&robot, &lossy, None, 1);
     assert_eq!(
+        lost.filled() as usize,
+        sim.q.len() - lossy.q.len(),
+        "lost samples filled"
+    );
+    assert_eq!(plain.filled(), 0, "nothing filled without losses");
+    assert_eq!(
         lost.switches(),
         plain.switches(),
         "restarts with lost samples"

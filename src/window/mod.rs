@@ -278,6 +278,8 @@ pub struct Stream {
     since_hop: usize,
     switched: bool,
     switches: u64,
+    /// Lost samples filled so far ([`Stream::fill_slots`]).
+    filled: u64,
     last: Option<Hypothesis>,
     /// Whether [`Stream::prepare`] ran since the last push (then the push
     /// does not repeat its work).
@@ -364,6 +366,7 @@ impl Stream {
             since_hop: 0,
             switched: false,
             switches: 0,
+            filled: 0,
             last: None,
             prepared: false,
             scratch: Scratch::default(),
@@ -383,6 +386,12 @@ impl Stream {
     /// Window restarts at detected task switches so far.
     pub fn switches(&self) -> u64 {
         self.switches
+    }
+
+    /// Lost samples filled so far: the free slots of steps of more than
+    /// one period ([`resample::slots_spanned`]).
+    pub fn filled(&self) -> u64 {
+        self.filled
     }
 
     /// Output samples in the window.
@@ -635,6 +644,7 @@ impl Stream {
                 fill.v.extend_from_slice(&v[i]);
             }
             self.append(fill)?;
+            self.filled += 1;
         }
         Ok(())
     }

@@ -270,7 +270,7 @@ fn live(args: AnalyzeArgs) -> Result<()> {
     if let Some(pb) = spinner {
         pb.finish_and_clear();
     }
-    let hyps = hyps.map_err(|r| {
+    let (hyps, filled) = hyps.map_err(|r| {
         let at = rec
             .as_ref()
             .and_then(|rec| rec.lines.get(r.index))
@@ -368,9 +368,14 @@ fn live(args: AnalyzeArgs) -> Result<()> {
     } else {
         "differentiated angles"
     };
+    let filled = if filled > 0 {
+        format!(", {filled} lost samples filled")
+    } else {
+        String::new()
+    };
     writeln!(
         w,
-        "{} hypotheses ({held} held, {switched} after a switch), {changes} changes of the active set, noise sigma {:.2e} rad, {lag}, motion: {motion}",
+        "{} hypotheses ({held} held, {switched} after a switch), {changes} changes of the active set{filled}, noise sigma {:.2e} rad, {lag}, motion: {motion}",
         hyps.len(),
         hyps.last().map_or(0.0, |h| h.noise_sigma),
     )?;

@@ -357,7 +357,7 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
             v
         });
         match super::live::stream(model, pool, settings, &stamps, &q, qdot.as_deref()) {
-            Ok(hyps) => {
+            Ok((hyps, _)) => {
                 let tl: Vec<(f64, TaskSet)> = hyps
                     .iter()
                     .map(|h| (h.stamp, super::live::names(h, &names).into_iter().collect()))

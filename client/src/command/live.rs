@@ -24,7 +24,8 @@ pub struct Refused {
 /// `settings` (its `hop`: a hypothesis every `hop` samples); every
 /// hypothesis, in the recording's time. `qdot`: the actuated joints'
 /// measured velocities, pushed with each sample (a recording's `v.`
-/// columns, as a controller sets `FLAG_VELOCITIES`).
+/// columns, as a controller sets `FLAG_VELOCITIES`). With the lost samples
+/// the stream filled ([`Stream::filled`]).
 pub fn stream(
     model: &Model,
     pool: Pool,
@@ -32,7 +33,7 @@ pub fn stream(
     times: &[f64],
     q: &[Vec<f64>],
     qdot: Option<&[Vec<f64>]>,
-) -> Result<Vec<Hypothesis>, Refused> {
+) -> Result<(Vec<Hypothesis>, u64), Refused> {
     let hop = settings.hop.max(1);
     let settings = StreamSettings {
         hop: usize::MAX,
@@ -58,7 +59,7 @@ pub fn stream(
         }
         s.prepare();
     }
-    Ok(out)
+    Ok((out, s.filled()))
 }
 
 /// The task names of a hypothesis' active set.
