@@ -111,12 +111,6 @@ pub trait Evidence {
     fn prior(&self) -> &[usize] {
         &[]
     }
-    /// Whether the selection reports what every task's space still holds
-    /// after it ([`Selection::remaining`]): the stream, while it keeps
-    /// tasks of its prior that a selection leaves out (none for a batch).
-    fn wants_remaining(&self) -> bool {
-        false
-    }
 }
 
 /// Settings of the selection.
@@ -205,11 +199,6 @@ pub struct Selection {
     pub implied: Vec<usize>,
     /// The noise model the tests used.
     pub noise: NoiseModel,
-    /// Where the evidence asks for it ([`Evidence::wants_remaining`]):
-    /// every candidate at the last level, after every selected task (pool
-    /// order), what each task's space still holds that the selection left
-    /// unexplained; empty otherwise.
-    pub remaining: Vec<Candidate>,
 }
 
 /// The statistical tests, for one evidence and settings.
@@ -377,11 +366,6 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
     }
     let threshold = tests.bound(&level);
     let converged = level.energy <= threshold;
-    let remaining = if evidence.wants_remaining() {
-        candidates_at(evidence, &tests, &prefix, &level, &mut stats)
-    } else {
-        Vec::new()
-    };
     // the minimal explanation: drop a task, or replace it by a sub-task
     // (Screw by its Grab), while no significant motion is left; the
     // change that removes the most task dimensions first, then the one
@@ -460,6 +444,26 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
         detected,
         implied,
         noise,
-        remaining,
     })
+}
+
+/// Every pool task as a candidate at the last level of `sel` (made by
+/// [`select`] with `settings` on `evidence`), after every selected task:
+/// what each task's space still holds that the selection left
+/// unexplained; `None` while the evidence cannot give that level.
+pub fn remaining(
+    evidence: &mut dyn Evidence,
+    settings: &SelectSettings,
+    sel: &Selection,
+) -> Option<Vec<Candidate>> {
+    let prefix: Vec<usize> = sel.iterations.iter().map(|it| it.task).collect();
+    let level = evidence.level(&prefix)?;
+    let tests = Tests {
+        noise: sel.noise,
+        settings: *settings,
+        floor: settings.epsilon_relative * sel.energy_initial,
+        joints: evidence.joints() as f64,
+    };
+    let mut stats = Vec::new();
+    Some(candidates_at(evidence, &tests, &prefix, &level, &mut stats))
 }

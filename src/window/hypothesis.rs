@@ -6,7 +6,7 @@ use super::fit_sums;
 use super::{Hypothesis, Stream};
 use crate::recognize::noise::NoiseModel;
 use crate::recognize::select::{
-    select, Candidate, CandidateStats, Evidence, LevelStats, SelectSettings,
+    remaining, select, Candidate, CandidateStats, Evidence, LevelStats, SelectSettings, Selection,
 };
 
 impl Stream {
@@ -98,14 +98,22 @@ impl Stream {
                 dt,
                 budget,
             };
-            select(&mut caches, &settings)
+            let sel = select(&mut caches, &settings);
+            // what the selected tasks leave in each task's space, where a
+            // kept task left out shows motion of its own (`Stream::carry`)
+            let remaining = sel
+                .as_ref()
+                .filter(|sel| caches.s.kept_moving(sel))
+                .and_then(|sel| remaining(&mut caches, &settings, sel))
+                .unwrap_or_default();
+            sel.map(|sel| (sel, remaining))
         };
         for sub in &mut self.subsets {
             sub.idle += 1;
         }
         let idle = self.subsets.extract_if(.., |s| s.idle > SUBSET_IDLE);
         self.retired.extend(idle);
-        let Some(sel) = sel else {
+        let Some((sel, remaining)) = sel else {
             self.unanswered += 1;
             return self.hold();
         };
@@ -150,7 +158,7 @@ impl Stream {
             measured: self.measured,
         };
         if let Some(first) = sel.iterations.first() {
-            self.carry(&mut h, &first.candidates, &sel.remaining);
+            self.carry(&mut h, &first.candidates, &remaining);
         }
         // a switch: motion left unexplained by the hypothesis over the newest outputs
         if self.settings.detect_switches {
@@ -172,7 +180,7 @@ impl Stream {
     /// motion (`first`: the selection's first iteration, whose candidates
     /// are the tasks' unprojected motion `∫‖Jᵢ q̇‖²`), or motion that the
     /// selected tasks do not explain (`remaining`: the candidates after
-    /// them; a task still converging, whose few dimensions the window's
+    /// them, made where a kept task left out moves; a task still converging, whose few dimensions the window's
     /// stop test, over all the free ones, does not single out yet), and is
     /// not kept again once its coordinates moved with what the selection
     /// explains (the selection's prior still prefers it): released with a
@@ -188,7 +196,6 @@ impl Stream {
         // a prior task left out whose coordinates moved with the selected
         // tasks is gone for good: a noise-level motion near the test's
         // limit does not take it in and out hop after hop
-        let moves = |c: &[Candidate], t: usize| c.get(t).is_some_and(|c| c.score.is_some());
         self.kept.retain(|k| {
             h.active.contains(&k.task) || !moves(first, k.task) || moves(remaining, k.task)
         });
@@ -213,6 +220,25 @@ impl Stream {
             h.residues.insert(at + n, k.residue);
             h.gains.insert(at + n, k.gain);
         }
+    }
+}
+
+/// Whether the candidate of task `t` among `c` shows significant motion.
+fn moves(c: &[Candidate], t: usize) -> bool {
+    c.get(t).is_some_and(|c| c.score.is_some())
+}
+
+impl Stream {
+    /// Whether a kept task ([`Stream::carry`]) that `sel` leaves out shows
+    /// motion of its own: only then does the carry ask what the selected
+    /// tasks leave in its space ([`remaining`]).
+    fn kept_moving(&self, sel: &Selection) -> bool {
+        let Some(first) = sel.iterations.first() else {
+            return false;
+        };
+        self.kept
+            .iter()
+            .any(|k| !sel.detected.contains(&k.task) && moves(&first.candidates, k.task))
     }
 }
 
@@ -281,10 +307,6 @@ impl Evidence for Caches<'_> {
 
     fn prior(&self) -> &[usize] {
         &self.s.prior
-    }
-
-    fn wants_remaining(&self) -> bool {
-        !self.s.kept.is_empty()
     }
 }
 
