@@ -291,11 +291,18 @@ fn a_task_joining_under_5_mrad_is_found() {
 /// Random sequence `index` of seed 1 (as `evaluate --live` draws it),
 /// noise-free, streamed: phase `phase` as [`phase_of`].
 fn random_phase(index: usize, phase: usize) -> Option<(f64, f64)> {
+    random_phase_under_noise(index, phase, 0.0)
+}
+
+/// The same under `sigma` rad of joint noise (seed 1, as `evaluate
+/// --live`'s first).
+fn random_phase_under_noise(index: usize, phase: usize, sigma: f64) -> Option<(f64, f64)> {
     let robot = Robot::hrp2();
     let pool = Pool::humanoid(&robot.model).unwrap();
-    let sim = revctl::sot::random_sequence(&robot, &pool, 1, index, None)
+    let mut sim = revctl::sot::random_sequence(&robot, &pool, 1, index, None)
         .unwrap()
         .simulation;
+    revctl::noise::add_joint_noise(&mut sim.q, robot.model.actuated_idx_q(), sigma, 1);
     let (s, hyps) = stream_all(&robot, &sim, None, 1);
     phase_of(&s, &hyps, &sim, phase)
 }
@@ -319,6 +326,31 @@ fn random_phase(index: usize, phase: usize) -> Option<(f64, f64)> {
 fn a_switch_keeps_the_tasks_whose_coordinates_do_not_move() {
     assert_phase(random_phase(4, 2), "join (random 4)", 0.05, 0.99);
     assert_phase(random_phase(2, 3), "swap (random 2)", 0.1, 0.98);
+}
+
+/// A task joining a converged stack with little motion of its own,
+/// against the window's peak, restarts the window once the newest 0.1 s
+/// move significantly more than the 0.1 s before (`resumed_switch`).
+/// Random sequence 6 brings the gaze back at 4.05 s as the right hand,
+/// converged since its reach at 1.7 s, is released; random sequence 11
+/// does the same with the left hand at 3.85 s. The gaze's motion stayed
+/// under a tenth of the reaches' peak rates, the hypothesis was held, and
+/// neither phase was ever right (0.1 and 1 mrad); now after 100 and
+/// 135 ms.
+#[test]
+fn a_task_joining_a_converged_stack_with_little_motion_is_found() {
+    assert_phase(
+        random_phase_under_noise(6, 2, 1e-4),
+        "random 6, 0.1 mrad",
+        0.15,
+        0.95,
+    );
+    assert_phase(
+        random_phase_under_noise(11, 2, 1e-3),
+        "random 11, 1 mrad",
+        0.15,
+        0.95,
+    );
 }
 
 /// Under 1 mrad at 200 Hz the left reach joining at 2 s is right within

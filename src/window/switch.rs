@@ -774,11 +774,16 @@ impl Stream {
     /// Restarts the window when motion resumes while the hypothesis is held
     /// for a converged robot ([`STILL`](super::hypothesis::STILL)): over
     /// the newest [`RESUMED`] s of outputs, the motion beyond the noise is
-    /// at least `STILL` of the window's peak rate and significantly more
-    /// than the noise (z = 5). A task joining a converged stack would
-    /// otherwise wait for the window's average to leave the hold: at
-    /// 5 mrad on `seq_reach_release` the left reach was held out for
-    /// 0.4 s, until most of the window moved.
+    /// significantly more than the noise (z = 5), and either at least
+    /// `STILL` of the window's peak rate or [`RESUMED_GROWTH`] times that
+    /// of the [`RESUMED`] s before, by more than the two spans' noise. A
+    /// task joining a converged stack would otherwise wait for the
+    /// window's average to leave the hold: at 5 mrad on
+    /// `seq_reach_release` the left reach was held out for 0.4 s, until
+    /// most of the window moved; a gaze joining after a reach, whose
+    /// motion stays under a tenth of the reach's peak, was held out for
+    /// good (random sequences 5, 6, 11 and 17 of seed 1 at 0.1–1 mrad and
+    /// 12 bits).
     pub(super) fn resumed_switch(&mut self, noise: &NoiseModel) {
         let nw = self.outs.len();
         let dt = self.period();
@@ -786,11 +791,23 @@ impl Stream {
         if recent >= nw {
             return;
         }
-        let Some(m) = self.recent_motion(0, recent, noise) else {
+        let Some(m) = self.recent_motion(0, 0, recent, noise) else {
             return;
         };
-        let rate = (m.energy - noise.expected(m.free)) / (recent as f64 * dt);
-        if rate >= STILL * self.peak_rate && m.energy > m.upper {
+        let beyond = |m: &RecentMotion| m.energy - noise.expected(m.free);
+        let rate = beyond(&m) / (recent as f64 * dt);
+        // or it grows, by more than the noise of two spans' energies: a
+        // task joining with little motion against the window's peak (a
+        // gaze after a reach)
+        let grows = 2 * recent <= nw
+            && self
+                .recent_motion(0, recent, recent, noise)
+                .is_some_and(|before| {
+                    beyond(&m) > RESUMED_GROWTH * beyond(&before).max(0.0)
+                        && m.energy - before.energy
+                            > std::f64::consts::SQRT_2 * (m.upper - noise.expected(m.free))
+                });
+        if (rate >= STILL * self.peak_rate || grows) && m.energy > m.upper {
             let at = self.outs[nw - recent].raw;
             self.switch_at(at);
         }
@@ -804,7 +821,7 @@ impl Stream {
         if nw < 2 * recent || level == 0 {
             return;
         }
-        let Some(m) = self.recent_motion(level, recent, noise) else {
+        let Some(m) = self.recent_motion(level, 0, recent, noise) else {
             return;
         };
         let floor = self.settings.recognize.epsilon_relative * energy * recent as f64 / nw as f64;
@@ -814,18 +831,20 @@ impl Stream {
         }
     }
 
-    /// The newest `recent` outputs' motion left at `level` (`None` if one
-    /// of them lacks it): its `∫‖Pᴬ q̇‖²dt`, its noise exposure, and what
-    /// noise alone exceeds at z = 5 in their free directions.
+    /// The motion left at `level` of the `recent` outputs before the
+    /// newest `skip` (`None` if one of them lacks it): its `∫‖Pᴬ q̇‖²dt`,
+    /// its noise exposure, and what noise alone exceeds at z = 5 in their
+    /// free directions.
     fn recent_motion(
         &self,
         level: usize,
+        skip: usize,
         recent: usize,
         noise: &NoiseModel,
     ) -> Option<RecentMotion> {
         let dt = self.period();
         let (mut energy, mut free, mut rank) = (0.0, 0.0, 0.0);
-        for o in self.outs.iter().rev().take(recent) {
+        for o in self.outs.iter().rev().skip(skip).take(recent) {
             let t = o.levels.get(level)?;
             energy += t.norm * dt;
             free += t.free * dt;
@@ -856,6 +875,12 @@ struct RecentMotion {
 /// peak; the left reach joining `seq_reach_release`'s converged stack
 /// lifts it above 0.1 within 70 ms.
 const RESUMED: f64 = 0.1;
+
+/// How much more motion beyond the noise the newest [`RESUMED`] s show
+/// than the [`RESUMED`] s before them, for [`Stream::resumed_switch`] to
+/// call it resumed whatever the window's peak: the stack's behaviours
+/// (eq. 8) only slow down.
+const RESUMED_GROWTH: f64 = 8.0;
 
 /// The normal deviate of the switch tests' false-alarm probability
 /// ([`chi_square_upper`]): 3·10⁻⁷ per test, tested at every sample, noise
