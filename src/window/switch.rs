@@ -776,7 +776,7 @@ impl Stream {
     /// the newest [`RESUMED`] s of outputs, the motion beyond the noise is
     /// significantly more than the noise (z = 5), and either at least
     /// `STILL` of the window's peak rate or [`RESUMED_GROWTH`] times that
-    /// of the [`RESUMED`] s before, by more than the two spans' noise. A
+    /// of the [`RESUMED`] s before, by twice what noise alone exceeds. A
     /// task joining a converged stack would otherwise wait for the
     /// window's average to leave the hold: at 5 mrad on
     /// `seq_reach_release` the left reach was held out for 0.4 s, until
@@ -796,16 +796,16 @@ impl Stream {
         };
         let beyond = |m: &RecentMotion| m.energy - noise.expected(m.free);
         let rate = beyond(&m) / (recent as f64 * dt);
-        // or it grows, by more than the noise of two spans' energies: a
-        // task joining with little motion against the window's peak (a
-        // gaze after a reach)
+        // or it grows, by twice what noise alone exceeds (at 1 kHz under
+        // 5 mrad √2 let the smoothed noise restart the window: 43.6 ->
+        // 37.7 % right on the 20 random sequences): a task joining with
+        // little motion against the window's peak (a gaze after a reach)
         let grows = 2 * recent <= nw
             && self
                 .recent_motion(0, recent, recent, noise)
                 .is_some_and(|before| {
                     beyond(&m) > RESUMED_GROWTH * beyond(&before).max(0.0)
-                        && m.energy - before.energy
-                            > std::f64::consts::SQRT_2 * (m.upper - noise.expected(m.free))
+                        && m.energy - before.energy > 2.0 * (m.upper - noise.expected(m.free))
                 });
         if (rate >= STILL * self.peak_rate || grows) && m.energy > m.upper {
             let at = self.outs[nw - recent].raw;
