@@ -39,6 +39,15 @@ fn run(name: &str) -> (Robot, Pool, Vec<String>, Trajectory) {
     (robot, pool, stack, traj)
 }
 
+/// [`run`] under 1 mrad of joint noise (seed 5), the velocity columns
+/// dropped: the angles differentiated, as from an encoder.
+fn run_noisy(name: &str) -> (Robot, Pool, Vec<String>, Trajectory) {
+    let (robot, pool, stack, mut traj) = run(name);
+    traj.qdot = None;
+    revctl::noise::add_joint_noise(&mut traj.q, 7, 1e-3, 5);
+    (robot, pool, stack, traj)
+}
+
 fn sorted(mut v: Vec<String>) -> Vec<String> {
     v.sort();
     v
@@ -187,9 +196,7 @@ fn jittered_stamps_are_one_more_noise() {
     use rand::{Rng, SeedableRng};
     use revctl::window::{Stream, StreamSettings};
     for name in MOTIONS {
-        let (robot, pool, stack, mut traj) = run(name);
-        traj.qdot = None;
-        revctl::noise::add_joint_noise(&mut traj.q, 7, 1e-3, 5);
+        let (robot, pool, stack, mut traj) = run_noisy(name);
         let dt = traj.times[1] - traj.times[0];
         let mut rng = rand::rngs::StdRng::seed_from_u64(9);
         for t in traj.times.iter_mut() {
@@ -244,9 +251,7 @@ fn jittered_stamps_are_one_more_noise() {
 #[test]
 fn lost_rows_are_filled_as_a_bags_messages() {
     for name in MOTIONS {
-        let (robot, pool, stack, mut traj) = run(name);
-        traj.qdot = None;
-        revctl::noise::add_joint_noise(&mut traj.q, 7, 1e-3, 5);
+        let (robot, pool, stack, traj) = run_noisy(name);
         let n = traj.times.len();
         let keep = |k: &usize| k % 23 != 11;
         let lost = Trajectory {

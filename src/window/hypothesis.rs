@@ -180,8 +180,9 @@ impl Stream {
     /// motion (`first`: the selection's first iteration, whose candidates
     /// are the tasks' unprojected motion `∫‖Jᵢ q̇‖²`), or motion that the
     /// selected tasks do not explain (`remaining`: the candidates after
-    /// them, made where a kept task left out moves; a task still converging, whose few dimensions the window's
-    /// stop test, over all the free ones, does not single out yet), and is
+    /// them, made where a kept task left out moves; a task still
+    /// converging, whose few dimensions the window's stop test, over all
+    /// the free ones, does not single out yet), and is
     /// not kept again once its coordinates moved with what the selection
     /// explains (the selection's prior still prefers it): released with a
     /// task moving below it, its coordinates move with what that task does
@@ -221,14 +222,7 @@ impl Stream {
             h.gains.insert(at + n, k.gain);
         }
     }
-}
 
-/// Whether the candidate of task `t` among `c` shows significant motion.
-fn moves(c: &[Candidate], t: usize) -> bool {
-    c.get(t).is_some_and(|c| c.score.is_some())
-}
-
-impl Stream {
     /// Whether a kept task ([`Stream::carry`]) that `sel` leaves out shows
     /// motion of its own: only then does the carry ask what the selected
     /// tasks leave in its space ([`remaining`]).
@@ -240,6 +234,11 @@ impl Stream {
             .iter()
             .any(|k| !sel.detected.contains(&k.task) && moves(&first.candidates, k.task))
     }
+}
+
+/// Whether the candidate of task `t` among `c` shows significant motion.
+fn moves(c: &[Candidate], t: usize) -> bool {
+    c.get(t).is_some_and(|c| c.score.is_some())
 }
 
 /// The stream's caches as the selection's evidence, for one hop.

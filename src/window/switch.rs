@@ -800,14 +800,16 @@ impl Stream {
         // 5 mrad √2 let the smoothed noise restart the window: 43.6 ->
         // 37.7 % right on the 20 random sequences): a task joining with
         // little motion against the window's peak (a gaze after a reach)
-        let grows = 2 * recent <= nw
-            && self
-                .recent_motion(0, recent, recent, noise)
-                .is_some_and(|before| {
-                    beyond(&m) > RESUMED_GROWTH * beyond(&before).max(0.0)
-                        && m.energy - before.energy > 2.0 * (m.upper - noise.expected(m.free))
-                });
-        if (rate >= STILL * self.peak_rate || grows) && m.energy > m.upper {
+        let grows = || {
+            2 * recent <= nw
+                && self
+                    .recent_motion(0, recent, recent, noise)
+                    .is_some_and(|before| {
+                        beyond(&m) > RESUMED_GROWTH * beyond(&before).max(0.0)
+                            && m.energy - before.energy > 2.0 * (m.upper - noise.expected(m.free))
+                    })
+        };
+        if m.energy > m.upper && (rate >= STILL * self.peak_rate || grows()) {
             let at = self.outs[nw - recent].raw;
             self.switch_at(at);
         }
