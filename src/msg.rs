@@ -161,6 +161,9 @@ pub struct Status {
     pub rejected_other: u64,
     /// Samples lost (sequence gaps).
     pub dropped: u64,
+    /// Samples filled in: the free slots of stamp steps of more than one
+    /// period, on the line between their neighbours (`Stream::filled`).
+    pub filled: u64,
     /// Controller sessions seen (a restart starts a new one).
     pub sessions: u64,
     /// Hypotheses published.
@@ -335,6 +338,7 @@ impl Status {
         rejected_time: 0,
         rejected_other: 0,
         dropped: 0,
+        filled: 0,
         sessions: 0,
         hypotheses: 0,
         last_sample_ns: 0,

@@ -85,6 +85,7 @@ fn layout() -> (Vec<StructSize>, Vec<FieldLayout>) {
             rejected_time,
             rejected_other,
             dropped,
+            filled,
             sessions,
             hypotheses,
             last_sample_ns,

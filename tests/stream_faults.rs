@@ -1,6 +1,7 @@
 //! Bad input to the live pipeline, with the real binaries over iceoryx2:
 //! faulty samples are rejected and counted by reason while the daemon keeps
-//! serving; a malformed daemon.toml is refused naming the key; a second
+//! serving, a late one is taken and the slots it skipped filled (and
+//! counted); a malformed daemon.toml is refused naming the key; a second
 //! daemon on the same services is refused; no daemon → `status` exit 1.
 #![cfg(feature = "cli")]
 
@@ -15,12 +16,12 @@ fn faulty_samples_are_rejected_by_reason_and_the_daemon_keeps_serving() {
     let _serial = serial();
     let env = Env::new("faults", |t| t);
     let mut daemon = env.daemon_up("revctld.log");
-    for fault in ["nan", "nq", "layout", "backwards", "quaternion"] {
+    for fault in ["nan", "nq", "layout", "backwards", "quaternion", "late"] {
         env.inject(fault);
     }
-    // 5 injections × (10 good + 1 faulty + 10 good).
+    // 6 injections × (10 good + 1 faulty or late + 10 good).
     let s = env.status_until(Duration::from_secs(5), "every injected sample seen", |s| {
-        s["accepted"].as_u64().unwrap() + s["rejected"]["total"].as_u64().unwrap() == 105
+        s["accepted"].as_u64().unwrap() + s["rejected"]["total"].as_u64().unwrap() == 126
     });
     let r = &s["rejected"];
     assert_eq!(
@@ -28,8 +29,11 @@ fn faulty_samples_are_rejected_by_reason_and_the_daemon_keeps_serving() {
         (&1.into(), &1.into(), &1.into(), &1.into(), &1.into()),
         "{s}"
     );
-    assert_eq!(s["accepted"], 100, "{s}");
+    assert_eq!(s["accepted"], 121, "{s}");
     assert_eq!(s["dropped"], 0, "{s}");
+    // the slot of each rejected sample (the good one after it comes two
+    // periods after the one before) and the late sample's two
+    assert_eq!(s["filled"], 5 + 2, "{s}");
     // Keeps serving: a real motion afterwards is recognised.
     let mut c = env.controller("1a", &[]);
     assert!(c.wait_for(Duration::from_secs(60)).expect("ends").success());

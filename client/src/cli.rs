@@ -224,6 +224,10 @@ pub enum Fault {
     Backwards,
     /// A non-unit free-flyer quaternion.
     Quaternion,
+    /// A late sample: stamped three periods after the one before (a
+    /// controller's overrun), the sequence continuous; the stream fills the
+    /// two free slots.
+    Late,
 }
 
 #[derive(Debug, clap::Args)]

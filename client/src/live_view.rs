@@ -293,8 +293,8 @@ fn draw(f: &mut Frame, v: &View, names: &Names, cfg: &DaemonConfig) {
     let c = match status {
         Some(s) => vec![
             Line::from(format!(
-                " accepted {} · dropped {} · controller sessions {}",
-                s.accepted, s.dropped, s.sessions
+                " accepted {} · dropped {} · filled {} · controller sessions {}",
+                s.accepted, s.dropped, s.filled, s.sessions
             )),
             Line::from(format!(" rejected {}", s.rejected_by_reason())),
         ],

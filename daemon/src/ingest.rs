@@ -192,6 +192,12 @@ impl Ingest {
         &self.counters
     }
 
+    /// Samples the stream filled in over stamp steps of more than one
+    /// period, since the daemon started ([`Stream::filled`]).
+    pub fn filled(&self) -> u64 {
+        self.stream.filled()
+    }
+
     /// Stamp of the newest accepted sample (ns), 0 if none.
     pub fn newest_stamp_ns(&self) -> u64 {
         self.newest_stamp_ns

@@ -241,6 +241,10 @@ pub fn inject(args: InjectArgs) -> Result<()> {
             b[6] = 2.0;
             JointState::new(seq, stamp, hash, &b, None)
         }
+        Fault::Late => {
+            stamp += 2 * period;
+            JointState::new(seq, stamp, hash, &q, None)
+        }
     };
     if let Some(b) = bad {
         send(b)?;

@@ -61,6 +61,7 @@ pub fn status_json(s: &Status, names: &Names) -> serde_json::Value {
             "total": s.rejected(),
         },
         "dropped": s.dropped,
+        "filled": s.filled,
         "sessions": s.sessions,
         "hypotheses": s.hypotheses,
         "last_sample_ns": s.last_sample_ns,
@@ -112,8 +113,8 @@ fn write_text(out: &mut impl Write, s: &Status, names: &Names) -> Result<()> {
     }
     writeln!(
         out,
-        "samples      {:.1} Hz, accepted {}, dropped {}, controller sessions {}",
-        s.rate_hz, s.accepted, s.dropped, s.sessions
+        "samples      {:.1} Hz, accepted {}, dropped {}, filled {}, controller sessions {}",
+        s.rate_hz, s.accepted, s.dropped, s.filled, s.sessions
     )?;
     writeln!(out, "rejected     {}", s.rejected_by_reason())?;
     writeln!(
