@@ -161,8 +161,9 @@ pub struct Status {
     pub rejected_other: u64,
     /// Samples lost (sequence gaps).
     pub dropped: u64,
-    /// Samples filled in: the free slots of stamp steps of more than one
-    /// period, on the line between their neighbours (`Stream::filled`).
+    /// Samples filled in: the free slots of stamp steps that span several
+    /// periods (more than 1.5), on the line between their neighbours
+    /// (`Stream::filled`).
     pub filled: u64,
     /// Controller sessions seen (a restart starts a new one).
     pub sessions: u64,

@@ -96,7 +96,7 @@ typedef struct revctl_Status {
     uint64_t rejected_time;
     uint64_t rejected_other;
     uint64_t dropped;
-    uint64_t filled;           /* free slots of stamp steps over one period, interpolated */
+    uint64_t filled;           /* free slots of stamp steps over 1.5 periods, interpolated */
     uint64_t sessions;
     uint64_t hypotheses;
     uint64_t last_sample_ns;

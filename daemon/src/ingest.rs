@@ -192,8 +192,8 @@ impl Ingest {
         &self.counters
     }
 
-    /// Samples the stream filled in over stamp steps of more than one
-    /// period, since the daemon started ([`Stream::filled`]).
+    /// Samples the stream filled in over stamp steps that span several
+    /// periods, since the daemon started ([`Stream::filled`]).
     pub fn filled(&self) -> u64 {
         self.stream.filled()
     }
