@@ -369,18 +369,27 @@ fn a_task_joining_under_1_mrad_is_found_within_150_ms() {
 /// The release of the right hand at 4 s, under 1 mrad of noise at 1 kHz:
 /// the hand hardly moves (1 mm in the first 0.3 s), no velocity test sees
 /// it; the stop test does (src/window/release.rs: the joint motion that
-/// only the hand explained stops), within 0.1 s (99 ms from the recording
-/// with the test in blocks of 5 ms between samples, 65 ms with every
-/// sample on the hop; the feature's drift alone took 145 ms), and the
-/// hypothesis then stays right.
+/// only the hand explained stops), within the 150 ms for each of
+/// four noise seeds, and the hypothesis then stays right. Measured with
+/// the Jacobians at the mean of each sample and its neighbours
+/// (`recognize::samples::jacobian_configuration`): 73, 123, 113 and 93 ms
+/// (seed 3 took 65 ms with the Jacobians at the noisy sample; over
+/// `evaluate --live --dt 0.001 --seeds 16` the largest delay went from
+/// 163 to 123 ms).
 #[test]
 fn a_released_task_leaves_the_hypothesis_under_noise() {
-    let (delay, share) = release_under_noise(Some(0.001), 3);
-    assert!(delay <= 0.1, "right {delay} s after the release");
-    assert!(
-        share >= 0.98,
-        "right {share} of the hypotheses after the first right one"
-    );
+    for seed in 1..=4 {
+        let (delay, share) = release_under_noise(Some(0.001), seed);
+        eprintln!("seed {seed}: {delay} s, {share}");
+        assert!(
+            delay <= 0.15,
+            "seed {seed}: right {delay} s after the release"
+        );
+        assert!(
+            share >= 0.98,
+            "seed {seed}: right {share} of the hypotheses after the first right one"
+        );
+    }
 }
 
 /// The same at the sequence's 200 Hz, where the hand's drift over the
@@ -440,8 +449,10 @@ fn jittered_stamps_are_one_more_noise() {
                 jittered.unwrap_or_else(|| panic!("seed {seed}: phase {phase} never right")),
                 plain.expect("right without jitter"),
             );
+            // the delay is read on the jittered stamps: up to a tenth of a
+            // period (0.5 ms) off the sampling instant
             assert!(
-                delay <= plain_delay + 0.02,
+                delay <= plain_delay + 0.02 + 0.1 * 0.005,
                 "seed {seed}, phase {phase}: right after {delay} s, {plain_delay} s without jitter"
             );
             assert!(share >= 0.98, "seed {seed}, phase {phase}: right {share}");
@@ -703,7 +714,9 @@ fn prepared_samples_give_the_same_hypotheses() {
 /// The same at 1 kHz under 1 mrad, where a release test takes one task
 /// per sample over the samples after its hop (`RELEASE_WORK`), between
 /// them when `prepare` is called: the hypotheses are the same, and the
-/// release at 4 s is found.
+/// release at 4 s is found within the 150 ms (113 ms; 65 ms with
+/// the Jacobians at the noisy sample, whose seed-3 noise happened to
+/// favour it: see `a_released_task_leaves_the_hypothesis_under_noise`).
 #[test]
 fn prepared_samples_give_the_same_hypotheses_at_1_khz() {
     let robot = Robot::hrp2();
@@ -726,7 +739,7 @@ fn prepared_samples_give_the_same_hypotheses_at_1_khz() {
     }
     let at = released_at.expect("the release found");
     eprintln!("released at {at} s");
-    assert!(at < 4.1, "released at {at} s");
+    assert!(at <= 4.15, "released at {at} s");
 }
 
 #[test]

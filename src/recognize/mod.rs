@@ -357,25 +357,50 @@ pub fn recognize(
     let q_used = &q_estimated[..];
     // the free-flyer placed on the first contact, where it is at the first
     // sample (the velocities eliminate it through that contact, docs/algorithm.md)
-    let q_placed: Vec<Vec<f64>> = if model.has_free_flyer() && !pool.contacts.is_empty() {
+    let anchor = if model.has_free_flyer() && !pool.contacts.is_empty() {
         let mut data = crate::model::Data::new(model);
         let c = pool.contacts[0].contact.frame;
-        let anchor = {
-            let kin = crate::model::forward_kinematics(model, &mut data, &q_used[0])?;
-            kin.frame_placement(c)
-        };
-        q_used
-            .iter()
-            .map(|q| {
-                let mut q = q.clone();
-                crate::task::place_free_flyer(model, pool, &mut data, &mut q, &anchor)?;
-                Ok(q)
+        let kin = crate::model::forward_kinematics(model, &mut data, &q_used[0])?;
+        Some(kin.frame_placement(c))
+    } else {
+        None
+    };
+    let q_placed: Vec<Vec<f64>> = match &anchor {
+        Some(anchor) => {
+            let mut data = crate::model::Data::new(model);
+            q_used
+                .iter()
+                .map(|q| {
+                    let mut q = q.clone();
+                    crate::task::place_free_flyer(model, pool, &mut data, &mut q, anchor)?;
+                    Ok(q)
+                })
+                .collect::<Result<_, ModelError>>()?
+        }
+        None => q_used.to_vec(),
+    };
+    // the Jacobians' configurations (the mean with the neighbours,
+    // [`samples::jacobian_configuration`]), placed likewise
+    let at_placed: Vec<Vec<f64>> = {
+        let mut data = crate::model::Data::new(model);
+        (0..nq)
+            .map(|k| {
+                let mut a = Vec::new();
+                samples::jacobian_configuration(
+                    model,
+                    k.checked_sub(1).map(|j| q_used[j].as_slice()),
+                    &q_used[k],
+                    q_used.get(k + 1).map(|x| x.as_slice()),
+                    &mut a,
+                );
+                if let Some(anchor) = &anchor {
+                    crate::task::place_free_flyer(model, pool, &mut data, &mut a, anchor)?;
+                }
+                Ok(a)
             })
             .collect::<Result<_, ModelError>>()?
-    } else {
-        q_used.to_vec()
     };
-    let mut smp = samples::build_samples(model, pool, &q_placed)?;
+    let mut smp = samples::build_samples(model, pool, &q_placed, &at_placed)?;
     // Gaze points to estimate.
     let mut gaze_points = Vec::new();
     for (i, t) in pool.tasks.iter().enumerate() {
@@ -384,8 +409,8 @@ pub fn recognize(
                 outputs.iter().map(|o| smp[o.sample].clone()).collect();
             let p = estimate_gaze_point(&used, i, &qdot, &tau, dt);
             for s in smp.iter_mut() {
-                let (r, c, jc) = s.cameras[i].as_ref().expect("camera kept");
-                let (j, uv) = samples::gaze_from_camera(r, c, jc, &p);
+                let camera = s.cameras[i].as_ref().expect("camera kept");
+                let (j, uv) = samples::gaze_from_camera(camera, &p);
                 s.jacobians[i] = j;
                 s.features[i].linear = Vector3::new(uv[0], uv[1], 0.0);
             }
@@ -513,18 +538,18 @@ fn estimate_gaze_point(
     tau: &[f64],
     dt: f64,
 ) -> Vector3<f64> {
-    let (r, c, _) = smp
+    let last = smp
         .last()
         .and_then(|s| s.cameras[task].clone())
         .expect("camera kept");
-    let axis = r.column(2).into_owned();
+    let (c, axis) = (last.position, last.rotation.column(2).into_owned());
     let score = |depth: f64| -> f64 {
         let p = c + axis * depth;
         let mut y = vec![vec![0.0; qdot.len()]; 2];
         let mut den = 0.0;
         for (k, s) in smp.iter().enumerate() {
-            let (rk, ck, jk) = s.cameras[task].as_ref().expect("camera kept");
-            let (j, _) = samples::gaze_from_camera(rk, ck, jk, &p);
+            let camera = s.cameras[task].as_ref().expect("camera kept");
+            let (j, _) = samples::gaze_from_camera(camera, &p);
             let e = j * &qdot[k];
             den += e.norm_squared();
             y[0][k] = e[0];

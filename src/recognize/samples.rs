@@ -2,6 +2,18 @@
 //! Jacobian over the actuated joints and the feature value. A Gaze task with
 //! no scene point keeps its camera's placement and Jacobian instead, for the
 //! point to be estimated.
+//!
+//! **Where the Jacobians are made.** The increment from sample `k`
+//! (`q̃ₖ₊₁ − q̃ₖ`) is projected with sample `k`'s projector (eq. 4). Made at
+//! the noisy `q̃ₖ = qₖ + nₖ`, that projector's error `δP(nₖ)` is correlated
+//! with the `−nₖ` in the increment: the projected velocity gets a bias
+//! `E[δP(nₖ) nₖ]/dt` of order `σ² ‖∂P/∂q‖/dt`, which no smoothing removes and
+//! which grows with the rate (at 1 kHz, 5 mrad it exceeds what a stack's
+//! release leaves). So the Jacobians (not the features) are made at
+//! [`jacobian_configuration`], the mean of samples `k − 1`, `k`, `k + 1`:
+//! its noise `(nₖ₋₁ + nₖ + nₖ₊₁)/3` enters `E[δP · (nₖ₊₁ − nₖ)]` once with
+//! each sign and cancels to first order, it has a third of the variance, and
+//! on a smooth motion it is `qₖ` up to `dt² q̈/3`.
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
@@ -9,8 +21,18 @@ use crate::model::se3::log3;
 use crate::model::{Model, ModelError};
 use crate::task::{Evaluator, Feature, Pool, TaskKind};
 
-/// A camera's rotation, position and reduced 6×n Jacobian.
-pub type Camera = (Matrix3<f64>, Vector3<f64>, DMatrix<f64>);
+/// A camera at one sample: its rotation and position at the sample's
+/// configuration (the feature's), and at its [`jacobian_configuration`] its
+/// rotation, position and reduced 6×n Jacobian (the Jacobians').
+#[derive(Debug, Clone)]
+pub struct Camera {
+    /// Rotation at the sample's configuration.
+    pub rotation: Matrix3<f64>,
+    /// Position at the sample's configuration.
+    pub position: Vector3<f64>,
+    /// Rotation, position and reduced Jacobian at the Jacobian configuration.
+    pub at: (Matrix3<f64>, Vector3<f64>, DMatrix<f64>),
+}
 
 /// One sample's task quantities.
 #[derive(Debug, Clone)]
@@ -23,11 +45,43 @@ pub struct Sample {
     pub cameras: Vec<Option<Camera>>,
 }
 
-/// Evaluates every pool task at every configuration.
+/// The configuration sample `q`'s Jacobians are made at (see the module
+/// doc): the mean of `q` and its neighbours `prev` and `next` (those that
+/// exist: a recording's first and last samples have one), the free-flyer's
+/// quaternion normalised; written to `out`.
+pub fn jacobian_configuration(
+    model: &Model,
+    prev: Option<&[f64]>,
+    q: &[f64],
+    next: Option<&[f64]>,
+    out: &mut Vec<f64>,
+) {
+    out.clear();
+    out.extend_from_slice(q);
+    let mut count = 1.0;
+    for nb in [prev, next]
+        .into_iter()
+        .flatten()
+        .filter(|_| std::env::var_os("NOMEAN").is_none())
+    {
+        for (o, x) in out.iter_mut().zip(nb) {
+            *o += x;
+        }
+        count += 1.0;
+    }
+    out.iter_mut().for_each(|x| *x /= count);
+    crate::model::normalize(model, out);
+}
+
+/// Evaluates every pool task along a trajectory: the features at each
+/// configuration `q[k]`, the Jacobians (and an unknown-point Gaze's camera
+/// Jacobian) at `at[k]`, its [`jacobian_configuration`] (both with the
+/// free-flyer placed).
 pub fn build_samples(
     model: &Model,
     pool: &Pool,
     q: &[Vec<f64>],
+    at: &[Vec<f64>],
 ) -> Result<Vec<Sample>, ModelError> {
     let mut ev = Evaluator::new(model, pool);
     let n = ev.n();
@@ -35,47 +89,57 @@ pub fn build_samples(
     let mut full = DMatrix::zeros(6, model.nv);
     let mut data = crate::model::Data::new(model);
     let mut out = Vec::with_capacity(q.len());
-    for qk in q {
+    let gazes: Vec<usize> = (0..pool.tasks.len())
+        .filter(|&i| pool.tasks[i].kind == TaskKind::Gaze && !pool.tasks[i].point_known)
+        .collect();
+    for (qk, ak) in q.iter().zip(at) {
         ev.update(model, pool, qk, &[])?;
-        let mut cameras = vec![None; pool.tasks.len()];
-        let needs_camera = pool
-            .tasks
-            .iter()
-            .any(|t| t.kind == TaskKind::Gaze && !t.point_known);
-        if needs_camera {
+        let features: Vec<Feature> = (0..pool.tasks.len()).map(|i| *ev.feature(i)).collect();
+        let mut eyes = Vec::new();
+        if !gazes.is_empty() {
             let kin = crate::model::forward_kinematics(model, &mut data, qk)?;
-            for (i, t) in pool.tasks.iter().enumerate() {
-                if t.kind == TaskKind::Gaze && !t.point_known {
-                    let f = t.frames()[0];
-                    let m = kin.frame_placement(f);
-                    kin.frame_jacobian(f, &mut jc);
-                    full.copy_from(&jc);
-                    let mut red = DMatrix::zeros(6, n);
-                    crate::task::contact::reduce_jacobian(&full, ev.elimination(), &mut red);
-                    cameras[i] = Some((m.rotation, m.translation, red));
-                }
+            eyes.extend(
+                gazes
+                    .iter()
+                    .map(|&i| kin.frame_placement(pool.tasks[i].frames()[0])),
+            );
+        }
+        ev.update(model, pool, ak, &[])?;
+        let mut cameras = vec![None; pool.tasks.len()];
+        if !gazes.is_empty() {
+            let kin = crate::model::forward_kinematics(model, &mut data, ak)?;
+            for (&i, eye) in gazes.iter().zip(&eyes) {
+                let f = pool.tasks[i].frames()[0];
+                let m = kin.frame_placement(f);
+                kin.frame_jacobian(f, &mut jc);
+                full.copy_from(&jc);
+                let mut red = DMatrix::zeros(6, n);
+                crate::task::contact::reduce_jacobian(&full, ev.elimination(), &mut red);
+                cameras[i] = Some(Camera {
+                    rotation: eye.rotation,
+                    position: eye.translation,
+                    at: (m.rotation, m.translation, red),
+                });
             }
         }
         out.push(Sample {
             jacobians: (0..pool.tasks.len())
                 .map(|i| ev.velocity_jacobian(i).clone())
                 .collect(),
-            features: (0..pool.tasks.len()).map(|i| *ev.feature(i)).collect(),
+            features,
             cameras,
         });
     }
     Ok(out)
 }
 
-/// The Gaze Jacobian (2 × n) and image point of world point `p` for a camera
-/// at `(r, c)` with reduced Jacobian `jc` (6 × n); see `task::Gaze`.
-pub fn gaze_from_camera(
-    r: &Matrix3<f64>,
-    c: &Vector3<f64>,
-    jc: &DMatrix<f64>,
-    p: &Vector3<f64>,
-) -> (DMatrix<f64>, [f64; 2]) {
-    let (a, b, [u, v]) = crate::task::image_point(r, c, p);
+/// The Gaze Jacobian (2 × n) and image point of world point `p` for
+/// `camera`: the Jacobian at its Jacobian configuration, the point at its
+/// own; see `task::Gaze`.
+pub fn gaze_from_camera(camera: &Camera, p: &Vector3<f64>) -> (DMatrix<f64>, [f64; 2]) {
+    let (_, _, uv) = crate::task::image_point(&camera.rotation, &camera.position, p);
+    let (r, c, jc) = &camera.at;
+    let (a, b, _) = crate::task::image_point(r, c, p);
     let n = jc.ncols();
     let mut j = DMatrix::zeros(2, n);
     for k in 0..n {
@@ -85,7 +149,7 @@ pub fn gaze_from_camera(
         j[(0, k)] = col.x;
         j[(1, k)] = col.y;
     }
-    (j, [u, v])
+    (j, uv)
 }
 
 /// A task's fit signal (eq. 8 in the task space itself, the integral of

@@ -13,7 +13,7 @@ use crate::model::ModelError;
 use crate::recognize::noise::{
     measured_velocity_sigma, third_differences, with_quantisation, Filter, NoiseHistogram, DEGREE,
 };
-use crate::recognize::samples::fit_signal;
+use crate::recognize::samples::{fit_signal, jacobian_configuration};
 use crate::recognize::select::LevelStats;
 use crate::recognize::velocity::increment_weights;
 use crate::recognize::EDGE_GAIN;
@@ -32,7 +32,10 @@ pub(super) struct Raw {
     /// velocities' noise estimate).
     pub(super) v: Vec<f64>,
     pub(super) dv: Vec<f64>,
-    /// Whether the Jacobians and the chain are made.
+    /// Whether the features are made ([`Stream::features`]).
+    pub(super) featured: bool,
+    /// Whether the Jacobians and the chain are made (once the next sample
+    /// is in, [`Stream::evaluate`]).
     pub(super) evaluated: bool,
     /// Every task's `Jᵢ`, stacked in pool order, column-major (rows × n).
     pub(super) jac: Vec<f64>,
@@ -124,6 +127,8 @@ pub(super) struct Scratch {
     pub(super) rows: Vec<f64>,
     pub(super) r: Vec<f64>,
     pub(super) z: Vec<f64>,
+    /// A Jacobian configuration.
+    pub(super) at: Vec<f64>,
 }
 
 /// A raw sample as a subset sees it: basis (dropped once the increment is
@@ -209,10 +214,13 @@ impl Stream {
         measured_velocity_sigma(&self.velocity_noise)
     }
 
-    /// Makes raw sample `abs`'s Jacobians, features and chain, if not yet.
-    pub(super) fn evaluate(&mut self, abs: usize) -> Result<(), ModelError> {
+    /// Makes raw sample `abs`'s features, if not yet: at its own
+    /// configuration (the free-flyer placed), as the batch's
+    /// ([`crate::recognize::samples::build_samples`]). They need nothing
+    /// after it: [`Stream::prepare`] makes the newest's between samples.
+    pub(super) fn features(&mut self, abs: usize) -> Result<(), ModelError> {
         let i = abs - self.raw_base;
-        if self.raws[i].evaluated {
+        if self.raws[i].featured {
             return Ok(());
         }
         let mut q = std::mem::take(&mut self.raws[i].q);
@@ -222,6 +230,41 @@ impl Stream {
             self.ev.update(&self.model, &self.pool, q2, &[])
         });
         self.raws[i].q = q;
+        result?;
+        let k = self.dims.len();
+        let raw = &mut self.raws[i];
+        raw.features.clear();
+        raw.features.extend((0..k).map(|t| *self.ev.feature(t)));
+        raw.featured = true;
+        Ok(())
+    }
+
+    /// Makes raw sample `abs`'s Jacobians and chain, if not yet and once
+    /// the next sample is in: at the mean of the sample and its neighbours
+    /// (the batch's rule,
+    /// [`jacobian_configuration`](crate::recognize::samples::jacobian_configuration):
+    /// the increment to the next sample carries the sample's noise, which
+    /// its projector must not). This is the push path's kinematics.
+    pub(super) fn evaluate(&mut self, abs: usize) -> Result<(), ModelError> {
+        let i = abs - self.raw_base;
+        if self.raws[i].evaluated || i + 1 >= self.raws.len() {
+            return Ok(());
+        }
+        self.features(abs)?;
+        let mut at = std::mem::take(&mut self.scratch.at);
+        jacobian_configuration(
+            &self.model,
+            i.checked_sub(1).map(|j| self.raws[j].q.as_slice()),
+            &self.raws[i].q,
+            Some(&self.raws[i + 1].q),
+            &mut at,
+        );
+        let placed = self.place(&mut at);
+        let result = placed.and_then(|a2| {
+            let a2 = a2.as_deref().unwrap_or(&at);
+            self.ev.update(&self.model, &self.pool, a2, &[])
+        });
+        self.scratch.at = at;
         result?;
         let k = self.dims.len();
         let rows = self.rows;
@@ -234,8 +277,6 @@ impl Stream {
                 raw.jn2[t] += col[w[0]..w[1]].iter().map(|x| x * x).sum::<f64>();
             }
         }
-        raw.features.clear();
-        raw.features.extend((0..k).map(|t| *self.ev.feature(t)));
         raw.ju2.clear();
         raw.ju2.resize(k, 0.0);
         raw.evaluated = true;

@@ -11,7 +11,12 @@
 //!   and for each level `ℓ` of the cached selection order its projector
 //!   (eq. 4, an orthonormal basis), `J V` for the basis directions and
 //!   `‖Jᵢ U‖²`; once the next sample is in, its increment `(qⱼ₊₁ − qⱼ)/dt`
-//!   projected at every level, `P^{A_ℓ} u` and `Jᵢ P^{A_ℓ} u`;
+//!   projected at every level, `P^{A_ℓ} u` and `Jᵢ P^{A_ℓ} u`. The
+//!   features are made at the sample, between samples
+//!   ([`Stream::prepare`]); the Jacobians and the chain wait for the next
+//!   sample, on the push path: they are made at the mean of the sample and
+//!   its neighbours, as the batch's
+//!   ([`crate::recognize::samples::jacobian_configuration`], why: there);
 //! - per *output* sample (lagging the newest by the smoothing half-width
 //!   h): the projected increments smoothed by the differentiator
 //!   ([`crate::recognize::velocity`]), whose energies per level and task
@@ -554,10 +559,10 @@ impl Stream {
             self.last_step = Some((t - prev) / slots as f64);
         }
         self.last_t = Some(t);
-        // the previous sample's caches and the rebuild's share, if
+        // the previous sample's features and the rebuild's share, if
         // `prepare` did not do them
         if let Some(prev) = self.newest() {
-            self.evaluate(prev)?;
+            self.features(prev)?;
         }
         if !std::mem::take(&mut self.prepared) {
             self.rebuild(self.settings.rebuild_budget);
@@ -605,6 +610,7 @@ impl Stream {
         raw.d3.clear();
         raw.v.clear();
         raw.dv.clear();
+        raw.featured = false;
         raw.evaluated = false;
         raw.u.clear();
         raw.w.clear();
@@ -653,7 +659,7 @@ impl Stream {
     /// the one before (evaluated first), the jump test, the new output.
     fn append(&mut self, raw: Raw) -> Result<(), SampleError> {
         if let Some(prev) = self.newest() {
-            self.evaluate(prev)?;
+            self.features(prev)?;
         }
         self.raws.push_back(raw);
         for sub in &mut self.subsets {
@@ -663,6 +669,7 @@ impl Stream {
         self.account_noise(newest);
 
         if newest > self.raw_base {
+            self.evaluate(newest - 1)?;
             self.increment(newest - 1);
             if self.settings.detect_switches && self.jumped() {
                 let m = self.jump_block();
@@ -674,8 +681,8 @@ impl Stream {
     }
 
     /// Does ahead, between samples, the work the next sample does not
-    /// change: the newest sample's Jacobians, features and projector chain
-    /// (they depend on its configuration only), the bounded rebuild after
+    /// change: the newest sample's features (its Jacobians and projector
+    /// chain wait for the next sample, [`Stream::evaluate`]), the bounded rebuild after
     /// an order change, the release test's share, the merge of the fits'
     /// running blocks. A real-time
     /// caller (the daemon)
@@ -683,7 +690,7 @@ impl Stream {
     /// sample. The hypotheses are the same with or without it.
     pub fn prepare(&mut self) {
         if let Some(newest) = self.newest() {
-            if self.evaluate(newest).is_err() {
+            if self.features(newest).is_err() {
                 return; // refused at validation already; nothing to do
             }
         }

@@ -405,7 +405,7 @@ impl Stream {
         // lag: the raw samples after the newest output count too
         let first = out.raw + 1;
         let end = (first..=newest)
-            .find(|&k| !self.raw(k).evaluated)
+            .find(|&k| !self.raw(k).featured)
             .unwrap_or(newest + 1);
         let after = first..end;
         let times: Vec<f64> = self
@@ -694,13 +694,17 @@ impl Stream {
     }
 
     /// Between samples ([`Stream::prepare`]): the held hypothesis' stop
-    /// caches' `Jₖ J₍A∖k₎⁺` at the newest sample, off the push path (the
+    /// caches' `Jₖ J₍A∖k₎⁺` at the newest sample with Jacobians (the one
+    /// before the newest, [`Stream::evaluate`]), off the push path (the
     /// test makes what is missing, and its budget counts samples new to
     /// it, whoever made them: the hypotheses are the same either way).
     pub(super) fn prepare_stops(&mut self) {
-        let Some(newest) = self.newest() else {
+        let Some(newest) = self.newest().and_then(|k| k.checked_sub(1)) else {
             return;
         };
+        if newest < self.raw_base {
+            return;
+        }
         // the blocks, once a test chose them
         let Some(b) = self.release_block else {
             return;
