@@ -357,49 +357,42 @@ pub fn recognize(
     let q_used = &q_estimated[..];
     // the free-flyer placed on the first contact, where it is at the first
     // sample (the velocities eliminate it through that contact, docs/algorithm.md)
+    let mut data = crate::model::Data::new(model);
     let anchor = if model.has_free_flyer() && !pool.contacts.is_empty() {
-        let mut data = crate::model::Data::new(model);
         let c = pool.contacts[0].contact.frame;
         let kin = crate::model::forward_kinematics(model, &mut data, &q_used[0])?;
         Some(kin.frame_placement(c))
     } else {
         None
     };
-    let q_placed: Vec<Vec<f64>> = match &anchor {
-        Some(anchor) => {
-            let mut data = crate::model::Data::new(model);
-            q_used
-                .iter()
-                .map(|q| {
-                    let mut q = q.clone();
-                    crate::task::place_free_flyer(model, pool, &mut data, &mut q, anchor)?;
-                    Ok(q)
-                })
-                .collect::<Result<_, ModelError>>()?
-        }
-        None => q_used.to_vec(),
+    let mut place = |q: &mut Vec<f64>| match &anchor {
+        Some(anchor) => crate::task::place_free_flyer(model, pool, &mut data, q, anchor),
+        None => Ok(()),
     };
+    let q_placed: Vec<Vec<f64>> = q_used
+        .iter()
+        .map(|q| {
+            let mut q = q.clone();
+            place(&mut q)?;
+            Ok(q)
+        })
+        .collect::<Result<_, ModelError>>()?;
     // the Jacobians' configurations (the mean with the neighbours,
     // [`samples::jacobian_configuration`]), placed likewise
-    let at_placed: Vec<Vec<f64>> = {
-        let mut data = crate::model::Data::new(model);
-        (0..nq)
-            .map(|k| {
-                let mut a = Vec::new();
-                samples::jacobian_configuration(
-                    model,
-                    k.checked_sub(1).map(|j| q_used[j].as_slice()),
-                    &q_used[k],
-                    q_used.get(k + 1).map(|x| x.as_slice()),
-                    &mut a,
-                );
-                if let Some(anchor) = &anchor {
-                    crate::task::place_free_flyer(model, pool, &mut data, &mut a, anchor)?;
-                }
-                Ok(a)
-            })
-            .collect::<Result<_, ModelError>>()?
-    };
+    let at_placed: Vec<Vec<f64>> = (0..nq)
+        .map(|k| {
+            let mut a = Vec::new();
+            samples::jacobian_configuration(
+                model,
+                k.checked_sub(1).map(|j| q_used[j].as_slice()),
+                &q_used[k],
+                q_used.get(k + 1).map(|x| x.as_slice()),
+                &mut a,
+            );
+            place(&mut a)?;
+            Ok(a)
+        })
+        .collect::<Result<_, ModelError>>()?;
     let mut smp = samples::build_samples(model, pool, &q_placed, &at_placed)?;
     // Gaze points to estimate.
     let mut gaze_points = Vec::new();

@@ -59,11 +59,7 @@ pub fn jacobian_configuration(
     out.clear();
     out.extend_from_slice(q);
     let mut count = 1.0;
-    for nb in [prev, next]
-        .into_iter()
-        .flatten()
-        .filter(|_| std::env::var_os("NOMEAN").is_none())
-    {
+    for nb in [prev, next].into_iter().flatten() {
         for (o, x) in out.iter_mut().zip(nb) {
             *o += x;
         }

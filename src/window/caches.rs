@@ -224,11 +224,7 @@ impl Stream {
             return Ok(());
         }
         let mut q = std::mem::take(&mut self.raws[i].q);
-        let placed = self.place(&mut q);
-        let result = placed.and_then(|q2| {
-            let q2 = q2.as_deref().unwrap_or(&q);
-            self.ev.update(&self.model, &self.pool, q2, &[])
-        });
+        let result = self.update_evaluator(&mut q);
         self.raws[i].q = q;
         result?;
         let k = self.dims.len();
@@ -259,11 +255,7 @@ impl Stream {
             Some(&self.raws[i + 1].q),
             &mut at,
         );
-        let placed = self.place(&mut at);
-        let result = placed.and_then(|a2| {
-            let a2 = a2.as_deref().unwrap_or(&at);
-            self.ev.update(&self.model, &self.pool, a2, &[])
-        });
+        let result = self.update_evaluator(&mut at);
         self.scratch.at = at;
         result?;
         let k = self.dims.len();
@@ -289,6 +281,13 @@ impl Stream {
             self.subset_raw(s, abs);
         }
         Ok(())
+    }
+
+    /// The task evaluator at `q`, the free-flyer placed ([`Stream::place`]).
+    fn update_evaluator(&mut self, q: &mut [f64]) -> Result<(), ModelError> {
+        let placed = self.place(q)?;
+        let q = placed.as_deref().unwrap_or(q);
+        self.ev.update(&self.model, &self.pool, q, &[])
     }
 
     /// `q` with the free-flyer placed so that the first contact is where

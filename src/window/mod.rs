@@ -16,7 +16,8 @@
 //!   ([`Stream::prepare`]); the Jacobians and the chain wait for the next
 //!   sample, on the push path: they are made at the mean of the sample and
 //!   its neighbours, as the batch's
-//!   ([`crate::recognize::samples::jacobian_configuration`], why: there);
+//!   ([`crate::recognize::samples::jacobian_configuration`], whose doc
+//!   gives the reason);
 //! - per *output* sample (lagging the newest by the smoothing half-width
 //!   h): the projected increments smoothed by the differentiator
 //!   ([`crate::recognize::velocity`]), whose energies per level and task

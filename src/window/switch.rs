@@ -699,32 +699,29 @@ impl Stream {
     /// test makes what is missing, and its budget counts samples new to
     /// it, whoever made them: the hypotheses are the same either way).
     pub(super) fn prepare_stops(&mut self) {
-        let Some(newest) = self.newest().and_then(|k| k.checked_sub(1)) else {
+        let Some(k) = self.newest().and_then(|k| k.checked_sub(1)) else {
             return;
         };
-        if newest < self.raw_base {
+        if k < self.raw_base {
             return;
         }
         // the blocks, once a test chose them
         let Some(b) = self.release_block else {
             return;
         };
-        if !self.last.as_ref().is_some_and(|h| h.held)
-            || !self.raw(newest).evaluated
-            || newest % b != b / 2
-        {
+        if !self.last.as_ref().is_some_and(|h| h.held) || !self.raw(k).evaluated || k % b != b / 2 {
             return;
         }
         for c in 0..self.stop_caches.len() {
             let base = self.raw_base;
-            if self.stop_caches[c].at(newest, base).gain.is_some() {
+            if self.stop_caches[c].at(k, base).gain.is_some() {
                 continue;
             }
             let others = std::mem::take(&mut self.stop_caches[c].others);
-            let gain = self.stop_gain(newest, self.stop_caches[c].task, &others);
+            let gain = self.stop_gain(k, self.stop_caches[c].task, &others);
             let cache = &mut self.stop_caches[c];
             cache.others = others;
-            cache.at(newest, base).gain = Some(gain);
+            cache.at(k, base).gain = Some(gain);
         }
     }
 
