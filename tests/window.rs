@@ -371,11 +371,12 @@ fn a_task_joining_under_1_mrad_is_found_within_150_ms() {
 /// it; the stop test does (src/window/release.rs: the joint motion that
 /// only the hand explained stops), within the 150 ms for each of
 /// four noise seeds, and the hypothesis then stays right. Measured with
-/// the Jacobians at the mean of each sample and its neighbours
-/// (`recognize::samples::jacobian_configuration`): 73, 123, 113 and 93 ms
-/// (seed 3 took 65 ms with the Jacobians at the noisy sample; over
-/// `evaluate --live --dt 0.001 --seeds 16` the largest delay went from
-/// 163 to 123 ms).
+/// the Jacobians at each sample as predicted from the samples before it
+/// (`recognize::samples::jacobian_configuration`): 73, 103, 113 and 63 ms
+/// (at the mean of each sample and its neighbours 73, 123, 113 and 93 ms;
+/// seed 3 took 65 ms with the Jacobians at the noisy sample; over
+/// `evaluate --live --dt 0.001 --seeds 16` the largest delay is 133 ms,
+/// 123 ms at the mean, 163 ms at the noisy sample).
 #[test]
 fn a_released_task_leaves_the_hypothesis_under_noise() {
     for seed in 1..=4 {

@@ -377,16 +377,15 @@ pub fn recognize(
             Ok(q)
         })
         .collect::<Result<_, ModelError>>()?;
-    // the Jacobians' configurations (the mean with the neighbours,
+    // the Jacobians' configurations (predicted from the samples before,
     // [`samples::jacobian_configuration`]), placed likewise
     let at_placed: Vec<Vec<f64>> = (0..nq)
         .map(|k| {
             let mut a = Vec::new();
             samples::jacobian_configuration(
                 model,
-                k.checked_sub(1).map(|j| q_used[j].as_slice()),
                 &q_used[k],
-                q_used.get(k + 1).map(|x| x.as_slice()),
+                |j| k.checked_sub(j).map(|i| q_used[i].as_slice()),
                 &mut a,
             );
             place(&mut a)?;

@@ -10,10 +10,15 @@
 //! `E[δP(nₖ) nₖ]/dt` of order `σ² ‖∂P/∂q‖/dt`, which no smoothing removes and
 //! which grows with the rate (at 1 kHz, 5 mrad it exceeds what a stack's
 //! release leaves). So the Jacobians (not the features) are made at
-//! [`jacobian_configuration`], the mean of samples `k − 1`, `k`, `k + 1`:
-//! its noise `(nₖ₋₁ + nₖ + nₖ₊₁)/3` enters `E[δP · (nₖ₊₁ − nₖ)]` once with
-//! each sign and cancels to first order, it has a third of the variance, and
-//! on a smooth motion it is `qₖ` up to `dt² q̈/3`.
+//! [`jacobian_configuration`], `qₖ` predicted from the samples before it
+//! alone (a straight line through the last [`JACOBIAN_HISTORY`], taken at
+//! `k`): its noise is independent of `nₖ` and `nₖ₊₁`, so
+//! `E[δP · (nₖ₊₁ − nₖ)] = 0`; its variance is 0.61 σ² and, on a smooth
+//! motion, its error `7.5 dt² q̈` (0.19 mrad at 200 Hz and 1 rad/s²). Being
+//! causal, it lets the stream make a sample's Jacobians and projectors as
+//! soon as the sample arrives, between samples (the mean of `k − 1`, `k`
+//! and `k + 1`, as unbiased, had to wait for the next sample, on its push
+//! path).
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
@@ -45,27 +50,46 @@ pub struct Sample {
     pub cameras: Vec<Option<Camera>>,
 }
 
+/// Samples before a sample that its [`jacobian_configuration`] is
+/// predicted from (at most).
+pub const JACOBIAN_HISTORY: usize = 8;
+
 /// The configuration sample `q`'s Jacobians are made at (see the module
-/// doc): the mean of `q` and its neighbours `prev` and `next` (those that
-/// exist: a recording's first and last samples have one), the free-flyer's
-/// quaternion normalised; written to `out`.
-pub fn jacobian_configuration(
+/// doc), written to `out`: the least-squares straight line through the
+/// samples before it, `before(1)` (the one just before), `before(2)`, …
+/// (up to [`JACOBIAN_HISTORY`] of those that exist), evaluated at `q`'s
+/// index; the one sample before if there is one only, `q` itself if none
+/// (a recording's or session's first sample). The free-flyer's quaternion
+/// is normalised.
+pub fn jacobian_configuration<'a>(
     model: &Model,
-    prev: Option<&[f64]>,
     q: &[f64],
-    next: Option<&[f64]>,
+    before: impl Fn(usize) -> Option<&'a [f64]>,
     out: &mut Vec<f64>,
 ) {
-    out.clear();
-    out.extend_from_slice(q);
-    let mut count = 1.0;
-    for nb in [prev, next].into_iter().flatten() {
-        for (o, x) in out.iter_mut().zip(nb) {
-            *o += x;
-        }
-        count += 1.0;
+    let mut m = 0;
+    while m < JACOBIAN_HISTORY && before(m + 1).is_some() {
+        m += 1;
     }
-    out.iter_mut().for_each(|x| *x /= count);
+    out.clear();
+    match m {
+        0 => out.extend_from_slice(q),
+        1 => out.extend_from_slice(before(1).expect("one")),
+        _ => {
+            out.resize(q.len(), 0.0);
+            // sample k − j at abscissa −j: the line's value at 0 is
+            // Σ wⱼ q̃ₖ₋ⱼ, wⱼ = 1/m + (0 − x̄)(xⱼ − x̄)/Sxx
+            let mf = m as f64;
+            let xbar = -(mf + 1.0) / 2.0;
+            let sxx = mf * (mf * mf - 1.0) / 12.0;
+            for j in 1..=m {
+                let w = 1.0 / mf - xbar * (-(j as f64) - xbar) / sxx;
+                for (o, x) in out.iter_mut().zip(before(j).expect("within m")) {
+                    *o += w * x;
+                }
+            }
+        }
+    }
     crate::model::normalize(model, out);
 }
 

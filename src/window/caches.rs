@@ -235,24 +235,25 @@ impl Stream {
         Ok(())
     }
 
-    /// Makes raw sample `abs`'s Jacobians and chain, if not yet and once
-    /// the next sample is in: at the mean of the sample and its neighbours
+    /// Makes raw sample `abs`'s features, Jacobians and chain, if not yet:
+    /// the Jacobians at the sample predicted from the samples before it
     /// (the batch's rule,
     /// [`jacobian_configuration`](crate::recognize::samples::jacobian_configuration):
     /// the increment to the next sample carries the sample's noise, which
-    /// its projector must not). This is the push path's kinematics.
+    /// its projector must not). [`Stream::prepare`] does it between
+    /// samples; otherwise the next sample's push does.
     pub(super) fn evaluate(&mut self, abs: usize) -> Result<(), ModelError> {
         let i = abs - self.raw_base;
-        if self.raws[i].evaluated || i + 1 >= self.raws.len() {
+        if self.raws[i].evaluated {
             return Ok(());
         }
         self.features(abs)?;
         let mut at = std::mem::take(&mut self.scratch.at);
+        let raws = &self.raws;
         jacobian_configuration(
             &self.model,
-            i.checked_sub(1).map(|j| self.raws[j].q.as_slice()),
-            &self.raws[i].q,
-            Some(&self.raws[i + 1].q),
+            &raws[i].q,
+            |j| i.checked_sub(j).map(|p| raws[p].q.as_slice()),
             &mut at,
         );
         let result = self.update_evaluator(&mut at);

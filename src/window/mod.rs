@@ -12,10 +12,9 @@
 //!   (eq. 4, an orthonormal basis), `J V` for the basis directions and
 //!   `‖Jᵢ U‖²`; once the next sample is in, its increment `(qⱼ₊₁ − qⱼ)/dt`
 //!   projected at every level, `P^{A_ℓ} u` and `Jᵢ P^{A_ℓ} u`. The
-//!   features are made at the sample, between samples
-//!   ([`Stream::prepare`]); the Jacobians and the chain wait for the next
-//!   sample, on the push path: they are made at the mean of the sample and
-//!   its neighbours, as the batch's
+//!   features, Jacobians and chain are made between samples
+//!   ([`Stream::prepare`]), the Jacobians at the sample predicted from
+//!   the samples before it, as the batch's
 //!   ([`crate::recognize::samples::jacobian_configuration`], whose doc
 //!   gives the reason);
 //! - per *output* sample (lagging the newest by the smoothing half-width
@@ -682,16 +681,15 @@ impl Stream {
     }
 
     /// Does ahead, between samples, the work the next sample does not
-    /// change: the newest sample's features (its Jacobians and projector
-    /// chain wait for the next sample, [`Stream::evaluate`]), the bounded rebuild after
-    /// an order change, the release test's share, the merge of the fits'
-    /// running blocks. A real-time
-    /// caller (the daemon)
-    /// calls it after publishing a hypothesis, while it waits for the next
-    /// sample. The hypotheses are the same with or without it.
+    /// change: the newest sample's features, Jacobians and projector chain
+    /// ([`Stream::evaluate`]), the bounded rebuild after an order change,
+    /// the release test's share, the merge of the fits' running blocks. A
+    /// real-time caller (the daemon) calls it after publishing a
+    /// hypothesis, while it waits for the next sample. The hypotheses are
+    /// the same with or without it.
     pub fn prepare(&mut self) {
         if let Some(newest) = self.newest() {
-            if self.features(newest).is_err() {
+            if self.evaluate(newest).is_err() {
                 return; // refused at validation already; nothing to do
             }
         }

@@ -694,17 +694,13 @@ impl Stream {
     }
 
     /// Between samples ([`Stream::prepare`]): the held hypothesis' stop
-    /// caches' `Jₖ J₍A∖k₎⁺` at the newest sample with Jacobians (the one
-    /// before the newest, [`Stream::evaluate`]), off the push path (the
+    /// caches' `Jₖ J₍A∖k₎⁺` at the newest sample, off the push path (the
     /// test makes what is missing, and its budget counts samples new to
     /// it, whoever made them: the hypotheses are the same either way).
     pub(super) fn prepare_stops(&mut self) {
-        let Some(k) = self.newest().and_then(|k| k.checked_sub(1)) else {
+        let Some(k) = self.newest() else {
             return;
         };
-        if k < self.raw_base {
-            return;
-        }
         // the blocks, once a test chose them
         let Some(b) = self.release_block else {
             return;
