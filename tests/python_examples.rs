@@ -156,11 +156,23 @@ fn python_controller_sends_measured_velocities() {
     let hyps: Vec<serde_json::Value> = watch.hypotheses().into_iter().map(|(_, v)| v).collect();
     watch.proc.terminate();
     assert!(hyps.len() > 100, "{} hypotheses", hyps.len());
-    // the stamps are the send times (time.sleep pacing): one period, jittered
+    // a lag of one sample: the window ends after the newest sample, and at
+    // or after the sample the hypothesis before described (the stamps are
+    // send times, time.sleep pacing: compared with each other, not with a
+    // period, so that a stalled controller does not fail the test)
+    let stamp = |h: &serde_json::Value| h["stamp_ns"].as_u64().unwrap();
+    let end = |h: &serde_json::Value| h["window"][1].as_u64().unwrap();
     for h in &hyps {
-        let lag = h["stamp_ns"].as_u64().unwrap() - h["window"][1].as_u64().unwrap();
-        assert!(lag > 0 && lag < 15_000_000, "lag {lag} ns: {h}");
+        assert!(end(h) < stamp(h), "no lag: {h}");
         assert_eq!(h["measured_velocities"], true, "{h}");
+    }
+    for w in hyps.windows(2) {
+        assert!(
+            end(&w[1]) >= stamp(&w[0]),
+            "more than one sample's lag: {} then {}",
+            w[0],
+            w[1]
+        );
     }
     let last = stream_support::active(hyps.last().unwrap());
     assert_eq!(
