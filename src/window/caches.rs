@@ -32,10 +32,8 @@ pub(super) struct Raw {
     /// velocities' noise estimate).
     pub(super) v: Vec<f64>,
     pub(super) dv: Vec<f64>,
-    /// Whether the features are made ([`Stream::features`]).
-    pub(super) featured: bool,
-    /// Whether the Jacobians and the chain are made (once the next sample
-    /// is in, [`Stream::evaluate`]).
+    /// Whether the features, the Jacobians and the chain are made
+    /// ([`Stream::evaluate`]).
     pub(super) evaluated: bool,
     /// Every task's `Jᵢ`, stacked in pool order, column-major (rows × n).
     pub(super) jac: Vec<f64>,
@@ -214,13 +212,17 @@ impl Stream {
         measured_velocity_sigma(&self.velocity_noise)
     }
 
-    /// Makes raw sample `abs`'s features, if not yet: at its own
-    /// configuration (the free-flyer placed), as the batch's
-    /// ([`crate::recognize::samples::build_samples`]). They need nothing
-    /// after it: [`Stream::prepare`] makes the newest's between samples.
-    pub(super) fn features(&mut self, abs: usize) -> Result<(), ModelError> {
+    /// Makes raw sample `abs`'s features, Jacobians and chain, if not yet:
+    /// the features at its own configuration, the Jacobians at the sample
+    /// predicted from the samples before it (both with the free-flyer
+    /// placed, the batch's rule,
+    /// [`jacobian_configuration`](crate::recognize::samples::jacobian_configuration):
+    /// the increment to the next sample carries the sample's noise, which
+    /// its projector must not). [`Stream::prepare`] does it between
+    /// samples; otherwise the next sample's push does.
+    pub(super) fn evaluate(&mut self, abs: usize) -> Result<(), ModelError> {
         let i = abs - self.raw_base;
-        if self.raws[i].featured {
+        if self.raws[i].evaluated {
             return Ok(());
         }
         let mut q = std::mem::take(&mut self.raws[i].q);
@@ -231,23 +233,6 @@ impl Stream {
         let raw = &mut self.raws[i];
         raw.features.clear();
         raw.features.extend((0..k).map(|t| *self.ev.feature(t)));
-        raw.featured = true;
-        Ok(())
-    }
-
-    /// Makes raw sample `abs`'s features, Jacobians and chain, if not yet:
-    /// the Jacobians at the sample predicted from the samples before it
-    /// (the batch's rule,
-    /// [`jacobian_configuration`](crate::recognize::samples::jacobian_configuration):
-    /// the increment to the next sample carries the sample's noise, which
-    /// its projector must not). [`Stream::prepare`] does it between
-    /// samples; otherwise the next sample's push does.
-    pub(super) fn evaluate(&mut self, abs: usize) -> Result<(), ModelError> {
-        let i = abs - self.raw_base;
-        if self.raws[i].evaluated {
-            return Ok(());
-        }
-        self.features(abs)?;
         let mut at = std::mem::take(&mut self.scratch.at);
         let raws = &self.raws;
         jacobian_configuration(
@@ -259,7 +244,6 @@ impl Stream {
         let result = self.update_evaluator(&mut at);
         self.scratch.at = at;
         result?;
-        let k = self.dims.len();
         let rows = self.rows;
         let raw = &mut self.raws[i];
         self.ev.take_stacked(&mut raw.jac);

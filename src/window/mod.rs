@@ -559,10 +559,10 @@ impl Stream {
             self.last_step = Some((t - prev) / slots as f64);
         }
         self.last_t = Some(t);
-        // the previous sample's features and the rebuild's share, if
+        // the previous sample's caches and the rebuild's share, if
         // `prepare` did not do them
         if let Some(prev) = self.newest() {
-            self.features(prev)?;
+            self.evaluate(prev)?;
         }
         if !std::mem::take(&mut self.prepared) {
             self.rebuild(self.settings.rebuild_budget);
@@ -610,7 +610,6 @@ impl Stream {
         raw.d3.clear();
         raw.v.clear();
         raw.dv.clear();
-        raw.featured = false;
         raw.evaluated = false;
         raw.u.clear();
         raw.w.clear();
@@ -659,7 +658,7 @@ impl Stream {
     /// the one before (evaluated first), the jump test, the new output.
     fn append(&mut self, raw: Raw) -> Result<(), SampleError> {
         if let Some(prev) = self.newest() {
-            self.features(prev)?;
+            self.evaluate(prev)?;
         }
         self.raws.push_back(raw);
         for sub in &mut self.subsets {
@@ -669,7 +668,6 @@ impl Stream {
         self.account_noise(newest);
 
         if newest > self.raw_base {
-            self.evaluate(newest - 1)?;
             self.increment(newest - 1);
             if self.settings.detect_switches && self.jumped() {
                 let m = self.jump_block();

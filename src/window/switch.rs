@@ -405,7 +405,7 @@ impl Stream {
         // lag: the raw samples after the newest output count too
         let first = out.raw + 1;
         let end = (first..=newest)
-            .find(|&k| !self.raw(k).featured)
+            .find(|&k| !self.raw(k).evaluated)
             .unwrap_or(newest + 1);
         let after = first..end;
         let times: Vec<f64> = self
