@@ -372,8 +372,9 @@ fn a_task_joining_under_1_mrad_is_found_within_150_ms() {
 /// only the hand explained stops), within the 150 ms for each of
 /// four noise seeds, and the hypothesis then stays right. Measured with
 /// the Jacobians at each sample as predicted from the samples before it
-/// (`recognize::samples::jacobian_configuration`): 73, 103, 113 and 63 ms
-/// (at the mean of each sample and its neighbours 73, 123, 113 and 93 ms;
+/// (`recognize::samples::jacobian_configuration`): 74, 104, 114 and 64 ms
+/// with the behaviours fitted once per release test (73, 103, 113 and
+/// 63 ms when each stop test fitted its own; at the mean of each sample and its neighbours 73, 123, 113 and 93 ms;
 /// seed 3 took 65 ms with the Jacobians at the noisy sample; over
 /// `evaluate --live --dt 0.001 --seeds 16` the largest delay is 133 ms,
 /// 123 ms at the mean, 163 ms at the noisy sample).
@@ -397,7 +398,7 @@ fn a_released_task_leaves_the_hypothesis_under_noise() {
 /// first 0.3 s (0.3 mm on average) is within a sample's noise (0.8 mm):
 /// the feature's drift alone took 0.32–0.39 s; the stop test, in the
 /// joints' quiet directions, finds the release within 0.25 s for every
-/// seed (0.115–0.215 s).
+/// seed (0.190, 0.120, 0.220 and 0.175 s for seeds 1–4).
 #[test]
 fn a_released_task_leaves_the_hypothesis_under_noise_at_200_hz() {
     for seed in 1..=4 {
@@ -712,10 +713,10 @@ fn prepared_samples_give_the_same_hypotheses() {
 /// window ends its smoothing lag before the newest sample and its first
 /// outputs wait for the noise estimate, so the two see nearly, not
 /// exactly, the same outputs.
-/// The same at 1 kHz under 1 mrad, where a release test takes one task
-/// per sample over the samples after its hop (`RELEASE_WORK`), between
+/// The same at 1 kHz under 1 mrad, where a release test takes one unit
+/// per sample over the samples after its hop (`release_work`), between
 /// them when `prepare` is called: the hypotheses are the same, and the
-/// release at 4 s is found within the 150 ms (113 ms; 65 ms with
+/// release at 4 s is found within the 150 ms (114 ms; 65 ms with
 /// the Jacobians at the noisy sample, whose seed-3 noise happened to
 /// favour it: see `a_released_task_leaves_the_hypothesis_under_noise`).
 #[test]
@@ -741,6 +742,63 @@ fn prepared_samples_give_the_same_hypotheses_at_1_khz() {
     let at = released_at.expect("the release found");
     eprintln!("released at {at} s");
     assert!(at <= 4.15, "released at {at} s");
+}
+
+/// A real-time caller (`Stream::prepare_until`, the daemon's) at 1 kHz
+/// under 1 mrad, as in the test before: called after every sample and never
+/// stopped, the hypotheses are those without it; stopped before a step
+/// now and then and missing every fourth sample (a sample that came
+/// early), or stopped at once every time (a caller always behind), a
+/// hypothesis still comes every sample and the release at 4 s is still
+/// found, a few tests later: the shares left are done at the next calls.
+#[test]
+fn a_late_real_time_caller_still_has_the_release_found() {
+    let robot = Robot::hrp2();
+    let mut sim = reach_and_release_at(&robot, Some(0.001));
+    revctl::noise::add_joint_noise(&mut sim.q, 7, 1e-3, 3);
+    let released = |late: &dyn Fn(usize, usize) -> bool, skip: &dyn Fn(usize) -> bool| {
+        let (mut plain, mut timed) = (stream(&robot), stream(&robot));
+        let (mut same, mut hypotheses, mut released_at) = (true, 0, None);
+        for (k, (t, q)) in sim.times.iter().zip(&sim.q).enumerate() {
+            let a = plain.push(*t, q).unwrap();
+            let b = timed.push(*t, q).unwrap();
+            same &= a == b;
+            if let Some(h) = &b {
+                hypotheses += 1;
+                if *t >= 4.0 && released_at.is_none() && h.active.len() == 3 {
+                    released_at = Some(*t);
+                }
+            }
+            if !skip(k) {
+                let mut step = 0;
+                timed.prepare_until(|| {
+                    step += 1;
+                    late(k, step)
+                });
+            }
+        }
+        (same, hypotheses, released_at)
+    };
+    let (same, on_time, at) = released(&|_, _| false, &|_| false);
+    eprintln!("on time: released at {at:?} s");
+    assert!(
+        same,
+        "never stopped, the hypotheses are those without prepare"
+    );
+    let on_time_at = at.expect("the release found");
+    let (_, late, at) = released(&|k, step| (k + step) % 3 == 0, &|k| k % 4 == 3);
+    eprintln!("late: {late} hypotheses (on time {on_time}), released at {at:?} s");
+    assert_eq!(late, on_time);
+    let late_at = at.expect("the release found, late");
+    assert!(
+        late_at >= on_time_at - 0.05 && late_at <= 4.3,
+        "released at {late_at} s"
+    );
+    let (_, behind, at) = released(&|_, _| true, &|_| false);
+    eprintln!("always behind: {behind} hypotheses, released at {at:?} s");
+    assert_eq!(behind, on_time);
+    let behind_at = at.expect("the release found, always behind");
+    assert!(behind_at <= 4.5, "released at {behind_at} s");
 }
 
 #[test]

@@ -5,7 +5,13 @@
 //! `INGEST_TIMES=FILE`: per-sample push times as CSV instead;
 //! `EVALUATOR_ONLY=1`: the task evaluator alone, repeatedly;
 //! `PREPARE=1`: `Stream::prepare` after each push, as the daemon does
-//! (the mean of both, and of the push alone, printed).
+//! (the mean of both, and of the push alone, printed);
+//! `PACED=FILE`: the samples arrive in real time, one per period (a
+//! spin-wait on the clock, no transport), each pushed when it has arrived
+//! (the latency is from its arrival to its hypothesis) and the time until
+//! the next one spent in `prepare` (`PACED_UNTIL=1`: `prepare_until`,
+//! stopping once the next has arrived, as revctld does); the latencies as
+//! CSV `t,latency_ns,prepare_ns`.
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -30,6 +36,10 @@ fn main() {
             q.clone()
         })
         .collect();
+    if let Some(path) = std::env::var_os("PACED") {
+        paced(&robot, &qs, rate, &path);
+        return;
+    }
     if let Some(path) = std::env::var_os("INGEST_TIMES") {
         per_sample(&robot, &qs, rate, &path);
         return;
@@ -136,6 +146,37 @@ fn per_sample(robot: &Robot, qs: &[Vec<f64>], rate: f64, path: &std::ffi::OsStr)
         }
         let prep = t1.elapsed().as_nanos();
         out += &format!("{t},{ns},{},{prep}\n", h.is_some_and(|h| h.held));
+    }
+    std::fs::write(path, out).expect("write");
+}
+
+/// The samples in real time (`PACED`): each pushed once its arrival time
+/// has come, the hypothesis taken, then `prepare` (or `prepare_until` the
+/// next arrival, `PACED_UNTIL`) while waiting for the next; the latency of
+/// each sample from its arrival to its hypothesis, CSV `t,latency_ns,prepare_ns`.
+fn paced(robot: &Robot, qs: &[Vec<f64>], rate: f64, path: &std::ffi::OsStr) {
+    let pool = Pool::humanoid(&robot.model).expect("shipped pool");
+    let mut stream = Stream::new(robot.model.clone(), pool, StreamSettings::default());
+    let until = std::env::var_os("PACED_UNTIL").is_some();
+    let period = std::time::Duration::from_secs_f64(1.0 / rate);
+    let mut out = String::from("t,latency_ns,prepare_ns\n");
+    let start = Instant::now() + period;
+    for (k, q) in qs.iter().enumerate() {
+        let arrival = start + period * k as u32;
+        while Instant::now() < arrival {
+            std::hint::spin_loop();
+        }
+        let t = k as f64 / rate;
+        black_box(stream.push(t, q).expect("valid sample"));
+        let latency = arrival.elapsed().as_nanos();
+        let t1 = Instant::now();
+        let next = arrival + period;
+        if until {
+            stream.prepare_until(|| Instant::now() >= next);
+        } else {
+            stream.prepare();
+        }
+        out += &format!("{t},{latency},{}\n", t1.elapsed().as_nanos());
     }
     std::fs::write(path, out).expect("write");
 }

@@ -288,9 +288,10 @@ impl Ingest {
 
     /// Does the next sample's work that does not need it (its Jacobians,
     /// projector chain, bounded rebuild, fit-block merge: `Stream::prepare`),
-    /// while waiting.
-    pub fn prepare(&mut self) {
-        self.stream.prepare();
+    /// while waiting; it stops between steps once `waiting()` says a
+    /// sample has come (`Stream::prepare_until`).
+    pub fn prepare(&mut self, waiting: impl FnMut() -> bool) {
+        self.stream.prepare_until(waiting);
     }
 
     /// Runs the selection over the window; the hypothesis on the wire

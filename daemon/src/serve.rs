@@ -311,7 +311,8 @@ impl Daemon {
         if n > 0 {
             // Idle until the next sample: do its sample-independent work now.
             let t0 = Instant::now();
-            self.ingest.prepare();
+            self.ingest
+                .prepare(|| subscriber.has_samples().unwrap_or(false));
             self.prepare_us.push(t0.elapsed().as_secs_f64() * 1e6);
         }
         Ok((n, backlog))

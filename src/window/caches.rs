@@ -856,9 +856,16 @@ impl Stream {
     /// Extends raw samples and outputs to the cached order, newest first,
     /// at most `budget` units (0: all).
     pub(super) fn rebuild(&mut self, budget: usize) {
+        self.rebuild_until(budget, &mut || false);
+    }
+
+    /// [`Stream::rebuild`], stopping before a unit once `stop()` is true
+    /// (a real-time caller's next sample has come,
+    /// [`Stream::prepare_until`]).
+    pub(super) fn rebuild_until(&mut self, budget: usize, stop: &mut dyn FnMut() -> bool) {
         let depth = self.order.len();
         let mut spent = 0;
-        let within = |spent: usize| budget == 0 || spent < budget;
+        let mut within = |spent: usize| (budget == 0 || spent < budget) && !stop();
         let order = self.order.clone();
         let newest = match self.newest() {
             Some(n) => n,

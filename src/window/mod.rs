@@ -289,6 +289,12 @@ pub struct Stream {
     /// Whether [`Stream::prepare`] ran since the last push (then the push
     /// does not repeat its work).
     prepared: bool,
+    /// Whether the caller calls [`Stream::prepare_until`] (it has once):
+    /// then a push after a missed one leaves its work to the next.
+    caller_prepares: bool,
+    /// Whether the last [`Stream::prepare_until`] stopped before its
+    /// shares of the rebuild and the release test (the next does them).
+    starved: bool,
     scratch: Scratch,
 }
 
@@ -374,6 +380,8 @@ impl Stream {
             filled: 0,
             last: None,
             prepared: false,
+            caller_prepares: false,
+            starved: false,
             scratch: Scratch::default(),
         }
     }
@@ -559,14 +567,16 @@ impl Stream {
             self.last_step = Some((t - prev) / slots as f64);
         }
         self.last_t = Some(t);
-        // the previous sample's caches and the rebuild's share, if
-        // `prepare` did not do them
+        // the previous sample's caches, and the rebuild's and the release
+        // test's shares, if `prepare` did not do them (a real-time caller,
+        // `prepare_until`, does the shares at its next call: a sample that
+        // comes early does not wait for them)
         if let Some(prev) = self.newest() {
             self.evaluate(prev)?;
         }
-        if !std::mem::take(&mut self.prepared) {
+        if !std::mem::take(&mut self.prepared) && !self.caller_prepares {
             self.rebuild(self.settings.rebuild_budget);
-            self.release_work();
+            self.release_work(&mut || false);
             self.free_retired();
         }
         let mut raw = self.fresh_raw(t);
@@ -682,20 +692,63 @@ impl Stream {
     /// change: the newest sample's features, Jacobians and projector chain
     /// ([`Stream::evaluate`]), the bounded rebuild after an order change,
     /// the release test's share, the merge of the fits' running blocks. A
-    /// real-time caller (the daemon) calls it after publishing a
-    /// hypothesis, while it waits for the next sample. The hypotheses are
-    /// the same with or without it.
+    /// caller calls it after taking a hypothesis, while it waits for the
+    /// next sample; what it did not do, the next push does first. The
+    /// hypotheses are the same with or without it.
     pub fn prepare(&mut self) {
+        self.prepare_steps(&mut || false);
+    }
+
+    /// [`Stream::prepare`] for a real-time caller (the daemon): it stops
+    /// between its steps, and between the rebuild's and the release test's
+    /// units, once `stop()` is true (the caller asks whether the next
+    /// sample has come),
+    /// and from the first call on, a push leaves the rebuild, the release
+    /// test and the freeing to the next `prepare_until` instead of doing
+    /// what a `prepare` left (it still makes the previous sample's own
+    /// caches, which its increment needs): a sample that comes early does
+    /// not wait for a test's unit. Each share left is not made up; the
+    /// rebuild and the test end that much later. A call after one that
+    /// stopped before any of it does its shares whatever `stop` says, so
+    /// that a caller always behind still has them done at half the pace.
+    /// With `stop` always false, and called after every sample, the
+    /// hypotheses are those without it.
+    pub fn prepare_until(&mut self, mut stop: impl FnMut() -> bool) {
+        self.caller_prepares = true;
+        if std::mem::take(&mut self.starved) {
+            self.prepare_steps(&mut || false);
+        } else {
+            self.prepare_steps(&mut stop);
+        }
+    }
+
+    /// The steps of [`Stream::prepare`], stopping between them once
+    /// `stop()` is true.
+    fn prepare_steps(&mut self, stop: &mut dyn FnMut() -> bool) {
+        if stop() {
+            self.starved = !self.prepared;
+            return;
+        }
         if let Some(newest) = self.newest() {
             if self.evaluate(newest).is_err() {
                 return; // refused at validation already; nothing to do
             }
         }
         if !self.prepared {
-            self.rebuild(self.settings.rebuild_budget);
-            self.release_work();
-            self.free_retired();
+            if stop() {
+                self.starved = true;
+                return;
+            }
             self.prepared = true;
+            self.rebuild_until(self.settings.rebuild_budget, stop);
+            self.release_work(stop);
+            if stop() {
+                return;
+            }
+            self.free_retired();
+        }
+        if stop() {
+            return;
         }
         self.prepare_stops();
         self.fits.prepare();

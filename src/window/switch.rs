@@ -118,14 +118,26 @@ pub(super) struct ReleaseTest {
     gains: Vec<f64>,
     /// The newest raw sample when it began.
     newest: usize,
-    /// The next of its tests: task `next / 2`'s drift (even) or stop (odd).
+    /// The next of its units: 0 the behaviours, then task `(next − 1) / 2`'s
+    /// drift (odd) or stop (even) ([`ReleaseTest::units`]).
     next: usize,
+    /// Every task's behaviour for the stop tests, fitted once per test (its
+    /// first unit): the window's first time `t₀` and each task's amplitude
+    /// at the rate it was recognised with, its decay from `t₀`.
+    behaviours: Option<(f64, Vec<Vec<f64>>)>,
     /// The first task whose feature drifted.
     drift: Option<usize>,
     /// The task whose stop explains its tail best, and how well.
     stop: Option<(usize, f64)>,
     /// Its tasks' behaviours' decays at the window's raw samples.
     decays: Decays,
+}
+
+impl ReleaseTest {
+    /// Its units: the behaviours, then every task's drift and stop tests.
+    fn units(&self) -> usize {
+        2 * self.active.len() + 1
+    }
 }
 
 /// `e^(−gⱼ (tₖ − T))` of every task `j` of a [`ReleaseTest`] (gain `gⱼ`)
@@ -278,7 +290,7 @@ impl Stream {
     /// the hop after its last task has its answer: the hypothesis becomes
     /// the held one without the task; the window goes on.
     pub(super) fn released(&mut self) -> Option<Hypothesis> {
-        let test = self.release.take_if(|t| t.next == 2 * t.active.len())?;
+        let test = self.release.take_if(|t| t.next == t.units())?;
         let last = self
             .last
             .as_ref()
@@ -335,6 +347,7 @@ impl Stream {
             gains: last.gains.clone(),
             newest,
             next: 0,
+            behaviours: None,
             drift: None,
             stop: None,
             decays: Decays {
@@ -350,41 +363,126 @@ impl Stream {
         ((RELEASE_PERIOD / self.period()).round() as usize).max(1)
     }
 
-    /// The release test under way, its share of this sample: its tasks'
-    /// two tests one by one (the drift, then the stop), spread evenly over
-    /// the test's period, so that it ends as the next one is due and no
-    /// sample does more of it than another (at 1 kHz one test per sample,
-    /// at 200 Hz half of them). [`Stream::prepare`] does it between
-    /// samples, or the next sample before anything else: each test sees
-    /// the same window either way.
-    pub(super) fn release_work(&mut self) {
+    /// The release test under way, its share of this sample: its units one
+    /// by one (the behaviours, then each task's drift and stop tests),
+    /// spread evenly over the test's period, so that it ends as the next
+    /// one is due and no sample does more of it than another (at 1 kHz one
+    /// unit per sample, at 200 Hz five of the nine of four tasks).
+    /// [`Stream::prepare`] does it between samples, or the next sample
+    /// before anything else: each unit sees the same window either way. It
+    /// stops before a unit once `stop()` says so (a sample waiting,
+    /// [`Stream::prepare_until`]: the rest of the share is not done, and
+    /// the test ends that much later).
+    pub(super) fn release_work(&mut self, stop: &mut dyn FnMut() -> bool) {
         let Some(mut test) = self.release.take() else {
             return;
         };
-        let tests = 2 * test.active.len();
-        let end = (test.next + tests.div_ceil(self.release_every())).min(tests);
-        while test.next < end {
-            let (i, stop) = (test.next / 2, test.next % 2 == 1);
+        let units = test.units();
+        let end = (test.next + units.div_ceil(self.release_every())).min(units);
+        while test.next < end && !stop() {
+            let unit = test.next;
             test.next += 1;
-            self.release_task(&mut test, i, stop);
+            if unit == 0 {
+                self.release_behaviours(&mut test);
+            } else {
+                self.release_task(&mut test, (unit - 1) / 2, unit % 2 == 0);
+            }
         }
         self.release = Some(test);
+    }
+
+    /// Whether the test's hypothesis is still the one published; if not,
+    /// the test ends with nothing found.
+    fn release_current(&self, test: &mut ReleaseTest) -> bool {
+        let current = self
+            .last
+            .as_ref()
+            .is_some_and(|h| h.held && h.active == test.active);
+        if !current {
+            test.next = test.units();
+        }
+        current
+    }
+
+    /// The release tests' samples: the window's outputs, then the raw
+    /// samples after the newest one that are evaluated (the features are
+    /// joint-angle functions, without the smoothing's lag), and their
+    /// times; `None` without outputs.
+    fn release_samples(&self) -> Option<(std::ops::Range<usize>, Vec<f64>)> {
+        let (out, newest) = (self.outs.back()?, self.newest()?);
+        let first = out.raw + 1;
+        let end = (first..=newest)
+            .find(|&k| !self.raw(k).evaluated)
+            .unwrap_or(newest + 1);
+        let after = first..end;
+        let times = self
+            .outs
+            .iter()
+            .map(|o| o.t)
+            .chain(after.clone().map(|k| self.raw(k).t))
+            .collect();
+        Some((after, times))
+    }
+
+    /// Task `task`'s fit signal over the release tests' samples
+    /// ([`Stream::release_samples`]), into `self.scratch.task`.
+    fn release_signal(&mut self, task: usize, after: std::ops::Range<usize>) {
+        let (lo, hi) = (self.offsets[task], self.offsets[task + 1]);
+        let m = hi - lo;
+        let y = &mut self.scratch.task;
+        y.clear();
+        for o in &self.outs {
+            y.extend_from_slice(&o.y[lo..hi]);
+        }
+        if let Some(reference) = &self.reference {
+            for k in after {
+                let start = y.len();
+                y.resize(start + m, 0.0);
+                let raw = &self.raws[k - self.raw_base];
+                fit_signal(&raw.features[task], &reference[task], &mut y[start..]);
+            }
+        }
+    }
+
+    /// The release test's first unit: every task's behaviour for its stop
+    /// tests, its amplitude at the rate it was recognised with over the
+    /// window, fitted once for all of them (a third of a stop test's cost
+    /// when each fitted its own).
+    fn release_behaviours(&mut self, test: &mut ReleaseTest) {
+        if test.active.len() < 2 || !self.release_current(test) {
+            return;
+        }
+        let Some((after, times)) = self.release_samples() else {
+            return;
+        };
+        let newest = self.newest().expect("a sample");
+        test.decays
+            .extend(&test.gains, self.outs[0].raw, newest, |k| self.raw(k).t);
+        let mut amplitudes = Vec::with_capacity(test.active.len());
+        for (j, &task) in test.active.iter().enumerate() {
+            self.release_signal(task, after.clone());
+            let decay = test.decays.from(j, test.gains[j], times[0]);
+            let phi: Vec<f64> = self
+                .outs
+                .iter()
+                .map(|o| o.raw)
+                .chain(after.clone())
+                .map(decay)
+                .collect();
+            amplitudes.push(release::amplitude(
+                &phi,
+                &self.scratch.task,
+                self.dims[task],
+            ));
+        }
+        test.behaviours = Some((times[0], amplitudes));
     }
 
     /// Task `i` of the test's hypothesis over the current window: the drift
     /// of its feature from its behaviour (unless a task before it drifted),
     /// or (`stop`) the stop test ([`Stream::stopped`]).
     fn release_task(&mut self, test: &mut ReleaseTest, i: usize, stop: bool) {
-        if !self
-            .last
-            .as_ref()
-            .is_some_and(|h| h.held && h.active == test.active)
-        {
-            // a new hypothesis since: nothing to test
-            test.next = 2 * test.active.len();
-            return;
-        }
-        if !stop && test.drift.is_some() {
+        if !self.release_current(test) || (!stop && test.drift.is_some()) {
             return;
         }
         let dt = self.period();
@@ -395,93 +493,50 @@ impl Stream {
             .map(|s| ((s / (b as f64 * dt)).round() as usize).max(self.settings.min_samples))
             .filter(|&r| 3 * r <= nw)
             .collect();
-        let (Some(out), Some(newest)) = (self.outs.back(), self.newest()) else {
-            return;
-        };
         if tails.is_empty() {
             return;
         }
-        // the features are joint-angle functions, without the smoothing's
-        // lag: the raw samples after the newest output count too
-        let first = out.raw + 1;
-        let end = (first..=newest)
-            .find(|&k| !self.raw(k).evaluated)
-            .unwrap_or(newest + 1);
-        let after = first..end;
-        let times: Vec<f64> = self
-            .outs
-            .iter()
-            .map(|o| o.t)
-            .chain(after.clone().map(|k| self.raw(k).t))
-            .collect();
-        // every task's behaviour, for the stop test: its amplitude at the
-        // rate it was recognised with
-        let mut amplitudes = Vec::with_capacity(test.active.len());
+        let Some((after, times)) = self.release_samples() else {
+            return;
+        };
         if stop {
+            let Some((t0, amplitudes)) = test.behaviours.take() else {
+                return;
+            };
+            // the decays up to the newest sample, which the stop test reads
+            let newest = self.newest().expect("a sample");
             test.decays
                 .extend(&test.gains, self.outs[0].raw, newest, |k| self.raw(k).t);
-        }
-        let mut drifted = false;
-        for (j, &task) in test.active.iter().enumerate() {
-            if !stop && j != i {
-                continue;
-            }
-            let (lo, hi) = (self.offsets[task], self.offsets[task + 1]);
-            let m = hi - lo;
-            let y = &mut self.scratch.task;
-            y.clear();
-            for o in &self.outs {
-                y.extend_from_slice(&o.y[lo..hi]);
-            }
-            if let Some(reference) = &self.reference {
-                for k in after.clone() {
-                    let start = y.len();
-                    y.resize(start + m, 0.0);
-                    let raw = &self.raws[k - self.raw_base];
-                    fit_signal(&raw.features[task], &reference[task], &mut y[start..]);
+            let stopped = self.stopped(test, i, &tails, &amplitudes, t0);
+            test.behaviours = Some((t0, amplitudes));
+            if let Some(fit) = stopped {
+                if test.stop.is_none_or(|(_, b)| fit < b) {
+                    test.stop = Some((i, fit));
                 }
             }
-            if stop {
-                let decay = test.decays.from(j, test.gains[j], times[0]);
-                let phi: Vec<f64> = self
-                    .outs
-                    .iter()
-                    .map(|o| o.raw)
-                    .chain(after.clone())
-                    .map(decay)
-                    .collect();
-                amplitudes.push(release::amplitude(&phi, y, m));
-                continue;
-            }
-            // the behaviour: once the robot has converged, the rate the
-            // task was recognised with; a converged task's window fit is
-            // ill-determined, and a drift after its release bends it (to
-            // the slowest rate, a trend that follows the drift)
-            let rate = if self.converged {
-                test.gains[j]
-            } else {
-                self.fits.merged()[task]
-                    .fit(&fit_sums::rates())
-                    .map_or(0.0, |g| g.rate)
-            };
-            let rounding = self.rounding(task);
-            let raws = self.outs.iter().map(|o| o.raw).chain(after.clone());
-            let (t, y) = block_means(raws, &times, &self.scratch.task, m, b);
-            let grid = release::Grid::new(&t);
-            let stats =
-                release::statistics(&grid, &y, m, rate, &tails, rounding, SWITCH_CONFIDENCE);
-            drifted = stats.iter().flatten().any(|&(s, l)| s > l);
-        }
-        if drifted {
-            test.drift = Some(i);
-        }
-        if !stop {
             return;
         }
-        if let Some(fit) = self.stopped(test, i, &tails, &amplitudes, times[0]) {
-            if test.stop.is_none_or(|(_, b)| fit < b) {
-                test.stop = Some((i, fit));
-            }
+        let task = test.active[i];
+        let m = self.dims[task];
+        self.release_signal(task, after.clone());
+        // the behaviour: once the robot has converged, the rate the task
+        // was recognised with; a converged task's window fit is
+        // ill-determined, and a drift after its release bends it (to the
+        // slowest rate, a trend that follows the drift)
+        let rate = if self.converged {
+            test.gains[i]
+        } else {
+            self.fits.merged()[task]
+                .fit(&fit_sums::rates())
+                .map_or(0.0, |g| g.rate)
+        };
+        let rounding = self.rounding(task);
+        let raws = self.outs.iter().map(|o| o.raw).chain(after);
+        let (t, y) = block_means(raws, &times, &self.scratch.task, m, b);
+        let grid = release::Grid::new(&t);
+        let stats = release::statistics(&grid, &y, m, rate, &tails, rounding, SWITCH_CONFIDENCE);
+        if stats.iter().flatten().any(|&(s, l)| s > l) {
+            test.drift = Some(i);
         }
     }
 

@@ -2,9 +2,10 @@
 //! drives it (`analyze --live`, `evaluate --live`): the settings of
 //! `daemon.toml`'s `[window]` ([`revctl::config::WindowConfig::stream_settings`]),
 //! the stream's own hop unused; each sample pushed, a hypothesis when
-//! `hop` samples were taken since the last one, then `prepare()` (the daemon
-//! does the next sample's work after each drain; offline every sample is a
-//! drain of its own, as when the daemon keeps up with its controller).
+//! `hop` samples were taken since the last one, then `prepare_until` (the
+//! daemon does the next sample's work after each drain, stopping when a
+//! sample comes; offline every sample is a drain of its own and none comes
+//! early, as when the daemon keeps up with its controller).
 //! Times are relative to the first sample, as the daemon's are to its
 //! session's first stamp; the hypotheses come back in the recording's time.
 
@@ -57,7 +58,7 @@ pub fn stream(
                 out.push(h);
             }
         }
-        s.prepare();
+        s.prepare_until(|| false);
     }
     Ok((out, s.filled()))
 }
