@@ -749,8 +749,9 @@ fn prepared_samples_give_the_same_hypotheses_at_1_khz() {
 /// stopped, the hypotheses are those without it; stopped before a step
 /// now and then and missing every fourth sample (a sample that came
 /// early), or stopped at once every time (a caller always behind), a
-/// hypothesis still comes every sample and the release at 4 s is still
-/// found, a few tests later: the shares left are done at the next calls.
+/// hypothesis still comes every sample and the release at 4 s is found
+/// within 30 ms of the caller on time (4.114 s; 4.126 and 4.122 s): the
+/// shares owed are done at the next calls.
 #[test]
 fn a_late_real_time_caller_still_has_the_release_found() {
     let robot = Robot::hrp2();
@@ -791,14 +792,17 @@ fn a_late_real_time_caller_still_has_the_release_found() {
     assert_eq!(late, on_time);
     let late_at = at.expect("the release found, late");
     assert!(
-        late_at >= on_time_at - 0.05 && late_at <= 4.3,
-        "released at {late_at} s"
+        (late_at - on_time_at).abs() <= 0.03,
+        "released at {late_at} s, on time at {on_time_at} s"
     );
     let (_, behind, at) = released(&|_, _| true, &|_| false);
     eprintln!("always behind: {behind} hypotheses, released at {at:?} s");
     assert_eq!(behind, on_time);
     let behind_at = at.expect("the release found, always behind");
-    assert!(behind_at <= 4.5, "released at {behind_at} s");
+    assert!(
+        (behind_at - on_time_at).abs() <= 0.03,
+        "released at {behind_at} s, on time at {on_time_at} s"
+    );
 }
 
 #[test]

@@ -292,8 +292,10 @@ pub struct Stream {
     /// Whether the caller calls [`Stream::prepare_until`] (it has once):
     /// then a push after a missed one leaves its work to the next.
     caller_prepares: bool,
-    /// Whether the last [`Stream::prepare_until`] stopped before its
-    /// shares of the rebuild and the release test (the next does them).
+    /// Samples' shares of the rebuild and the release test that
+    /// [`Stream::prepare_until`] has not done yet, and whether its last
+    /// call did none of them (the next does one whatever it is told).
+    owed: usize,
     starved: bool,
     scratch: Scratch,
 }
@@ -381,6 +383,7 @@ impl Stream {
             last: None,
             prepared: false,
             caller_prepares: false,
+            owed: 0,
             starved: false,
             scratch: Scratch::default(),
         }
@@ -574,10 +577,12 @@ impl Stream {
         if let Some(prev) = self.newest() {
             self.evaluate(prev)?;
         }
-        if !std::mem::take(&mut self.prepared) && !self.caller_prepares {
-            self.rebuild(self.settings.rebuild_budget);
-            self.release_work(&mut || false);
-            self.free_retired();
+        if !std::mem::take(&mut self.prepared) {
+            if self.caller_prepares {
+                self.owed = (self.owed + 1).min(OWED_SHARES);
+            } else {
+                self.share(&mut || false);
+            }
         }
         let mut raw = self.fresh_raw(t);
         raw.q.extend_from_slice(q);
@@ -696,64 +701,82 @@ impl Stream {
     /// next sample; what it did not do, the next push does first. The
     /// hypotheses are the same with or without it.
     pub fn prepare(&mut self) {
-        self.prepare_steps(&mut || false);
-    }
-
-    /// [`Stream::prepare`] for a real-time caller (the daemon): it stops
-    /// between its steps, and between the rebuild's and the release test's
-    /// units, once `stop()` is true (the caller asks whether the next
-    /// sample has come),
-    /// and from the first call on, a push leaves the rebuild, the release
-    /// test and the freeing to the next `prepare_until` instead of doing
-    /// what a `prepare` left (it still makes the previous sample's own
-    /// caches, which its increment needs): a sample that comes early does
-    /// not wait for a test's unit. Each share left is not made up; the
-    /// rebuild and the test end that much later. A call after one that
-    /// stopped before any of it does its shares whatever `stop` says, so
-    /// that a caller always behind still has them done at half the pace.
-    /// With `stop` always false, and called after every sample, the
-    /// hypotheses are those without it.
-    pub fn prepare_until(&mut self, mut stop: impl FnMut() -> bool) {
-        self.caller_prepares = true;
-        if std::mem::take(&mut self.starved) {
-            self.prepare_steps(&mut || false);
-        } else {
-            self.prepare_steps(&mut stop);
-        }
-    }
-
-    /// The steps of [`Stream::prepare`], stopping between them once
-    /// `stop()` is true.
-    fn prepare_steps(&mut self, stop: &mut dyn FnMut() -> bool) {
-        if stop() {
-            self.starved = !self.prepared;
-            return;
-        }
         if let Some(newest) = self.newest() {
             if self.evaluate(newest).is_err() {
                 return; // refused at validation already; nothing to do
             }
         }
-        if !self.prepared {
-            if stop() {
-                self.starved = true;
-                return;
-            }
-            self.prepared = true;
-            self.rebuild_until(self.settings.rebuild_budget, stop);
-            self.release_work(stop);
-            if stop() {
-                return;
-            }
-            self.free_retired();
+        if !std::mem::replace(&mut self.prepared, true) {
+            self.share(&mut || false);
         }
+        self.prepare_stops();
+        self.fits.prepare();
+    }
+
+    /// [`Stream::prepare`] for a real-time caller (the daemon): it stops
+    /// between its steps, and between the rebuild's and the release test's
+    /// units, once `stop()` is true (the caller asks whether the next
+    /// sample has come). From its first call on, a push leaves the
+    /// samples' shares of the rebuild, the release test and the freeing to
+    /// it (it still makes the previous sample's own caches, which its
+    /// increment needs), so that a sample that comes early does not wait
+    /// for them: the shares a call could not do are owed (at most
+    /// [`OWED_SHARES`]), and the next calls do them while no sample waits.
+    /// A call after one that did none of those owed does one whatever
+    /// `stop` says, so that a caller always behind still has them done.
+    /// With `stop` always false, and called after every sample, the
+    /// hypotheses are those without it.
+    pub fn prepare_until(&mut self, mut stop: impl FnMut() -> bool) {
+        self.caller_prepares = true;
+        if !std::mem::replace(&mut self.prepared, true) {
+            self.owed = (self.owed + 1).min(OWED_SHARES);
+        }
+        let forced = std::mem::take(&mut self.starved);
+        if stop() && !forced {
+            self.starved = self.owed > 0;
+            return;
+        }
+        if let Some(newest) = self.newest() {
+            if self.evaluate(newest).is_err() {
+                return;
+            }
+        }
+        let mut done = 0;
+        while self.owed > 0 {
+            if forced && done == 0 {
+                self.share(&mut || false);
+            } else if stop() {
+                break;
+            } else {
+                self.share(&mut stop);
+            }
+            self.owed -= 1;
+            done += 1;
+        }
+        self.starved = self.owed > 0 && done == 0;
         if stop() {
             return;
         }
         self.prepare_stops();
         self.fits.prepare();
     }
+
+    /// One sample's share of the work between samples: the bounded
+    /// rebuild, the release test's units, the freeing of retired subsets,
+    /// each stopping once `stop()` is true.
+    fn share(&mut self, stop: &mut dyn FnMut() -> bool) {
+        self.rebuild_until(self.settings.rebuild_budget, stop);
+        self.release_work(stop);
+        if !stop() {
+            self.free_retired();
+        }
+    }
 }
+
+/// The most samples' shares of the work between samples a real-time caller
+/// ([`Stream::prepare_until`]) owes: after a long stall the release test
+/// and the rebuild catch up by this many samples at most.
+const OWED_SHARES: usize = 32;
 
 /// Longest block of the fits' running moments (s; at most a quarter of the
 /// window): removals cancel within a block only ([`fit_sums`]).
