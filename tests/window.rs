@@ -787,22 +787,22 @@ fn a_late_real_time_caller_still_has_the_release_found() {
         "never stopped, the hypotheses are those without prepare"
     );
     let on_time_at = at.expect("the release found");
-    let (_, late, at) = released(&|k, step| (k + step) % 3 == 0, &|k| k % 4 == 3);
-    eprintln!("late: {late} hypotheses (on time {on_time}), released at {at:?} s");
-    assert_eq!(late, on_time);
-    let late_at = at.expect("the release found, late");
-    assert!(
-        (late_at - on_time_at).abs() <= 0.03,
-        "released at {late_at} s, on time at {on_time_at} s"
-    );
-    let (_, behind, at) = released(&|_, _| true, &|_| false);
-    eprintln!("always behind: {behind} hypotheses, released at {at:?} s");
-    assert_eq!(behind, on_time);
-    let behind_at = at.expect("the release found, always behind");
-    assert!(
-        (behind_at - on_time_at).abs() <= 0.03,
-        "released at {behind_at} s, on time at {on_time_at} s"
-    );
+    type Late<'a> = &'a dyn Fn(usize, usize) -> bool;
+    type Skip<'a> = &'a dyn Fn(usize) -> bool;
+    let cases: [(&str, Late, Skip); 2] = [
+        ("late", &|k, step| (k + step) % 3 == 0, &|k| k % 4 == 3),
+        ("always behind", &|_, _| true, &|_| false),
+    ];
+    for (name, late, skip) in cases {
+        let (_, hypotheses, at) = released(late, skip);
+        eprintln!("{name}: {hypotheses} hypotheses (on time {on_time}), released at {at:?} s");
+        assert_eq!(hypotheses, on_time, "{name}");
+        let at = at.unwrap_or_else(|| panic!("{name}: the release found"));
+        assert!(
+            (at - on_time_at).abs() <= 0.03,
+            "{name}: released at {at} s, on time at {on_time_at} s"
+        );
+    }
 }
 
 #[test]

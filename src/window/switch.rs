@@ -496,26 +496,23 @@ impl Stream {
         if tails.is_empty() {
             return;
         }
-        let Some((after, times)) = self.release_samples() else {
-            return;
-        };
         if stop {
-            let Some((t0, amplitudes)) = test.behaviours.take() else {
+            let (Some(first), Some(newest)) = (self.outs.front(), self.newest()) else {
                 return;
             };
             // the decays up to the newest sample, which the stop test reads
-            let newest = self.newest().expect("a sample");
             test.decays
-                .extend(&test.gains, self.outs[0].raw, newest, |k| self.raw(k).t);
-            let stopped = self.stopped(test, i, &tails, &amplitudes, t0);
-            test.behaviours = Some((t0, amplitudes));
-            if let Some(fit) = stopped {
+                .extend(&test.gains, first.raw, newest, |k| self.raw(k).t);
+            if let Some(fit) = self.stopped(test, i, &tails) {
                 if test.stop.is_none_or(|(_, b)| fit < b) {
                     test.stop = Some((i, fit));
                 }
             }
             return;
         }
+        let Some((after, times)) = self.release_samples() else {
+            return;
+        };
         let task = test.active[i];
         let m = self.dims[task];
         self.release_signal(task, after.clone());
@@ -568,18 +565,14 @@ impl Stream {
     /// Whether task `i` of the test's hypothesis stopped its motion outside
     /// the other tasks' rows ([`release::stop_statistics`]): beyond its
     /// limit on a tail, how well its stop explains the tail at best (the
-    /// test keeps the task whose stop explains its tail best).
-    /// `amplitudes`: every active task's behaviour (its gain's decay from
-    /// `t0`).
-    fn stopped(
-        &mut self,
-        test: &ReleaseTest,
-        i: usize,
-        tails: &[usize],
-        amplitudes: &[Vec<f64>],
-        t0: f64,
-    ) -> Option<f64> {
+    /// test keeps the task whose stop explains its tail best). Every
+    /// active task's behaviour is the test's ([`ReleaseTest::behaviours`]:
+    /// its amplitude, its gain's decay from `t₀`); `None` before its first
+    /// unit made them.
+    fn stopped(&mut self, test: &ReleaseTest, i: usize, tails: &[usize]) -> Option<f64> {
         let (active, gains) = (&test.active, &test.gains);
+        let (t0, amplitudes) = test.behaviours.as_ref()?;
+        let t0 = *t0;
         if active.len() < 2 {
             return None;
         }
