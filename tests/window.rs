@@ -297,14 +297,21 @@ fn random_phase(index: usize, phase: usize) -> Option<(f64, f64)> {
 /// The same under `sigma` rad of joint noise (seed 1, as `evaluate
 /// --live`'s first).
 fn random_phase_under_noise(index: usize, phase: usize, sigma: f64) -> Option<(f64, f64)> {
+    let (robot, sim) = noisy_random_sequence(index, sigma);
+    let (s, hyps) = stream_all(&robot, &sim, None, 1);
+    phase_of(&s, &hyps, &sim, phase)
+}
+
+/// Random sequence `index` of seed 1 (`evaluate --live`'s), simulated,
+/// under `sigma` rad of joint noise (seed 1).
+fn noisy_random_sequence(index: usize, sigma: f64) -> (Robot, SequenceSimulation) {
     let robot = Robot::hrp2();
     let pool = Pool::humanoid(&robot.model).unwrap();
     let mut sim = revctl::sot::random_sequence(&robot, &pool, 1, index, None)
         .unwrap()
         .simulation;
     revctl::noise::add_joint_noise(&mut sim.q, robot.model.actuated_idx_q(), sigma, 1);
-    let (s, hyps) = stream_all(&robot, &sim, None, 1);
-    phase_of(&s, &hyps, &sim, phase)
+    (robot, sim)
 }
 
 /// A switch keeps the tasks of the hypothesis before it whose coordinates
@@ -984,5 +991,67 @@ fn a_loop_back_to_the_start_posture_keeps_the_smoothing() {
             most <= first,
             "loop {k}: half-width up to {most}, against {first} in the first"
         );
+    }
+}
+
+/// Phase `phase` of random sequence `index` (seed 1) under `sigma` rad of
+/// joint noise, recognised with the shipped pool's gaze scene point
+/// removed (the stream estimates it, `src/window/gaze.rs`), and the angle
+/// (rad) between the estimated point and the pool's, seen from the gaze's
+/// camera at the last sample.
+fn random_phase_gaze_unknown(index: usize, phase: usize, sigma: f64) -> (Option<(f64, f64)>, f64) {
+    let (robot, sim) = noisy_random_sequence(index, sigma);
+    let pool = Pool::humanoid(&robot.model).unwrap();
+    let text = revctl::task::HUMANOID_POOL.replace("point = \"object\"\n", "");
+    assert_ne!(
+        text,
+        revctl::task::HUMANOID_POOL,
+        "the gaze's point removed"
+    );
+    let unknown = Pool::from_toml(&text, &robot.model).unwrap();
+    let gaze = unknown.tasks.iter().position(|t| t.name == "gaze").unwrap();
+    assert!(!unknown.tasks[gaze].point_known);
+    let camera = unknown.tasks[gaze].frames()[0];
+    let mut s = Stream::new(robot.model.clone(), unknown, StreamSettings::default());
+    let mut hyps = Vec::new();
+    for (t, q) in sim.times.iter().zip(&sim.q) {
+        hyps.extend(s.push(*t, q).unwrap());
+    }
+    let (_, point) = s
+        .gaze_points()
+        .into_iter()
+        .find(|&(t, _)| t == gaze)
+        .expect("an estimate");
+    let truth = pool.scene["object"];
+    let mut data = revctl::model::Data::new(&robot.model);
+    let last = sim.q.last().unwrap();
+    let eye = revctl::model::forward_kinematics(&robot.model, &mut data, last)
+        .unwrap()
+        .frame_placement(camera);
+    let angle = (point - eye.translation).angle(&(truth - eye.translation));
+    (phase_of(&s, &hyps, &sim, phase), angle)
+}
+
+/// A Gaze whose pool gives no scene point is scored at a point the
+/// stream estimates from its window (`src/window/gaze.rs`); with the
+/// pool's placeholder instead, `evaluate --live --gaze-unknown` was right
+/// 68 % of the time clean and 75 % at 1 mrad on the 20 random sequences
+/// (98.8 and 95.4 % with the point known). Random sequence 0 brings the
+/// gaze in at 4.5 s (right after 135 and 180 ms, clean and 1 mrad);
+/// random sequence 8 starts with it and holds it converged while the chest
+/// joins at 1.85 s and the left hand at 4 s: a held Gaze keeps its point
+/// still in the image while the camera moves, and the estimate stays.
+/// The point is seen along the camera's axis (within 0.02 rad of the
+/// pool's); its depth is the least determined coordinate.
+#[test]
+fn a_gaze_without_scene_point_is_found_and_its_point_estimated() {
+    for (index, phase, delay) in [(0, 2, 0.2), (8, 1, 0.15), (8, 2, 0.15)] {
+        for sigma in [0.0, 1e-3] {
+            let (found, angle) = random_phase_gaze_unknown(index, phase, sigma);
+            let what = format!("random {index} phase {phase} at {sigma} rad");
+            eprintln!("{what}: point {angle:.4} rad from the pool's");
+            assert_phase(found, &what, delay, 0.95);
+            assert!(angle < 0.02, "{what}: point {angle} rad off");
+        }
     }
 }

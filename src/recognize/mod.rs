@@ -30,7 +30,7 @@ use crate::linalg::minimize::grid_golden;
 use crate::linalg::PinvSettings;
 use crate::model::{Model, ModelError};
 use crate::recording::Trajectory;
-use crate::task::{Pool, TaskKind};
+use crate::task::Pool;
 use batch::BatchEvidence;
 use noise::{Filter, NoiseHistogram, NoiseModel};
 use select::{select, SelectSettings};
@@ -395,19 +395,16 @@ pub fn recognize(
     let mut smp = samples::build_samples(model, pool, &q_placed, &at_placed)?;
     // Gaze points to estimate.
     let mut gaze_points = Vec::new();
-    for (i, t) in pool.tasks.iter().enumerate() {
-        if t.kind == TaskKind::Gaze && !t.point_known {
-            let used: Vec<samples::Sample> =
-                outputs.iter().map(|o| smp[o.sample].clone()).collect();
-            let p = estimate_gaze_point(&used, i, &qdot, &tau, dt);
-            for s in smp.iter_mut() {
-                let camera = s.cameras[i].as_ref().expect("camera kept");
-                let (j, uv) = samples::gaze_from_camera(camera, &p);
-                s.jacobians[i] = j;
-                s.features[i].linear = Vector3::new(uv[0], uv[1], 0.0);
-            }
-            gaze_points.push((t.name.clone(), p));
+    for i in pool.gazes_without_point() {
+        let used: Vec<samples::Sample> = outputs.iter().map(|o| smp[o.sample].clone()).collect();
+        let p = estimate_gaze_point(&used, i, &qdot, &tau, dt);
+        for s in smp.iter_mut() {
+            let camera = s.cameras[i].as_ref().expect("camera kept");
+            let (j, uv) = samples::gaze_from_camera(camera, &p);
+            s.jacobians[i] = j;
+            s.features[i].linear = Vector3::new(uv[0], uv[1], 0.0);
         }
+        gaze_points.push((pool.tasks[i].name.clone(), p));
     }
     let dims: Vec<usize> = pool.tasks.iter().map(|t| t.dim).collect();
     let contains = |a: usize, b: usize| {

@@ -24,7 +24,7 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use crate::model::se3::log3;
 use crate::model::{Model, ModelError};
-use crate::task::{Evaluator, Feature, Pool, TaskKind};
+use crate::task::{Evaluator, Feature, Pool};
 
 /// A camera at one sample: its rotation and position at the sample's
 /// configuration (the feature's), and at its [`jacobian_configuration`] its
@@ -105,42 +105,17 @@ pub fn build_samples(
 ) -> Result<Vec<Sample>, ModelError> {
     let mut ev = Evaluator::new(model, pool);
     let n = ev.n();
-    let mut jc = nalgebra::Matrix6xX::zeros(model.nv);
-    let mut full = DMatrix::zeros(6, model.nv);
     let mut data = crate::model::Data::new(model);
     let mut out = Vec::with_capacity(q.len());
-    let gazes: Vec<usize> = (0..pool.tasks.len())
-        .filter(|&i| pool.tasks[i].kind == TaskKind::Gaze && !pool.tasks[i].point_known)
-        .collect();
+    let gazes = pool.gazes_without_point();
     for (qk, ak) in q.iter().zip(at) {
         ev.update(model, pool, qk, &[])?;
         let features: Vec<Feature> = (0..pool.tasks.len()).map(|i| *ev.feature(i)).collect();
-        let mut eyes = Vec::new();
-        if !gazes.is_empty() {
-            let kin = crate::model::forward_kinematics(model, &mut data, qk)?;
-            eyes.extend(
-                gazes
-                    .iter()
-                    .map(|&i| kin.frame_placement(pool.tasks[i].frames()[0])),
-            );
-        }
         ev.update(model, pool, ak, &[])?;
         let mut cameras = vec![None; pool.tasks.len()];
-        if !gazes.is_empty() {
-            let kin = crate::model::forward_kinematics(model, &mut data, ak)?;
-            for (&i, eye) in gazes.iter().zip(&eyes) {
-                let f = pool.tasks[i].frames()[0];
-                let m = kin.frame_placement(f);
-                kin.frame_jacobian(f, &mut jc);
-                full.copy_from(&jc);
-                let mut red = DMatrix::zeros(6, n);
-                crate::task::contact::reduce_jacobian(&full, ev.elimination(), &mut red);
-                cameras[i] = Some(Camera {
-                    rotation: eye.rotation,
-                    position: eye.translation,
-                    at: (m.rotation, m.translation, red),
-                });
-            }
+        for &i in &gazes {
+            let f = pool.tasks[i].frames()[0];
+            cameras[i] = Some(camera(model, &mut data, f, qk, ak, ev.elimination(), n)?);
         }
         out.push(Sample {
             jacobians: (0..pool.tasks.len())
@@ -151,6 +126,34 @@ pub fn build_samples(
         });
     }
     Ok(out)
+}
+
+/// Camera `frame` at a sample: placed at the sample's configuration `q`
+/// and at its Jacobian configuration `at` (both with the free-flyer
+/// placed), with its Jacobian there reduced to the evaluator's `n`
+/// coordinates by `elimination` (the evaluator's at `at`).
+pub fn camera(
+    model: &Model,
+    data: &mut crate::model::Data,
+    frame: crate::model::FrameId,
+    q: &[f64],
+    at: &[f64],
+    elimination: &DMatrix<f64>,
+    n: usize,
+) -> Result<Camera, ModelError> {
+    let eye = crate::model::forward_kinematics(model, data, q)?.frame_placement(frame);
+    let kin = crate::model::forward_kinematics(model, data, at)?;
+    let m = kin.frame_placement(frame);
+    let mut jc = nalgebra::Matrix6xX::zeros(model.nv);
+    kin.frame_jacobian(frame, &mut jc);
+    let full = DMatrix::from_column_slice(6, model.nv, jc.as_slice());
+    let mut red = DMatrix::zeros(6, n);
+    crate::task::contact::reduce_jacobian(&full, elimination, &mut red);
+    Ok(Camera {
+        rotation: eye.rotation,
+        position: eye.translation,
+        at: (m.rotation, m.translation, red),
+    })
 }
 
 /// The Gaze Jacobian (2 × n) and image point of world point `p` for

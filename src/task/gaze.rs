@@ -59,4 +59,9 @@ impl TaskFunction for Gaze {
         out.feature.linear_dim = 2;
         out.feature.rotation = None;
     }
+
+    fn set_point(&mut self, point: &Vector3<f64>) -> bool {
+        self.point = *point;
+        true
+    }
 }

@@ -48,4 +48,8 @@ pub trait TaskFunction: Debug + Send + Sync {
     fn kind(&self) -> TaskKind;
     /// Fills `out` (feature and Jacobians over nv); `scratch` is a 6×nv buffer.
     fn evaluate(&self, kin: &Kinematics<'_>, scratch: &mut Matrix6xX<f64>, out: &mut TaskEval);
+    /// Moves the world point a Gaze looks at; `false` for any other task.
+    fn set_point(&mut self, _point: &nalgebra::Vector3<f64>) -> bool {
+        false
+    }
 }

@@ -154,6 +154,22 @@ pub struct Pool {
 }
 
 impl Pool {
+    /// The Gaze tasks whose scene point the pool does not give (to be
+    /// estimated), pool indices.
+    pub fn gazes_without_point(&self) -> Vec<usize> {
+        (0..self.tasks.len())
+            .filter(|&i| self.tasks[i].kind == TaskKind::Gaze && !self.tasks[i].point_known)
+            .collect()
+    }
+
+    /// Sets the scene point Gaze task `task` looks at (an estimate, for a
+    /// Gaze whose pool gives none); `false` if `task` is no Gaze.
+    pub fn set_gaze_point(&mut self, task: usize, point: &Vector3<f64>) -> bool {
+        self.tasks
+            .get_mut(task)
+            .is_some_and(|t| t.function.set_point(point))
+    }
+
     /// The shipped humanoid pool on the given (humanoid) model.
     pub fn humanoid(model: &Model) -> Result<Pool, PoolError> {
         Pool::from_toml(HUMANOID_POOL, model)

@@ -13,7 +13,7 @@ use crate::model::ModelError;
 use crate::recognize::noise::{
     measured_velocity_sigma, third_differences, with_quantisation, Filter, NoiseHistogram, DEGREE,
 };
-use crate::recognize::samples::{fit_signal, jacobian_configuration};
+use crate::recognize::samples::{camera, fit_signal, jacobian_configuration, Camera};
 use crate::recognize::select::LevelStats;
 use crate::recognize::velocity::increment_weights;
 use crate::recognize::EDGE_GAIN;
@@ -60,6 +60,9 @@ pub(super) struct Raw {
     pub(super) p: Vec<f64>,
     /// Per level `J P^{A_ℓ} u` (levels × rows).
     pub(super) z: Vec<f64>,
+    /// Per Gaze task without a scene point ([`Stream::gazes`]), its camera:
+    /// the Gaze's rows and feature at another point ([`gaze`](super::gaze)).
+    pub(super) cameras: Vec<Camera>,
 }
 
 impl Raw {
@@ -245,6 +248,9 @@ impl Stream {
         self.scratch.at = at;
         result?;
         let rows = self.rows;
+        if !self.gazes.is_empty() {
+            self.cameras_of(i)?;
+        }
         let raw = &mut self.raws[i];
         self.ev.take_stacked(&mut raw.jac);
         raw.jn2.clear();
@@ -265,6 +271,37 @@ impl Stream {
         for s in 0..self.subsets.len() {
             self.subset_raw(s, abs);
         }
+        Ok(())
+    }
+
+    /// Raw sample `i`'s (relative index) cameras of the Gaze tasks without
+    /// a scene point, the evaluator at its Jacobian configuration
+    /// (`self.scratch.at`).
+    fn cameras_of(&mut self, i: usize) -> Result<(), ModelError> {
+        let mut q = std::mem::take(&mut self.raws[i].q);
+        let placed = self.place(&mut q);
+        let q_placed = placed.map(|p| p.unwrap_or_else(|| q.clone()));
+        self.raws[i].q = q;
+        let q_placed = q_placed?;
+        let mut at = std::mem::take(&mut self.scratch.at);
+        let at_placed = self.place(&mut at).map(|p| p.unwrap_or_else(|| at.clone()));
+        self.scratch.at = at;
+        let at_placed = at_placed?;
+        let mut cameras = std::mem::take(&mut self.raws[i].cameras);
+        cameras.clear();
+        for &task in &self.gazes {
+            let frame = self.pool.tasks[task].frames()[0];
+            cameras.push(camera(
+                &self.model,
+                &mut self.data,
+                frame,
+                &q_placed,
+                &at_placed,
+                self.ev.elimination(),
+                self.n,
+            )?);
+        }
+        self.raws[i].cameras = cameras;
         Ok(())
     }
 

@@ -49,6 +49,7 @@ impl Stream {
     /// Runs the selection over the current window.
     pub fn hypothesis(&mut self) -> Option<Hypothesis> {
         let release_due = self.release_due();
+        self.estimate_gazes();
         let nw = self.outs.len();
         if nw < self.settings.min_samples.max(3) {
             return self.hold();

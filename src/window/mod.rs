@@ -50,6 +50,7 @@
 
 mod caches;
 pub(crate) mod fit_sums;
+mod gaze;
 mod hypothesis;
 mod levels;
 mod release;
@@ -298,6 +299,10 @@ pub struct Stream {
     owed: usize,
     starved: bool,
     scratch: Scratch,
+    /// The Gaze tasks whose pool gives no scene point, and their points
+    /// estimated so far ([`gaze`]).
+    gazes: Vec<usize>,
+    gaze: gaze::Estimates,
 }
 
 impl Stream {
@@ -324,6 +329,7 @@ impl Stream {
             .collect();
         let fits = FitWindow::new(&dims, FIT_BLOCK.min(settings.window / 4.0).max(1e-3));
         let data = Data::new(&model);
+        let gazes = pool.gazes_without_point();
         Self {
             model,
             pool,
@@ -386,6 +392,8 @@ impl Stream {
             owed: 0,
             starved: false,
             scratch: Scratch::default(),
+            gazes,
+            gaze: gaze::Estimates::default(),
         }
     }
 
@@ -454,6 +462,7 @@ impl Stream {
         self.prior.clear();
         self.kept.clear();
         self.release_checked = None;
+        self.gaze.restart();
         self.last_t = None;
         self.last_step = None;
         self.since_hop = 0;

@@ -263,6 +263,12 @@ impl Stream {
         self.restart_window(at);
         self.switched = true;
         self.switches += 1;
+        self.rebuild_outputs(at);
+    }
+
+    /// The outputs of a window restarted at raw sample `at` so far, with
+    /// a smoothing chosen for it (off-centre near its start).
+    pub(super) fn rebuild_outputs(&mut self, at: usize) {
         if !self.choose_smoothing() {
             return;
         }
@@ -932,7 +938,7 @@ const RESUMED_GROWTH: f64 = 8.0;
 /// The normal deviate of the switch tests' false-alarm probability
 /// ([`chi_square_upper`]): 3·10⁻⁷ per test, tested at every sample, noise
 /// alone restarts the window about once an hour at 1 kHz.
-const SWITCH_CONFIDENCE: f64 = 5.0;
+pub(super) const SWITCH_CONFIDENCE: f64 = 5.0;
 
 /// The tails of the window the release test tries (s).
 const RELEASE_TAILS: [f64; 4] = [0.05, 0.1, 0.2, 0.3];
