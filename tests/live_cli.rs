@@ -403,3 +403,60 @@ fn evaluate_live_reports_every_condition_and_agrees_with_analyze_live() {
         );
     }
 }
+
+/// `analyze --live --json` with a pool whose gaze gives no scene point
+/// reports the point the stream estimated (`gaze_points`, by task name):
+/// on motion 3a at 1 mrad, where the head looks at the shipped pool's
+/// `object` while the right hand reaches, the last hypothesis is the
+/// stack and the point is within 5 cm of `object` (1.3, −0.6, 0.6) m
+/// (1 cm measured); with the point given there is no `gaze_points`.
+#[test]
+fn analyze_live_reports_the_gaze_point_it_estimated() {
+    let csv = dir().join("3a.csv");
+    ok(&run(&[
+        "simulate",
+        "--scenario",
+        "config/scenarios/3a.toml",
+        "--noise",
+        "0.001",
+        "--seed",
+        "2",
+        "-q",
+        "--out",
+        csv.to_str().unwrap(),
+    ]));
+    let text = std::fs::read_to_string("config/pools/humanoid.toml").unwrap();
+    let unknown = text.replace("point = \"object\"\n", "");
+    assert_ne!(unknown, text, "the gaze's point removed");
+    let pool = dir().join("no-point.toml");
+    std::fs::write(&pool, unknown).unwrap();
+    let stack = |v: &Value| -> TaskSet {
+        v["active"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_str().unwrap().to_owned())
+            .collect()
+    };
+    let want: TaskSet = ["twofeet", "com", "gaze", "right_grab"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let args = ["analyze", csv.to_str().unwrap(), "--live", "--json"];
+    let estimated = lines(&ok(&run(
+        &[&args[..], &["--pool", pool.to_str().unwrap()]].concat()
+    )));
+    let last = estimated.last().unwrap();
+    assert_eq!(stack(last), want, "{last}");
+    let p: Vec<f64> = last["gaze_points"]["gaze"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no gaze point: {last}"))
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let d = ((p[0] - 1.3).powi(2) + (p[1] + 0.6).powi(2) + (p[2] - 0.6).powi(2)).sqrt();
+    assert!(d < 0.05, "point {p:?}, {d} m from object");
+    let known = lines(&ok(&run(&args)));
+    assert!(known.iter().all(|v| v.get("gaze_points").is_none()));
+    assert_eq!(stack(known.last().unwrap()), want);
+}

@@ -270,17 +270,24 @@ fn live(args: AnalyzeArgs) -> Result<()> {
     if let Some(pb) = spinner {
         pb.finish_and_clear();
     }
-    let (hyps, filled) = hyps.map_err(|r| {
+    let streamed = hyps.map_err(|r| {
         let at = rec
             .as_ref()
             .and_then(|rec| rec.lines.get(r.index))
             .map_or(format!("sample {}", r.index + 1), |l| format!("line {l}"));
         anyhow::anyhow!("{file}, {at} (t = {} s): {}", r.t, r.error)
     })?;
+    let (hyps, filled) = (&streamed.hypotheses, streamed.filled);
+    let points = |i: usize| -> serde_json::Map<String, serde_json::Value> {
+        streamed.gaze_points[i]
+            .iter()
+            .map(|(t, p)| (tasks[*t].clone(), json!([p.x, p.y, p.z])))
+            .collect()
+    };
     let stdout = std::io::stdout();
     let mut w = stdout.lock();
     if args.json {
-        for h in &hyps {
+        for (i, h) in hyps.iter().enumerate() {
             let names = super::live::names(h, &tasks);
             let per = |v: &[f64]| {
                 names
@@ -304,6 +311,10 @@ fn live(args: AnalyzeArgs) -> Result<()> {
                 "norm_initial": h.norm_initial,
                 "norm_final": h.norm_final,
             });
+            let mut line = line;
+            if !streamed.gaze_points[i].is_empty() {
+                line["gaze_points"] = serde_json::Value::Object(points(i));
+            }
             writeln!(w, "{line}")?;
         }
         return Ok(());
@@ -326,7 +337,7 @@ fn live(args: AnalyzeArgs) -> Result<()> {
     )?;
     let mut changes = 0usize;
     let mut previous: Option<Vec<usize>> = None;
-    for h in &hyps {
+    for h in hyps {
         let mut set = h.active.clone();
         set.sort_unstable();
         if previous.as_ref() != Some(&set) {
@@ -379,6 +390,13 @@ fn live(args: AnalyzeArgs) -> Result<()> {
         hyps.len(),
         hyps.last().map_or(0.0, |h| h.noise_sigma),
     )?;
+    if let Some(last) = streamed.gaze_points.last().filter(|p| !p.is_empty()) {
+        let list: Vec<String> = last
+            .iter()
+            .map(|(t, p)| format!("{} at ({:.3}, {:.3}, {:.3}) m", tasks[*t], p.x, p.y, p.z))
+            .collect();
+        writeln!(w, "gaze points estimated (last): {}", list.join(", "))?;
+    }
     if let Some(phases) = phases {
         let grace = 0.15;
         let timeline: Vec<(f64, std::collections::BTreeSet<String>)> = hyps

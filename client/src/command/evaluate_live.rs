@@ -357,7 +357,8 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
             v
         });
         match super::live::stream(model, pool, settings, &stamps, &q, qdot.as_deref()) {
-            Ok((hyps, _)) => {
+            Ok(streamed) => {
+                let hyps = streamed.hypotheses;
                 let tl: Vec<(f64, TaskSet)> = hyps
                     .iter()
                     .map(|h| (h.stamp, super::live::names(h, &names).into_iter().collect()))

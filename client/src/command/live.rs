@@ -26,7 +26,9 @@ pub struct Refused {
 /// hypothesis, in the recording's time. `qdot`: the actuated joints'
 /// measured velocities, pushed with each sample (a recording's `v.`
 /// columns, as a controller sets `FLAG_VELOCITIES`). With the lost samples
-/// the stream filled ([`Stream::filled`]).
+/// the stream filled ([`Stream::filled`]), and with each hypothesis the
+/// scene points the stream had estimated for Gaze tasks without one
+/// ([`Stream::gaze_points`]: pool index, world point).
 pub fn stream(
     model: &Model,
     pool: Pool,
@@ -34,7 +36,7 @@ pub fn stream(
     times: &[f64],
     q: &[Vec<f64>],
     qdot: Option<&[Vec<f64>]>,
-) -> Result<(Vec<Hypothesis>, u64), Refused> {
+) -> Result<Streamed, Refused> {
     let hop = settings.hop.max(1);
     let settings = StreamSettings {
         hop: usize::MAX,
@@ -42,7 +44,11 @@ pub fn stream(
     };
     let mut s = Stream::new(model.clone(), pool, settings);
     let t0 = times.first().copied().unwrap_or(0.0);
-    let mut out = Vec::with_capacity(times.len() / hop + 1);
+    let mut out = Streamed {
+        hypotheses: Vec::with_capacity(times.len() / hop + 1),
+        gaze_points: Vec::with_capacity(times.len() / hop + 1),
+        filled: 0,
+    };
     let mut since = 0usize;
     for (index, (&t, qk)) in times.iter().zip(q).enumerate() {
         let vk = qdot.and_then(|v| v.get(index)).map(|v| v.as_slice());
@@ -55,12 +61,23 @@ pub fn stream(
                 h.stamp += t0;
                 h.window.0 += t0;
                 h.window.1 += t0;
-                out.push(h);
+                out.hypotheses.push(h);
+                out.gaze_points.push(s.gaze_points());
             }
         }
         s.prepare_until(|| false);
     }
-    Ok((out, s.filled()))
+    out.filled = s.filled();
+    Ok(out)
+}
+
+/// What [`stream`] gives.
+pub struct Streamed {
+    pub hypotheses: Vec<Hypothesis>,
+    /// Per hypothesis, the Gaze points estimated by then.
+    pub gaze_points: Vec<Vec<(usize, nalgebra::Vector3<f64>)>>,
+    /// Lost samples filled.
+    pub filled: u64,
 }
 
 /// The task names of a hypothesis' active set.
