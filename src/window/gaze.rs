@@ -24,14 +24,14 @@
 //! the segment, as after a switch but without one: the hypothesis held
 //! meanwhile is kept.
 
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 use super::switch::SWITCH_CONFIDENCE;
 use super::Stream;
 use crate::linalg::basis::axpy;
 use crate::linalg::minimize::nelder_mead;
 use crate::recognize::noise::NoiseModel;
-use crate::recognize::samples::gaze_from_camera;
+use crate::recognize::samples::{gaze_from_camera, Camera};
 use crate::task::image_point;
 
 /// The estimates of the Gaze tasks without a scene point.
@@ -88,13 +88,11 @@ const GAZE_GRID_DEPTHS: usize = 3;
 const GAZE_STARTS: usize = 3;
 const GAZE_EVALUATIONS: usize = 300;
 
-/// One output as an estimate reads it: the camera at the sample's
-/// configuration and at its Jacobian configuration, and the camera's
-/// velocity there (linear, angular; world axes).
-struct View {
-    rotation: Matrix3<f64>,
-    position: Vector3<f64>,
-    at: (Matrix3<f64>, Vector3<f64>),
+/// One output as an estimate reads it: its sample's camera and the
+/// camera's velocity at its Jacobian configuration (linear, angular;
+/// world axes).
+struct View<'a> {
+    camera: &'a Camera,
     linear: Vector3<f64>,
     angular: Vector3<f64>,
 }
@@ -163,7 +161,6 @@ impl Stream {
         let nw = self.outs.len();
         let stride = nw.div_ceil(GAZE_SAMPLES).max(1);
         let mut views = Vec::with_capacity(nw / stride + 1);
-        let mut jacobians = Vec::with_capacity(nw / stride + 1);
         let mut qd = vec![0.0; n];
         for o in self.outs.iter().rev().step_by(stride) {
             let raw = self.raw(o.raw);
@@ -186,29 +183,28 @@ impl Stream {
             if !known {
                 continue;
             }
-            let (r, c, jc) = &cam.at;
+            let jc = &cam.at.2;
             let mut twist = [0.0; 6];
             for (k, x) in qd.iter().enumerate() {
                 for (i, t) in twist.iter_mut().enumerate() {
                     *t += jc[(i, k)] * x;
                 }
             }
-            jacobians.push(jc);
             views.push(View {
-                rotation: cam.rotation,
-                position: cam.position,
-                at: (*r, *c),
+                camera: cam,
                 linear: Vector3::new(twist[0], twist[1], twist[2]),
                 angular: Vector3::new(twist[3], twist[4], twist[5]),
             });
         }
         // views[0] is the newest output's
-        let newest = views.first().map(|v| (v.rotation, v.position))?;
+        let newest = views
+            .first()
+            .map(|v| (v.camera.rotation, v.camera.position))?;
         if views.len() < self.settings.min_samples {
             return None;
         }
         if let Some(c) = self.gaze.points[g] {
-            if !self.image_moves(&views, &jacobians, &c) {
+            if !self.image_moves(&views, &c) {
                 return None;
             }
         }
@@ -258,7 +254,7 @@ impl Stream {
         // Gaze held converged keeps its point still while the camera
         // moves; nothing moves the estimate then)
         let p = place(best.0, best.1, best.2.exp());
-        if !self.image_moves(&views, &jacobians, &p) {
+        if !self.image_moves(&views, &p) {
             return None;
         }
         // the point in use stays unless the estimate explains the window
@@ -270,21 +266,16 @@ impl Stream {
     }
 
     /// Whether the image of scene point `p` moves beyond the noise over
-    /// `views` (`jacobians`: the cameras' at the Jacobian configurations):
-    /// `Σ‖ṡ‖²` against what the velocity noise gives through the Gaze's
+    /// `views`: `Σ‖ṡ‖²` against what the velocity noise gives through the Gaze's
     /// rows there, at [`SWITCH_CONFIDENCE`], and beyond [`GAZE_STILL`] of
     /// what the cameras' rotation alone would do to it.
-    fn image_moves(&self, views: &[View], jacobians: &[&DMatrix<f64>], p: &Vector3<f64>) -> bool {
+    fn image_moves(&self, views: &[View], p: &Vector3<f64>) -> bool {
         let (mut motion, mut trace, mut turn) = (0.0, 0.0, 0.0);
-        for (v, jc) in views.iter().zip(jacobians) {
-            let (a, b, _) = image_point(&v.at.0, &v.at.1, p);
+        for v in views {
+            let (a, b, _) = image_point(&v.camera.at.0, &v.camera.at.1, p);
             motion += (a * v.linear + b * v.angular).norm_squared();
             turn += (b * v.angular).norm_squared();
-            for k in 0..jc.ncols() {
-                let lin = Vector3::new(jc[(0, k)], jc[(1, k)], jc[(2, k)]);
-                let ang = Vector3::new(jc[(3, k)], jc[(4, k)], jc[(5, k)]);
-                trace += (a * lin + b * ang).norm_squared();
-            }
+            trace += gaze_from_camera(v.camera, p).0.norm_squared();
         }
         let noise = NoiseModel {
             samples: views.len() as f64,
@@ -347,12 +338,13 @@ impl Stream {
 fn alignment(views: &[View], p: &Vector3<f64>) -> f64 {
     let (mut ee, mut es, mut ss) = (0.0, 0.0, 0.0);
     for v in views {
-        if (v.rotation.transpose() * (p - v.position)).z < 0.05 {
+        let c = v.camera;
+        if (c.rotation.transpose() * (p - c.position)).z < 0.05 {
             return f64::INFINITY;
         }
-        let (a, b, _) = image_point(&v.at.0, &v.at.1, p);
+        let (a, b, _) = image_point(&c.at.0, &c.at.1, p);
         let e = a * v.linear + b * v.angular;
-        let (_, _, [x, y]) = image_point(&v.rotation, &v.position, p);
+        let (_, _, [x, y]) = image_point(&c.rotation, &c.position, p);
         ee += e.norm_squared();
         es += e.x * x + e.y * y;
         ss += x * x + y * y;
