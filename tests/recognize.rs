@@ -86,6 +86,36 @@ fn clean_paper_motions_are_recognised_exactly() {
     }
 }
 
+/// The minimal explanation exchanges: on motion 4b's first second under
+/// 1 mrad (seed 2, as `revctl simulate --noise 0.001 --seed 2`) the greedy
+/// order takes the head, the right hand and the chest for what the CoM
+/// task does (it holds the body while the left hand turns); one task that
+/// makes three unnecessary is the smaller explanation.
+#[test]
+fn an_exchange_puts_the_com_for_what_three_small_tasks_stood_for() {
+    let (robot, pool, stack, mut traj) = run("4b");
+    traj.qdot = None;
+    let keep = traj.times.iter().filter(|&&t| t <= 1.0 + 1e-9).count();
+    traj.times.truncate(keep);
+    traj.q.truncate(keep);
+    revctl::noise::add_joint_noise(&mut traj.q, robot.model.actuated_idx_q(), 1e-3, 2);
+    let r = recognize(&robot.model, &pool, &traj, &Settings::default()).unwrap();
+    assert_eq!(
+        sorted(r.detected.clone()),
+        sorted(stack),
+        "order {:?}",
+        r.order
+    );
+    for gone in ["head", "chest", "right_grab"] {
+        assert!(
+            r.order.contains(&gone.to_owned()) && r.pruned.contains(&gone.to_owned()),
+            "{gone}: selected {:?}, pruned {:?}",
+            r.order,
+            r.pruned
+        );
+    }
+}
+
 #[test]
 fn screwing_implies_grabbing() {
     let (robot, pool, _, traj) = run("3b");

@@ -106,6 +106,29 @@ fn paper_motions_streamed_end_with_their_stack() {
     }
 }
 
+/// Paper motion 4b under 1 mrad (seed 2, as `revctl simulate --noise
+/// 0.001 --seed 2`): the greedy order takes a head, a right hand and the
+/// chest for what the CoM task does; the minimal explanation's exchange
+/// (`recognize::select`) puts the CoM back, and the stream ends, as
+/// `analyze` does, with the stack.
+#[test]
+fn motion_4b_under_noise_ends_with_its_com() {
+    let robot = Robot::hrp2();
+    let pool = Pool::humanoid(&robot.model).unwrap();
+    let (sc, mut sim) = paper_motion(&robot, &pool, "4b");
+    revctl::noise::add_joint_noise(&mut sim.q, robot.model.actuated_idx_q(), 1e-3, 2);
+    let mut want: Vec<String> = sc.stack.iter().map(|e| e.name.clone()).collect();
+    want.sort();
+    let mut s = stream(&robot);
+    let mut last = None;
+    for (t, q) in sim.times.iter().zip(&sim.q) {
+        if let Some(h) = s.push(*t, q).unwrap() {
+            last = Some(names(&s, &h.active));
+        }
+    }
+    assert_eq!(last.as_ref(), Some(&want));
+}
+
 #[test]
 fn sequence_switches_are_followed_within_300_ms_without_flicker() {
     let robot = Robot::hrp2();

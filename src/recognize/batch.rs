@@ -19,7 +19,10 @@
 //!   `êᵢ = Jᵢ q̇`, eq. 9, [`super::select`]) are made once per task, on the
 //!   grid moments of [`super::fit_moments`], the same moments the stream
 //!   keeps over its window.
-//! - Subsets (the minimal explanation) are projected afresh, the same way.
+//! - Subsets (the minimal explanation and its exchanges) are projected
+//!   afresh, the same way, once per task list.
+
+use std::collections::HashMap;
 
 use nalgebra::{DMatrix, DVector};
 
@@ -75,6 +78,9 @@ pub struct BatchEvidence<'a> {
     levels: Vec<Level>,
     projectors: Vec<Projector>,
     ju2: Vec<Vec<f64>>,
+    /// The subsets' motion, by task list, once projected (the minimal
+    /// explanation's trials ask for many of them again).
+    subsets: HashMap<Vec<usize>, LevelStats>,
 }
 
 impl<'a> BatchEvidence<'a> {
@@ -138,6 +144,7 @@ impl<'a> BatchEvidence<'a> {
             jnorm,
             fits,
             prefix: Vec::new(),
+            subsets: HashMap::new(),
             levels: Vec::new(),
             projectors: vec![Projector::new(n); nsamp],
             ju2: vec![vec![0.0; nsamp]; k],
@@ -290,6 +297,9 @@ impl Evidence for BatchEvidence<'_> {
     }
 
     fn subset(&mut self, tasks: &[usize]) -> Option<LevelStats> {
+        if let Some(&l) = self.subsets.get(tasks) {
+            return Some(l);
+        }
         let m = self.motion;
         let n = self.joints();
         // every sample's projector of the subset, its increment projected
@@ -322,10 +332,12 @@ impl Evidence for BatchEvidence<'_> {
             free += w * (n - p.rank()) as f64;
             rank += p.rank() as f64;
         }
-        Some(LevelStats {
+        let l = LevelStats {
             energy: energy * m.dt,
             free: free * m.dt,
             rank: rank / m.outputs.len().max(1) as f64,
-        })
+        };
+        self.subsets.insert(tasks.to_vec(), l);
+        Some(l)
     }
 }

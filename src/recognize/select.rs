@@ -191,7 +191,7 @@ pub struct Selection {
     /// The minimal explanation: selected tasks kept (selection order).
     pub kept: Vec<usize>,
     /// Selected, then made unnecessary by the others (or replaced by a
-    /// sub-task of theirs).
+    /// sub-task of theirs, or by a task exchanged in).
     pub pruned: Vec<usize>,
     /// Kept tasks that no other kept task contains: the detected set.
     pub detected: Vec<usize>,
@@ -366,64 +366,102 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
     }
     let threshold = tests.bound(&level);
     let converged = level.energy <= threshold;
-    // the minimal explanation: drop a task, or replace it by a sub-task
-    // (Screw by its Grab), while no significant motion is left; the
-    // change that removes the most task dimensions first, then the one
-    // that leaves the least motion
+    // the minimal explanation: drop a task, or replace it by a sub-task,
+    // while no significant motion is left; then exchanges
     let mut kept = prefix.clone();
     let mut pruned = Vec::new();
     if converged {
+        pruned = minimal(evidence, &tests, &mut kept, &[])?;
+        // exchanges: the greedy order takes at each iteration the best
+        // score, but a candidate within [`EXCHANGE_TIE`] of it explains that
+        // motion about as well, and may explain what later picks were taken
+        // for. Tried for every kept pick and its ties: added, the tie must
+        // make the pick unnecessary, and with the kept tasks it makes
+        // unnecessary dropped, fewer tasks must be left (one for several).
+        // On paper motion 4b at 1 mrad the greedy order took a head, a right
+        // hand and the chest for what the CoM task does (it holds the body
+        // while the left hand turns): 10 of 20 seeds' last live hypotheses.
+        // A stream's prior (the tasks before its latest switch, `Evidence::
+        // prior`) is not exchanged: a converged task held across a switch
+        // fits poorly in the window after it (seq_reach_release at 12 bits:
+        // the right hand, held as the left joins, went with the feet for a
+        // head).
+        let own = |t: usize| iterations.iter().find(|it| it.task == t).map(|it| it.score);
         loop {
-            // evidence that cannot give a subset's motion yet decides nothing
-            let base = evidence.subset(&kept)?;
-            let mut best: Option<(usize, Option<usize>, (usize, f64))> = None;
-            let mut missing = false;
-            for i in 0..kept.len() {
-                let options: Vec<Option<usize>> = std::iter::once(None)
-                    .chain(
-                        (0..k)
-                            .filter(|&t| evidence.contains(kept[i], t) && !kept.contains(&t))
-                            .map(Some),
-                    )
-                    .collect();
-                for sub in options {
-                    let trial: Vec<usize> = kept
+            let dims = evidence.dims().to_vec();
+            let size = |set: &[usize]| set.iter().map(|&t| dims[t]).sum::<usize>();
+            let ties: Vec<(usize, usize)> = iterations
+                .iter()
+                .filter(|it| kept.contains(&it.task))
+                .flat_map(|it| {
+                    it.candidates
                         .iter()
-                        .enumerate()
-                        .filter(|&(j, _)| j != i)
-                        .map(|(_, &t)| t)
-                        .chain(sub)
-                        .collect();
-                    if trial.is_empty() {
-                        continue;
-                    }
-                    // asked for all, so that a stream makes them together
-                    let Some(l) = evidence.subset(&trial) else {
-                        missing = true;
-                        continue;
-                    };
-                    let removed = evidence.dims()[kept[i]] - sub.map_or(0, |t| evidence.dims()[t]);
-                    let key = (removed, -l.energy);
-                    if tests.unnecessary(&base, &l) && best.is_none_or(|b| key > b.2) {
-                        best = Some((i, sub, key));
-                    }
+                        .filter(|c| c.score.is_some_and(|s| s <= EXCHANGE_TIE * it.score))
+                        .map(move |c| (it.task, c.task))
+                })
+                .filter(|&(pick, c)| {
+                    !prior.contains(&pick)
+                        && !kept.contains(&c)
+                        && !kept
+                            .iter()
+                            .any(|&t| evidence.contains(t, c) || evidence.contains(c, t))
+                })
+                .collect();
+            // (tasks, dimensions) left, the set left, the tasks dropped
+            type Exchange = ((usize, usize), Vec<usize>, Vec<usize>);
+            let mut best: Option<Exchange> = None;
+            for (pick, c) in ties {
+                let mut trial = kept.clone();
+                trial.push(c);
+                // a trial whose subsets a stream has not made yet waits for
+                // a later hop (the hypothesis is not held for it)
+                let Some(with) = evidence.subset(&trial) else {
+                    continue;
+                };
+                trial.retain(|&t| t != pick);
+                let Some(without) = evidence.subset(&trial) else {
+                    continue;
+                };
+                if !tests.unnecessary(&with, &without) {
+                    continue;
+                }
+                let mut dropped = vec![pick];
+                // besides the pick, only tasks that fit clearly worse than
+                // it go (taken for motion a wrong pick left): on random
+                // sequence 5 of seed 1 at 1 mrad a right screw ties with
+                // the feet and, within the noise, explains the CoM and the
+                // left hand too, whose fits are as good as the pick's
+                let tie = EXCHANGE_TIE * own(pick).unwrap_or(f64::INFINITY);
+                let keep: Vec<usize> = trial
+                    .iter()
+                    .copied()
+                    .filter(|&t| t == c || prior.contains(&t) || own(t).is_none_or(|s| s <= tie))
+                    .collect();
+                let Some(more) = minimal(evidence, &tests, &mut trial, &keep) else {
+                    continue;
+                };
+                dropped.extend(more);
+                // fewer tasks (one for several), then fewer dimensions
+                let d = (trial.len(), size(&trial));
+                if trial.len() >= kept.len() || best.as_ref().is_some_and(|b| d >= b.0) {
+                    continue;
+                }
+                // one test of the exchange against what it replaces: each
+                // drop is within the noise of the set before it, their sum
+                // need not be
+                let (Some(was), Some(now)) = (evidence.subset(&kept), evidence.subset(&trial))
+                else {
+                    continue;
+                };
+                if tests.unnecessary(&was, &now) {
+                    best = Some((d, trial, dropped));
                 }
             }
-            if missing {
-                return None;
-            }
-            match best {
-                Some((i, sub, _)) => {
-                    pruned.push(kept[i]);
-                    match sub {
-                        Some(t) => kept[i] = t,
-                        None => {
-                            kept.remove(i);
-                        }
-                    }
-                }
-                None => break,
-            }
+            let Some((_, trial, dropped)) = best else {
+                break;
+            };
+            kept = trial;
+            pruned.extend(dropped);
         }
     }
     let detected: Vec<usize> = kept
@@ -445,6 +483,77 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
         implied,
         noise,
     })
+}
+
+/// Scores within this factor of an iteration's best are ties that the
+/// minimal explanation's exchanges try ([`select`]).
+const EXCHANGE_TIE: f64 = 3.0;
+
+/// Drops from `kept` a task not in `keep`, or replaces it by a
+/// sub-task (Screw by its Grab), while no significant motion is left (the
+/// change that removes the most task dimensions first, then the one that
+/// leaves the least motion): the tasks dropped or replaced, in order.
+/// `None` while the evidence cannot give a subset's motion yet.
+fn minimal(
+    evidence: &mut dyn Evidence,
+    tests: &Tests,
+    kept: &mut Vec<usize>,
+    keep: &[usize],
+) -> Option<Vec<usize>> {
+    let k = evidence.dims().len();
+    let mut pruned = Vec::new();
+    loop {
+        // evidence that cannot give a subset's motion yet decides nothing
+        let base = evidence.subset(kept)?;
+        let mut best: Option<(usize, Option<usize>, (usize, f64))> = None;
+        let mut missing = false;
+        for i in (0..kept.len()).filter(|&i| !keep.contains(&kept[i])) {
+            let options: Vec<Option<usize>> = std::iter::once(None)
+                .chain(
+                    (0..k)
+                        .filter(|&t| evidence.contains(kept[i], t) && !kept.contains(&t))
+                        .map(Some),
+                )
+                .collect();
+            for sub in options {
+                let trial: Vec<usize> = kept
+                    .iter()
+                    .enumerate()
+                    .filter(|&(j, _)| j != i)
+                    .map(|(_, &t)| t)
+                    .chain(sub)
+                    .collect();
+                if trial.is_empty() {
+                    continue;
+                }
+                // asked for all, so that a stream makes them together
+                let Some(l) = evidence.subset(&trial) else {
+                    missing = true;
+                    continue;
+                };
+                let removed = evidence.dims()[kept[i]] - sub.map_or(0, |t| evidence.dims()[t]);
+                let key = (removed, -l.energy);
+                if tests.unnecessary(&base, &l) && best.is_none_or(|b| key > b.2) {
+                    best = Some((i, sub, key));
+                }
+            }
+        }
+        if missing {
+            return None;
+        }
+        match best {
+            Some((i, sub, _)) => {
+                pruned.push(kept[i]);
+                match sub {
+                    Some(t) => kept[i] = t,
+                    None => {
+                        kept.remove(i);
+                    }
+                }
+            }
+            None => return Some(pruned),
+        }
+    }
 }
 
 /// Every pool task as a candidate at the last level of `sel` (made by
