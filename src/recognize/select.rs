@@ -411,6 +411,25 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
             type Exchange = ((usize, usize), Vec<usize>, Vec<usize>);
             let mut best: Option<Exchange> = None;
             for (pick, c) in ties {
+                // besides the pick, only tasks picked after it that fit
+                // clearly worse than it go (taken for motion a wrong pick
+                // left): on random sequence 5 of seed 1 at 1 mrad a right
+                // screw ties with the feet and, within the noise, explains
+                // the CoM and the left hand too, whose fits are as good as
+                // the pick's. Without such a task no exchange leaves fewer
+                // tasks, and none is tried (no subsets asked for)
+                let at = iterations.iter().position(|it| it.task == pick);
+                let tie = EXCHANGE_TIE * own(pick).unwrap_or(f64::INFINITY);
+                let worse = |t: usize| {
+                    !prior.contains(&t)
+                        && iterations
+                            .iter()
+                            .position(|it| it.task == t)
+                            .is_some_and(|j| Some(j) > at && iterations[j].score > tie)
+                };
+                if !kept.iter().any(|&t| worse(t)) {
+                    continue;
+                }
                 let mut trial = kept.clone();
                 trial.push(c);
                 // a trial whose subsets a stream has not made yet waits for
@@ -426,17 +445,7 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
                     continue;
                 }
                 let mut dropped = vec![pick];
-                // besides the pick, only tasks that fit clearly worse than
-                // it go (taken for motion a wrong pick left): on random
-                // sequence 5 of seed 1 at 1 mrad a right screw ties with
-                // the feet and, within the noise, explains the CoM and the
-                // left hand too, whose fits are as good as the pick's
-                let tie = EXCHANGE_TIE * own(pick).unwrap_or(f64::INFINITY);
-                let keep: Vec<usize> = trial
-                    .iter()
-                    .copied()
-                    .filter(|&t| t == c || prior.contains(&t) || own(t).is_none_or(|s| s <= tie))
-                    .collect();
+                let keep: Vec<usize> = trial.iter().copied().filter(|&t| !worse(t)).collect();
                 let Some(more) = minimal(evidence, &tests, &mut trial, &keep) else {
                     continue;
                 };
