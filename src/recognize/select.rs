@@ -372,104 +372,8 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
     let mut pruned = Vec::new();
     if converged {
         pruned = minimal(evidence, &tests, &mut kept, &[])?;
-        // exchanges: the greedy order takes at each iteration the best
-        // score, but a candidate within [`EXCHANGE_TIE`] of it explains that
-        // motion about as well, and may explain what later picks were taken
-        // for. Tried for every kept pick and its ties: added, the tie must
-        // make the pick unnecessary, and with the kept tasks it makes
-        // unnecessary dropped, fewer tasks must be left (one for several).
-        // On paper motion 4b at 1 mrad the greedy order took a head, a right
-        // hand and the chest for what the CoM task does (it holds the body
-        // while the left hand turns): 10 of 20 seeds' last live hypotheses.
-        // A stream's prior (the tasks before its latest switch, `Evidence::
-        // prior`) is not exchanged: a converged task held across a switch
-        // fits poorly in the window after it (seq_reach_release at 12 bits:
-        // the right hand, held as the left joins, went with the feet for a
-        // head).
-        let own = |t: usize| iterations.iter().find(|it| it.task == t).map(|it| it.score);
-        loop {
-            let dims = evidence.dims().to_vec();
-            let size = |set: &[usize]| set.iter().map(|&t| dims[t]).sum::<usize>();
-            let ties: Vec<(usize, usize)> = iterations
-                .iter()
-                .filter(|it| kept.contains(&it.task))
-                .flat_map(|it| {
-                    it.candidates
-                        .iter()
-                        .filter(|c| c.score.is_some_and(|s| s <= EXCHANGE_TIE * it.score))
-                        .map(move |c| (it.task, c.task))
-                })
-                .filter(|&(pick, c)| {
-                    !prior.contains(&pick)
-                        && !kept.contains(&c)
-                        && !kept
-                            .iter()
-                            .any(|&t| evidence.contains(t, c) || evidence.contains(c, t))
-                })
-                .collect();
-            // (tasks, dimensions) left, the set left, the tasks dropped
-            type Exchange = ((usize, usize), Vec<usize>, Vec<usize>);
-            let mut best: Option<Exchange> = None;
-            for (pick, c) in ties {
-                // besides the pick, only tasks picked after it that fit
-                // clearly worse than it go (taken for motion a wrong pick
-                // left): on random sequence 5 of seed 1 at 1 mrad a right
-                // screw ties with the feet and, within the noise, explains
-                // the CoM and the left hand too, whose fits are as good as
-                // the pick's. Without such a task no exchange leaves fewer
-                // tasks, and none is tried (no subsets asked for)
-                let at = iterations.iter().position(|it| it.task == pick);
-                let tie = EXCHANGE_TIE * own(pick).unwrap_or(f64::INFINITY);
-                let worse = |t: usize| {
-                    !prior.contains(&t)
-                        && iterations
-                            .iter()
-                            .position(|it| it.task == t)
-                            .is_some_and(|j| Some(j) > at && iterations[j].score > tie)
-                };
-                if !kept.iter().any(|&t| worse(t)) {
-                    continue;
-                }
-                let mut trial = kept.clone();
-                trial.push(c);
-                // a trial whose subsets a stream has not made yet waits for
-                // a later hop (the hypothesis is not held for it)
-                let Some(with) = evidence.subset(&trial) else {
-                    continue;
-                };
-                trial.retain(|&t| t != pick);
-                let Some(without) = evidence.subset(&trial) else {
-                    continue;
-                };
-                if !tests.unnecessary(&with, &without) {
-                    continue;
-                }
-                let mut dropped = vec![pick];
-                let keep: Vec<usize> = trial.iter().copied().filter(|&t| !worse(t)).collect();
-                let Some(more) = minimal(evidence, &tests, &mut trial, &keep) else {
-                    continue;
-                };
-                dropped.extend(more);
-                // fewer tasks (one for several), then fewer dimensions
-                let d = (trial.len(), size(&trial));
-                if trial.len() >= kept.len() || best.as_ref().is_some_and(|b| d >= b.0) {
-                    continue;
-                }
-                // one test of the exchange against what it replaces: each
-                // drop is within the noise of the set before it, their sum
-                // need not be
-                let (Some(was), Some(now)) = (evidence.subset(&kept), evidence.subset(&trial))
-                else {
-                    continue;
-                };
-                if tests.unnecessary(&was, &now) {
-                    best = Some((d, trial, dropped));
-                }
-            }
-            let Some((_, trial, dropped)) = best else {
-                break;
-            };
-            kept = trial;
+        while let Some((left, dropped)) = exchange(evidence, &tests, &iterations, &prior, &kept) {
+            kept = left;
             pruned.extend(dropped);
         }
     }
@@ -497,6 +401,98 @@ pub fn select(evidence: &mut dyn Evidence, settings: &SelectSettings) -> Option<
 /// Scores within this factor of an iteration's best are ties that the
 /// minimal explanation's exchanges try ([`select`]).
 const EXCHANGE_TIE: f64 = 3.0;
+
+/// One exchange in the minimal explanation `kept`: the set it leaves and
+/// the tasks it drops, the smallest such (fewest tasks, then fewest
+/// dimensions), or `None`.
+///
+/// The greedy order takes at each iteration the best score, but a
+/// candidate within [`EXCHANGE_TIE`] of it explains that motion about as
+/// well, and may explain what later picks were taken for. Tried for every
+/// kept pick and its ties: added, the tie must make the pick unnecessary;
+/// then, besides the pick, only tasks picked after it that fit clearly
+/// worse than it (score above `EXCHANGE_TIE` times the pick's: taken for
+/// motion a wrong pick left) may go, and fewer tasks must be left (one for
+/// several). On paper motion 4b at 1 mrad the greedy order took a head, a
+/// right hand and the chest for what the CoM task does (it holds the body
+/// while the left hand turns): 10 of 20 seeds' last live hypotheses. On
+/// random sequence 5 of seed 1 at 1 mrad a right screw ties with the feet
+/// and, within the noise, explains the CoM and the left hand too, whose
+/// fits are as good as the pick's: they stay. A pick without a worse task
+/// after it is not tried (no subsets asked for). A stream's `prior` (the
+/// tasks before its latest switch) is not exchanged: a converged task held
+/// across a switch fits poorly in the window after it (seq_reach_release
+/// at 12 bits: the right hand, held as the left joins, went with the feet
+/// for a head). A trial whose subsets a stream has not made yet waits for
+/// a later hop (the hypothesis is not held for it).
+fn exchange(
+    evidence: &mut dyn Evidence,
+    tests: &Tests,
+    iterations: &[Iteration],
+    prior: &[usize],
+    kept: &[usize],
+) -> Option<Exchange> {
+    let dims = evidence.dims().to_vec();
+    let size = |set: &[usize]| (set.len(), set.iter().map(|&t| dims[t]).sum::<usize>());
+    // each kept task's iteration (a sub-task put in by the pruning has none)
+    let picked = |t: usize| iterations.iter().position(|it| it.task == t);
+    let mut best: Option<((usize, usize), Exchange)> = None;
+    for (at, it) in iterations.iter().enumerate() {
+        let pick = it.task;
+        if !kept.contains(&pick) || prior.contains(&pick) {
+            continue;
+        }
+        let tie = EXCHANGE_TIE * it.score;
+        let worse = |t: usize| {
+            !prior.contains(&t) && picked(t).is_some_and(|j| j > at && iterations[j].score > tie)
+        };
+        if !kept.iter().any(|&t| worse(t)) {
+            continue;
+        }
+        let ties = it.candidates.iter().filter(|c| {
+            c.score.is_some_and(|s| s <= tie)
+                && !kept.contains(&c.task)
+                && !kept
+                    .iter()
+                    .any(|&t| evidence.contains(t, c.task) || evidence.contains(c.task, t))
+        });
+        for c in ties.map(|c| c.task).collect::<Vec<_>>() {
+            let mut trial = kept.to_vec();
+            trial.push(c);
+            let Some(with) = evidence.subset(&trial) else {
+                continue;
+            };
+            trial.retain(|&t| t != pick);
+            let Some(without) = evidence.subset(&trial) else {
+                continue;
+            };
+            if !tests.unnecessary(&with, &without) {
+                continue;
+            }
+            let keep: Vec<usize> = trial.iter().copied().filter(|&t| !worse(t)).collect();
+            let Some(more) = minimal(evidence, tests, &mut trial, &keep) else {
+                continue;
+            };
+            let d = size(&trial);
+            if trial.len() >= kept.len() || best.as_ref().is_some_and(|b| d >= b.0) {
+                continue;
+            }
+            // one test of the exchange against what it replaces: each drop
+            // is within the noise of the set before it, their sum need not be
+            let (Some(was), Some(now)) = (evidence.subset(kept), evidence.subset(&trial)) else {
+                continue;
+            };
+            if tests.unnecessary(&was, &now) {
+                let dropped = std::iter::once(pick).chain(more).collect();
+                best = Some((d, (trial, dropped)));
+            }
+        }
+    }
+    best.map(|(_, e)| e)
+}
+
+/// An exchange's result: the set it leaves, the tasks it drops.
+type Exchange = (Vec<usize>, Vec<usize>);
 
 /// Drops from `kept` a task not in `keep`, or replaces it by a
 /// sub-task (Screw by its Grab), while no significant motion is left (the

@@ -296,7 +296,7 @@ fn live(args: AnalyzeArgs) -> Result<()> {
                     .map(|(n, x)| (n.clone(), json!(x)))
                     .collect::<serde_json::Map<_, _>>()
             };
-            let line = json!({
+            let mut line = json!({
                 "t": h.stamp,
                 "window": [h.window.0, h.window.1],
                 "active": names,
@@ -311,7 +311,6 @@ fn live(args: AnalyzeArgs) -> Result<()> {
                 "norm_initial": h.norm_initial,
                 "norm_final": h.norm_final,
             });
-            let mut line = line;
             if !streamed.gaze_points[i].is_empty() {
                 line["gaze_points"] = serde_json::Value::Object(points(i));
             }
