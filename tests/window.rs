@@ -113,10 +113,18 @@ fn paper_motions_streamed_end_with_their_stack() {
 /// `analyze` does, with the stack.
 #[test]
 fn motion_4b_under_noise_ends_with_its_com() {
+    let (last, want) = paper_motion_streamed_under_noise("4b", 2);
+    assert_eq!(last.as_ref(), Some(&want));
+}
+
+/// Paper motion `name` under 1 mrad of noise (`seed`, as `revctl simulate
+/// --noise 0.001 --seed S`), streamed: the last hypothesis' tasks, and
+/// the scenario's stack (both sorted).
+fn paper_motion_streamed_under_noise(name: &str, seed: u64) -> (Option<Vec<String>>, Vec<String>) {
     let robot = Robot::hrp2();
     let pool = Pool::humanoid(&robot.model).unwrap();
-    let (sc, mut sim) = paper_motion(&robot, &pool, "4b");
-    revctl::noise::add_joint_noise(&mut sim.q, robot.model.actuated_idx_q(), 1e-3, 2);
+    let (sc, mut sim) = paper_motion(&robot, &pool, name);
+    revctl::noise::add_joint_noise(&mut sim.q, robot.model.actuated_idx_q(), 1e-3, seed);
     let mut want: Vec<String> = sc.stack.iter().map(|e| e.name.clone()).collect();
     want.sort();
     let mut s = stream(&robot);
@@ -126,6 +134,18 @@ fn motion_4b_under_noise_ends_with_its_com() {
             last = Some(names(&s, &h.active));
         }
     }
+    (last, want)
+}
+
+/// Paper motion 5b under 1 mrad (seed 16, as `revctl simulate --noise
+/// 0.001 --seed 16`): the right hand converges (exactly exponentially)
+/// while the robot is still, and the held hypothesis' drift test dropped
+/// it at 1.965 s, its behaviour at the recognised gain (2.108 for 2) taken
+/// as exact; with the rate's error counted the stream ends, as `analyze`
+/// does, with the stack. (Seed 5 still loses it, to the stop test.)
+#[test]
+fn motion_5b_under_noise_keeps_its_converging_hand() {
+    let (last, want) = paper_motion_streamed_under_noise("5b", 16);
     assert_eq!(last.as_ref(), Some(&want));
 }
 

@@ -11,23 +11,25 @@
 //! The model is fitted over the window's samples before the tail (the
 //! whole window's fitted rate, a few others, or a constant for a task that
 //! has converged: the least by Schwarz's criterion), its residuals give
-//! the noise: their
-//! first differences its white part (`Cov(Δd)/2`, blind to a smooth misfit),
-//! their scatter beyond that a smooth misfit, where the behaviour does not
-//! describe the task to within its noise and there is no test. The statistic is `μᵀ V⁻¹ μ`, `μ` the tail's mean deviation
+//! the noise: their first differences its white part (`Cov(Δd)/2`, blind
+//! to a smooth misfit), their scatter beyond that a smooth misfit, where
+//! the behaviour does not describe the task to within its noise and there
+//! is no test. The statistic is `μᵀ V⁻¹ μ`, `μ` the tail's mean deviation
 //! from the model's prediction and `V` its variance: the white part over
 //! `r` plus the prediction's own uncertainty (a linear regression on
-//! `(1, φ)`). Under the null hypothesis it is about Hotelling's T² with
-//! `m` dimensions, and `m` on average: the same test on the tail before
-//! (validation) shows how well the model extrapolates this task, and a
-//! statistic there beyond its usual range scales the tail's down.
+//! `(1, φ)`, and on the rate's error `∂φ/∂λ` where the rate is an
+//! estimate: a rate a few percent off bends the prediction over the tail
+//! as a drift would). Under the null hypothesis it is about Hotelling's T²
+//! with `m` dimensions, and `m` on average: the same test on the tail
+//! before (validation) shows how well the model extrapolates this task,
+//! and a statistic there beyond its usual range scales the tail's down.
 //!
 //! Nothing here knows the robot: the caller passes one task's fit signal
 //! over the window.
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::recognize::fit_moments::decay_one;
+use crate::recognize::fit_moments::{self, decay_one};
 
 #[cfg(doc)]
 use crate::recognize::noise::chi_square_upper;
@@ -61,12 +63,26 @@ fn decays(t: &[f64], lambda: f64) -> impl Iterator<Item = f64> + '_ {
     t.iter().map(move |&tk| decay_one(lambda * (tk - t0)))
 }
 
+/// A task's rate λ (1/s) for the release test's model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rate {
+    /// Known exactly: the model's shapes are taken as they are (the
+    /// tests' tracks, whose rate is given).
+    #[cfg(test)]
+    Known(f64),
+    /// Fitted from the samples (the window's fit, or the gain the task was
+    /// recognised with): the rate's error, and that of a grid rate the
+    /// model chooses, is fitted before each tail and counted in the
+    /// prediction's uncertainty.
+    Estimated(f64),
+}
+
 /// The release statistics of one task over its window, one per tail.
 ///
 /// `grid`: the samples' times (s), oldest first, with the grid rates'
 /// shapes over them (made once for the tasks of one test); `y`: their fit
 /// signal, `m` coordinates per sample, sample-major; `rate`: the task's
-/// rate λ (1/s: the window's fitted one, or the gain the task was
+/// rate λ (the window's fitted one, or the gain the task was
 /// recognised with once the robot has converged), one candidate of the
 /// model before a tail (with a few grid rates, and a constant: the least
 /// by Schwarz's criterion); `tails`:
@@ -81,11 +97,16 @@ pub fn statistics(
     grid: &Grid,
     y: &[f64],
     m: usize,
-    rate: f64,
+    rate: Rate,
     tails: &[usize],
     correlated: f64,
     z: f64,
 ) -> Vec<Option<(f64, f64)>> {
+    let (rate, rate_estimated) = match rate {
+        #[cfg(test)]
+        Rate::Known(r) => (r, false),
+        Rate::Estimated(r) => (r, true),
+    };
     let t = grid.t;
     let n = t.len();
     if m == 0 || n == 0 || y.len() != n * m {
@@ -156,7 +177,21 @@ pub fn statistics(
         let shape = |g: usize| &shapes[g * n..g * n + len];
         let s = &at.iter().find(|a| a.0 == nb)?.1;
         let model = choose(s, r, m, nb);
-        let statistic = tail_statistic(y, m, nb, model.map(shape), correlated)?;
+        // a rate (the task's, or the grid's the model chose) is an
+        // estimate inside the grid's range; at its edges it stands for a
+        // line (0.1) or a step (12), not an exponential's rate
+        let (lo, hi) = (fit_moments::RATE_MIN, fit_moments::RATE_MAX);
+        let estimated = |g: usize| {
+            rate_estimated && rates[g] > lo * (1.0 + 1e-9) && rates[g] < hi * (1.0 - 1e-9)
+        };
+        let statistic = tail_statistic(
+            y,
+            m,
+            nb,
+            model.map(shape),
+            model.is_some_and(estimated),
+            correlated,
+        )?;
         let limit = hotelling_upper(m as f64, nu, z);
         if model.is_some_and(|g| rates[g] == rates[0]) || statistic <= limit {
             return Some((statistic, limit));
@@ -164,7 +199,7 @@ pub fn statistics(
         // a converging task's slow motion is not worth its parameters
         // before the tail and carries on in it: a release must also
         // leave the whole window's behaviour, at a lower confidence
-        let fitted = tail_statistic(y, m, nb, Some(shape(0)), correlated)?;
+        let fitted = tail_statistic(y, m, nb, Some(shape(0)), estimated(0), correlated)?;
         let confirm = hotelling_upper(m as f64, nu, z - CONFIRM_MARGIN);
         Some(if fitted > confirm {
             (statistic, limit)
@@ -468,12 +503,14 @@ fn choose(s: &[f64], r: usize, m: usize, nb: usize) -> Option<usize> {
 
 /// The statistic of the tail after `nb` samples of `y` (`m` coordinates per
 /// sample), the model before it fitted with `shape`, a rate's decay per
-/// sample (or `None`: a constant).
+/// sample (or `None`: a constant); `estimated`: the rate is an estimate,
+/// whose error the prediction counts.
 fn tail_statistic(
     y: &[f64],
     m: usize,
     nb: usize,
     shape: Option<&[f64]>,
+    estimated: bool,
     correlated: f64,
 ) -> Option<f64> {
     let n = y.len() / m;
@@ -485,7 +522,44 @@ fn tail_statistic(
     let exponential = fit.varies;
     let a = fit.slope;
     let c: Vec<f64> = (0..m).map(|d| fit.mean_y[d] - a[d] * mean_phi).collect();
-    let deviation = |k: usize, d: usize| y[k * m + d] - c[d] - a[d] * phi(k);
+    let line = |k: usize, d: usize| y[k * m + d] - c[d] - a[d] * phi(k);
+    // an estimated rate's error is, to first order, one more regressor,
+    // ∂φ/∂λ ∝ (t − t₀) φ = −φ ln φ / λ: fitted too, made orthogonal to 1
+    // and φ before the tail (its mean there and its slope on φ), so that
+    // it adds its own leverage to the prediction's
+    let psi = |k: usize| {
+        let p = phi(k);
+        if p > 0.0 {
+            p * p.ln()
+        } else {
+            0.0
+        }
+    };
+    let orthogonal = (estimated && exponential).then(|| {
+        let mean = (0..nb).map(psi).sum::<f64>() / nb as f64;
+        let slope = (0..nb)
+            .map(|k| (psi(k) - mean) * (phi(k) - mean_phi))
+            .sum::<f64>()
+            / cpp;
+        (mean, slope)
+    });
+    let rate_error = |k: usize| {
+        orthogonal.map_or(0.0, |(mean, slope)| {
+            psi(k) - mean - slope * (phi(k) - mean_phi)
+        })
+    };
+    let css: f64 = (0..nb).map(|k| rate_error(k).powi(2)).sum();
+    let rated = orthogonal.is_some() && css > 1e-12 * nb as f64;
+    let b: Vec<f64> = (0..m)
+        .map(|d| {
+            if rated {
+                (0..nb).map(|k| line(k, d) * rate_error(k)).sum::<f64>() / css
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let deviation = |k: usize, d: usize| line(k, d) - b[d] * rate_error(k);
     // the residuals' scatter (its trace) and their first differences'
     // (the white part; symmetric, its lower triangle made)
     let mut scatter = vec![0.0; m];
@@ -517,7 +591,7 @@ fn tail_statistic(
             white[(j, i)] = white[(i, j)];
         }
     }
-    let dof = (nb - 1 - if exponential { 2 } else { 0 }) as f64;
+    let dof = (nb - 1 - if exponential { 2 } else { 0 } - usize::from(rated)) as f64;
     white /= 2.0 * (nb - 1) as f64;
     // a smooth misfit (the scatter beyond the white part, by more than the
     // white part's own estimation error): the behaviour does not describe
@@ -530,18 +604,25 @@ fn tail_statistic(
     }
     // the tail's mean deviation, and the prediction's leverage there
     let mut mu = DVector::<f64>::zeros(m);
-    let mut tail_phi = 0.0;
+    let (mut tail_phi, mut tail_rate) = (0.0, 0.0);
     for k in nb..n {
         tail_phi += phi(k);
+        tail_rate += rate_error(k);
         for d in 0..m {
             mu[d] += deviation(k, d);
         }
     }
     mu /= tail as f64;
     tail_phi /= tail as f64;
+    tail_rate /= tail as f64;
     let leverage = 1.0 / nb as f64
         + if exponential {
             (tail_phi - mean_phi).powi(2) / cpp
+        } else {
+            0.0
+        }
+        + if rated {
+            tail_rate * tail_rate / css
         } else {
             0.0
         };
@@ -599,7 +680,7 @@ mod tests {
 
     /// The statistic over its limit.
     fn one(t: &[f64], y: &[f64], tail: usize) -> Option<f64> {
-        statistics(&Grid::new(t), y, 3, 2.0, &[tail], 0.0, 5.0)[0].map(|(s, l)| s / l)
+        statistics(&Grid::new(t), y, 3, Rate::Known(2.0), &[tail], 0.0, 5.0)[0].map(|(s, l)| s / l)
     }
 
     fn threshold() -> f64 {
@@ -646,6 +727,49 @@ mod tests {
             seen += usize::from(s > threshold());
         }
         assert!(seen >= 45, "seen in {seen} of 50");
+        // with the rate estimated, as the stream's are, the prediction
+        // counts its error and extrapolates less far: 15 mm/s is seen in
+        // 21 of 50, 20 mm/s in 49
+        let mut seen = 0;
+        for seed in 0..50 {
+            let (t, y) = track(8e-4, Some(0.8), 2e-2, seed);
+            let stats = statistics(&Grid::new(&t), &y, 3, Rate::Estimated(2.0), &[40], 0.0, 5.0);
+            let (s, l) = stats[0].expect("statistic");
+            seen += usize::from(s > l);
+        }
+        assert!(seen >= 45, "estimated rate: seen in {seen} of 50");
+    }
+
+    #[test]
+    fn a_rate_five_percent_off_is_no_release() {
+        // a reach converging at 2/s (0.2 m), 1 s at 200 Hz, 0.8 mm of
+        // noise, no release, the model's rate 2.1: taken as known, its
+        // shape's error over the tail is beyond the noise for some seeds
+        // (9 of 100); estimated, its error is fitted and counted
+        let (mut known, mut estimated) = (0, 0);
+        for seed in 0..100 {
+            let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+            let noise = Normal::new(0.0, 8e-4).expect("normal");
+            let t: Vec<f64> = (0..200).map(|k| k as f64 * 0.005).collect();
+            let y: Vec<f64> = t
+                .iter()
+                .flat_map(|&s| {
+                    let e = 0.2 * (-2.0 * s).exp();
+                    [0.3 + e, -0.2 - 0.4 * e, 0.5 + 0.2 * e].map(|v| v + noise.sample(&mut rng))
+                })
+                .collect();
+            let grid = Grid::new(&t);
+            let alarm = |rate| {
+                statistics(&grid, &y, 3, rate, &[10, 20, 40, 60], 0.0, 5.0)
+                    .iter()
+                    .flatten()
+                    .any(|&(s, l)| s > l)
+            };
+            known += usize::from(alarm(Rate::Known(2.1)));
+            estimated += usize::from(alarm(Rate::Estimated(2.1)));
+        }
+        assert!(known >= 3, "known rate: {known} of 100 released");
+        assert_eq!(estimated, 0, "estimated rate: {estimated} of 100 released");
     }
 
     #[test]
@@ -660,7 +784,7 @@ mod tests {
                 [0.3 + e, -0.2 - e, 0.5]
             })
             .collect();
-        assert!(statistics(&Grid::new(&t), &y, 3, 2.0, &[20], 0.0, 5.0)[0].is_none());
+        assert!(statistics(&Grid::new(&t), &y, 3, Rate::Known(2.0), &[20], 0.0, 5.0)[0].is_none());
         // with 1 mm of noise the misfit is hidden, and the test is made
         let mut rng = rand::rngs::StdRng::seed_from_u64(1);
         let noise = Normal::new(0.0, 1e-3).expect("normal");
@@ -732,7 +856,10 @@ mod tests {
     #[test]
     fn too_short_a_window_is_no_test() {
         let (t, y) = track(1e-3, None, 0.0, 0);
-        assert!(statistics(&Grid::new(&t[..20]), &y[..60], 3, 2.0, &[10], 0.0, 5.0)[0].is_none());
-        assert!(statistics(&Grid::new(&t), &y[..10], 3, 2.0, &[10], 0.0, 5.0)[0].is_none());
+        let none = |t: &[f64], y: &[f64]| {
+            statistics(&Grid::new(t), y, 3, Rate::Known(2.0), &[10], 0.0, 5.0)[0].is_none()
+        };
+        assert!(none(&t[..20], &y[..60]));
+        assert!(none(&t, &y[..10]));
     }
 }

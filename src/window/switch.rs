@@ -537,6 +537,7 @@ impl Stream {
         let raws = self.outs.iter().map(|o| o.raw).chain(after);
         let (t, y) = block_means(raws, &times, &self.scratch.task, m, b);
         let grid = release::Grid::new(&t);
+        let rate = release::Rate::Estimated(rate);
         let stats = release::statistics(&grid, &y, m, rate, &tails, rounding, SWITCH_CONFIDENCE);
         if stats.iter().flatten().any(|&(s, l)| s > l) {
             test.drift = Some(i);
