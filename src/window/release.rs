@@ -164,6 +164,12 @@ pub fn statistics(
                 .sum::<f64>();
         }
     }
+    // a rate (the task's, or the grid's the model chose) is an estimate
+    // inside the grid's range; at its edges it stands for a line (0.1) or a
+    // step (12), not an exponential's rate
+    let (lo, hi) = (fit_moments::RATE_MIN, fit_moments::RATE_MAX);
+    let estimated =
+        |g: usize| rate_estimated && rates[g] > lo * (1.0 + 1e-9) && rates[g] < hi * (1.0 - 1e-9);
     // the test of the `tail` samples ending at `len`: statistic and limit
     let test = |len: usize, tail: usize| -> Option<(f64, f64)> {
         let nb = len - tail;
@@ -177,13 +183,6 @@ pub fn statistics(
         let shape = |g: usize| &shapes[g * n..g * n + len];
         let s = &at.iter().find(|a| a.0 == nb)?.1;
         let model = choose(s, r, m, nb);
-        // a rate (the task's, or the grid's the model chose) is an
-        // estimate inside the grid's range; at its edges it stands for a
-        // line (0.1) or a step (12), not an exponential's rate
-        let (lo, hi) = (fit_moments::RATE_MIN, fit_moments::RATE_MAX);
-        let estimated = |g: usize| {
-            rate_estimated && rates[g] > lo * (1.0 + 1e-9) && rates[g] < hi * (1.0 - 1e-9)
-        };
         let statistic = tail_statistic(
             y,
             m,
@@ -535,25 +534,24 @@ fn tail_statistic(
             0.0
         }
     };
-    let orthogonal = (estimated && exponential).then(|| {
+    // per sample, made once (the deviations below ask for it per
+    // coordinate): empty unless the rate is an estimate
+    let mut errors: Vec<f64> = Vec::new();
+    if estimated && exponential {
         let mean = (0..nb).map(psi).sum::<f64>() / nb as f64;
         let slope = (0..nb)
             .map(|k| (psi(k) - mean) * (phi(k) - mean_phi))
             .sum::<f64>()
             / cpp;
-        (mean, slope)
-    });
-    let rate_error = |k: usize| {
-        orthogonal.map_or(0.0, |(mean, slope)| {
-            psi(k) - mean - slope * (phi(k) - mean_phi)
-        })
-    };
-    let css: f64 = (0..nb).map(|k| rate_error(k).powi(2)).sum();
-    let rated = orthogonal.is_some() && css > 1e-12 * nb as f64;
+        errors.extend((0..n).map(|k| psi(k) - mean - slope * (phi(k) - mean_phi)));
+    }
+    let rate_error = |k: usize| errors.get(k).copied().unwrap_or(0.0);
+    let css: f64 = errors[..nb.min(errors.len())].iter().map(|x| x * x).sum();
+    let rated = !errors.is_empty() && css > 1e-12 * nb as f64;
     let b: Vec<f64> = (0..m)
         .map(|d| {
             if rated {
-                (0..nb).map(|k| line(k, d) * rate_error(k)).sum::<f64>() / css
+                (0..nb).map(|k| line(k, d) * errors[k]).sum::<f64>() / css
             } else {
                 0.0
             }
