@@ -168,8 +168,46 @@ pub(super) struct Subset {
 /// ([`Stream::free_retired`]).
 pub(super) const RETIRED_SHARE: usize = 256;
 
-/// A subset asked for over at most this many outputs is made at once.
+/// A subset asked for over at most this many outputs is made at once
+/// (unless the caller may make nothing).
 pub(super) const EAGER_OUTPUTS: usize = 64;
+
+/// Cache units (one raw sample or output extended by one level, or made
+/// for one subset) a call may make.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Budget {
+    /// Everything missing.
+    All,
+    /// At most this many (none: only what is made already is used).
+    Units(usize),
+}
+
+impl Budget {
+    /// A setting's units (0: all).
+    pub(super) fn units(n: usize) -> Self {
+        if n == 0 {
+            Budget::All
+        } else {
+            Budget::Units(n)
+        }
+    }
+
+    /// Whether a call that spent `spent` units may make one more.
+    fn allows(self, spent: usize) -> bool {
+        match self {
+            Budget::All => true,
+            Budget::Units(n) => spent < n,
+        }
+    }
+
+    /// What is left after `spent` units.
+    fn after(self, spent: usize) -> Self {
+        match self {
+            Budget::All => Budget::All,
+            Budget::Units(n) => Budget::Units(n.saturating_sub(spent)),
+        }
+    }
+}
 
 /// Subsets kept at most; one not asked for in this many hypotheses goes.
 pub(super) const SUBSETS: usize = 96;
@@ -506,11 +544,11 @@ impl Stream {
         true
     }
 
-    /// Makes subset `s`'s caches over the window, at most `budget` units
-    /// (0: all); the units spent.
-    pub(super) fn subset_rebuild(&mut self, s: usize, budget: usize) -> usize {
+    /// Makes subset `s`'s caches over the window, within `budget`; the
+    /// units spent.
+    pub(super) fn subset_rebuild(&mut self, s: usize, budget: Budget) -> usize {
         let mut spent = 0;
-        let within = |spent: usize| budget == 0 || spent < budget;
+        let within = |spent: usize| budget.allows(spent);
         let Some(newest) = self.newest() else {
             return 0;
         };
@@ -548,12 +586,13 @@ impl Stream {
 
     /// Subset `tasks`'s motion over the window, if its caches are complete;
     /// registers it otherwise.
-    /// `budget`: the hop's rebuild budget (0: all at once).
+    /// `budget`: what the caller may make now; a new subset not made at
+    /// once is made by the rebuild between samples ([`Stream::rebuild_until`]).
     pub(super) fn subset_stats(
         &mut self,
         tasks: &[usize],
         dt: f64,
-        budget: usize,
+        budget: Budget,
     ) -> Option<LevelStats> {
         let found = self.subsets.iter().position(|s| s.tasks == tasks);
         let s = match found {
@@ -583,16 +622,22 @@ impl Stream {
                     ..Subset::default()
                 });
                 let s = self.subsets.len() - 1;
-                // at once when there is nothing to hold or little to do
-                if budget == 0 || self.outs.len() <= EAGER_OUTPUTS {
-                    self.subset_rebuild(s, 0);
+                // at once when there is nothing to hold, or little to do
+                // and the caller may make anything
+                let little = self.outs.len() <= EAGER_OUTPUTS && budget != Budget::Units(0);
+                if budget == Budget::All || little {
+                    self.subset_rebuild(s, Budget::All);
                 }
                 s
             }
         };
+        let nw = self.outs.len();
+        if budget == Budget::All && self.subsets[s].count != nw {
+            // registered by the selection run ahead, not made yet
+            self.subset_rebuild(s, Budget::All);
+        }
         let sub = &mut self.subsets[s];
         sub.idle = 0;
-        let nw = self.outs.len();
         (sub.count == nw).then(|| LevelStats {
             energy: sub.energy.max(0.0) * dt,
             free: sub.free.max(0.0) * dt,
@@ -891,18 +936,13 @@ impl Stream {
     }
 
     /// Extends raw samples and outputs to the cached order, newest first,
-    /// at most `budget` units (0: all).
-    pub(super) fn rebuild(&mut self, budget: usize) {
-        self.rebuild_until(budget, &mut || false);
-    }
-
-    /// [`Stream::rebuild`], stopping before a unit once `stop()` is true
-    /// (a real-time caller's next sample has come,
+    /// then the subsets' caches, within `budget`, stopping before a unit
+    /// once `stop()` is true (a real-time caller's next sample has come,
     /// [`Stream::prepare_until`]).
-    pub(super) fn rebuild_until(&mut self, budget: usize, stop: &mut dyn FnMut() -> bool) {
+    pub(super) fn rebuild_until(&mut self, budget: Budget, stop: &mut dyn FnMut() -> bool) {
         let depth = self.order.len();
         let mut spent = 0;
-        let mut within = |spent: usize| (budget == 0 || spent < budget) && !stop();
+        let mut within = |spent: usize| budget.allows(spent) && !stop();
         let order = self.order.clone();
         let newest = match self.newest() {
             Some(n) => n,
@@ -935,8 +975,7 @@ impl Stream {
             }
         }
         for s in 0..self.subsets.len() {
-            let left = if budget == 0 { 0 } else { budget - spent };
-            spent += self.subset_rebuild(s, left);
+            spent += self.subset_rebuild(s, budget.after(spent));
             if !within(spent) {
                 return;
             }
@@ -1012,11 +1051,14 @@ mod tests {
         }
         let tasks = [0, 2];
         let dt = s.period();
-        assert!(s.subset_stats(&tasks, dt, 0).is_some(), "made at once");
+        assert!(
+            s.subset_stats(&tasks, dt, Budget::All).is_some(),
+            "made at once"
+        );
         for i in 100..400 {
             push(&mut s, i);
             // asked for (kept), not made: it is there
-            let _ = s.subset_stats(&tasks, dt, 48);
+            let _ = s.subset_stats(&tasks, dt, Budget::Units(48));
         }
         let kept = s
             .subsets
@@ -1027,7 +1069,9 @@ mod tests {
         let (energy, count) = (s.subsets[kept].energy, s.subsets[kept].count);
         assert_eq!(count, s.outs.len());
         s.subsets.swap_remove(kept);
-        let fresh = s.subset_stats(&tasks, dt, 0).expect("made at once");
+        let fresh = s
+            .subset_stats(&tasks, dt, Budget::All)
+            .expect("made at once");
         assert_eq!(s.subsets.last().expect("fresh").count, count);
         assert!(
             (fresh.energy - energy.max(0.0) * dt).abs() <= 1e-9 * fresh.energy,

@@ -1,7 +1,7 @@
 //! The hypothesis of a hop: the selection (Algorithm 1) driven over the
 //! window's caches as its evidence, or the previous hypothesis held.
 
-use super::caches::SUBSET_IDLE;
+use super::caches::{Budget, SUBSET_IDLE};
 use super::fit_sums;
 use super::{Hypothesis, Stream};
 use crate::recognize::noise::NoiseModel;
@@ -46,26 +46,72 @@ impl Stream {
         Some(h)
     }
 
-    /// Runs the selection over the current window.
-    pub fn hypothesis(&mut self) -> Option<Hypothesis> {
-        let release_due = self.release_due();
-        self.estimate_gazes();
-        let nw = self.outs.len();
-        if nw < self.settings.min_samples.max(3) {
-            return self.hold();
-        }
-        let dt = self.period();
-        let noise = self.noise_model();
+    /// Every task's exponential fit (eq. 8) over the window: (residual
+    /// × dt, rate); no fit, (∞, 0).
+    fn window_fits(&mut self, dt: f64) -> Vec<(f64, f64)> {
         let grid = fit_sums::rates();
-        let fits: Vec<(f64, f64)> = self
-            .fits
+        self.fits
             .merged()
             .iter()
             .map(|f| {
                 f.fit(&grid)
                     .map_or((f64::INFINITY, 0.0), |g| (g.residual * dt, g.rate))
             })
-            .collect();
+            .collect()
+    }
+
+    /// The selection's settings, the stream's hysteresis in.
+    fn select_settings(&self) -> SelectSettings {
+        SelectSettings {
+            hysteresis: self.settings.hysteresis,
+            ..self.settings.recognize.select()
+        }
+    }
+
+    /// Between samples, after a hop that held its hypothesis for want of
+    /// caches or of outputs (a window restarted at a switch, one output
+    /// short of its first selection): the selection run ahead over the
+    /// window as it stands, its result unused, for the caches it asks
+    /// for, each made within the rebuild's budget (stopping once `stop()`
+    /// is true). A selection asks for its levels one after another, each
+    /// known only once the one before is made: run ahead, they are made
+    /// off the next hop's latency path, where the next sample's outputs
+    /// extend them (the hop makes what it still lacks).
+    pub(super) fn select_ahead(&mut self, stop: &mut dyn FnMut() -> bool) {
+        if !self.ahead || self.last.is_none() {
+            return;
+        }
+        if self.outs.len() + 1 < self.settings.min_samples.max(3) || stop() {
+            return;
+        }
+        let dt = self.period();
+        let noise = self.noise_model();
+        let fits = self.window_fits(dt);
+        let settings = self.select_settings();
+        let budget = Budget::units(self.settings.rebuild_budget);
+        let mut caches = Caches {
+            s: self,
+            noise,
+            fits: &fits,
+            dt,
+            budget,
+            stop,
+        };
+        let _ = select(&mut caches, &settings);
+    }
+
+    /// Runs the selection over the current window.
+    pub fn hypothesis(&mut self) -> Option<Hypothesis> {
+        let release_due = self.release_due();
+        self.estimate_gazes();
+        let nw = self.outs.len();
+        if nw < self.settings.min_samples.max(3) {
+            self.ahead = true;
+            return self.hold();
+        }
+        let dt = self.period();
+        let noise = self.noise_model();
+        let fits = self.window_fits(dt);
         if self.settings.detect_switches {
             if let Some(h) = self.released() {
                 return Some(h);
@@ -74,10 +120,7 @@ impl Stream {
                 self.begin_release();
             }
         }
-        let settings = SelectSettings {
-            hysteresis: self.settings.hysteresis,
-            ..self.settings.recognize.select()
-        };
+        let settings = self.select_settings();
         // bounded rebuilds keep a hop's cost small, but a selection whose
         // caches change faster than they are made (noise-fitted orders
         // and subsets, every hop different) would never end: after
@@ -87,9 +130,9 @@ impl Stream {
         // budget doubles for each further `STARVED` s instead
         let starved = (self.unanswered as f64 * dt / STARVED) as u32;
         let budget = if self.last.is_none() || (starved > 0 && nw <= STARVED_AT_ONCE) {
-            0
+            Budget::All
         } else {
-            self.settings.rebuild_budget << starved.min(STARVED_DOUBLINGS)
+            Budget::units(self.settings.rebuild_budget << starved.min(STARVED_DOUBLINGS))
         };
         let sel = {
             let mut caches = Caches {
@@ -98,6 +141,7 @@ impl Stream {
                 fits: &fits,
                 dt,
                 budget,
+                stop: &mut || false,
             };
             let sel = select(&mut caches, &settings);
             // what the selected tasks leave in each task's space, where a
@@ -109,6 +153,7 @@ impl Stream {
                 .unwrap_or_default();
             sel.map(|sel| (sel, remaining))
         };
+        self.preferred.clone_from(&self.order);
         for sub in &mut self.subsets {
             sub.idle += 1;
         }
@@ -116,9 +161,11 @@ impl Stream {
         self.retired.extend(idle);
         let Some((sel, remaining)) = sel else {
             self.unanswered += 1;
+            self.ahead = true;
             return self.hold();
         };
         self.unanswered = 0;
+        self.ahead = false;
         let (t_start, t_end) = (self.outs.front()?.t, self.outs.back()?.t);
         // the motion beyond the noise: when it has faded (the robot has
         // converged), there is nothing new to explain
@@ -248,7 +295,10 @@ struct Caches<'a> {
     noise: NoiseModel,
     fits: &'a [(f64, f64)],
     dt: f64,
-    budget: usize,
+    /// What each request for a level or subset may make.
+    budget: Budget,
+    /// Making stops once true (a real-time caller's next sample has come).
+    stop: &'a mut dyn FnMut() -> bool,
 }
 
 impl Evidence for Caches<'_> {
@@ -274,12 +324,17 @@ impl Evidence for Caches<'_> {
             .zip(&self.s.order)
             .take_while(|(a, b)| a == b)
             .count();
-        if common < prefix.len() {
-            self.s.set_level(common, prefix[common]);
-            self.s.rebuild(self.budget);
-        }
         let level = prefix.len();
         let nw = self.s.outs.len();
+        // a level set by the selection run ahead is made by the rebuild
+        // between samples, or at once by a hop that may make everything
+        let unmade = self.budget == Budget::All && self.s.sums.count(level) != nw;
+        if common < prefix.len() {
+            self.s.set_level(common, prefix[common]);
+        }
+        if common < prefix.len() || unmade {
+            self.s.rebuild_until(self.budget, self.stop);
+        }
         (self.s.sums.count(level) == nw).then(|| self.s.sums.level(level, nw, self.dt))
     }
 
@@ -302,7 +357,7 @@ impl Evidence for Caches<'_> {
     }
 
     fn preferred(&self) -> &[usize] {
-        &self.s.order
+        &self.s.preferred
     }
 
     fn prior(&self) -> &[usize] {
@@ -332,6 +387,77 @@ const STARVED_DOUBLINGS: u32 = 3;
 mod tests {
     use crate::task::Pool;
     use crate::window::{Hypothesis, Stream, StreamSettings};
+
+    /// A stream on a smooth motion of every joint, 200 Hz, `samples`
+    /// samples pushed, each prepared (as the daemon does).
+    fn moving_stream(samples: usize) -> (Stream, impl Fn(&mut Stream, usize)) {
+        let model = crate::robot::Robot::hrp2().model;
+        let q0 = crate::model::neutral(&model);
+        let pool = Pool::humanoid(&model).unwrap();
+        let settings = StreamSettings {
+            detect_switches: false,
+            ..Default::default()
+        };
+        let mut s = Stream::new(model, pool, settings);
+        let f = s.first;
+        let push = move |s: &mut Stream, i: usize| {
+            let t = i as f64 * 0.005;
+            let mut q = q0.clone();
+            for (j, v) in q[f..].iter_mut().enumerate() {
+                *v += 0.3 * (t * (1.0 + 0.1 * j as f64)).sin();
+            }
+            s.push(t, &q).expect("a valid sample");
+            s.prepare();
+        };
+        for i in 0..samples {
+            push(&mut s, i);
+        }
+        (s, push)
+    }
+
+    /// A window restarted (at a switch) one output short of its first
+    /// selection: the work between samples runs the selection ahead, so
+    /// that the next hop finds every level it asks for made (and makes
+    /// none), its order the one run ahead.
+    #[test]
+    fn the_first_selection_after_a_restart_is_made_ahead() {
+        let (mut s, push) = moving_stream(100);
+        assert!(s.last.is_some(), "a hypothesis");
+        let newest = s.newest().expect("samples");
+        s.restart_window(newest);
+        let min = s.settings.min_samples;
+        let mut i = 100;
+        while s.outs.len() + 1 < min {
+            push(&mut s, i);
+            i += 1;
+        }
+        assert!(s.ahead, "held for want of outputs");
+        assert!(!s.order.is_empty(), "the selection was run ahead");
+        let (order, nw) = (s.order.clone(), s.outs.len());
+        for level in 0..=order.len() {
+            assert_eq!(s.sums.count(level), nw, "level {level} made ahead");
+        }
+        push(&mut s, i);
+        assert_eq!(s.outs.len(), min);
+        let h = s.last.clone().expect("a hypothesis");
+        assert!(!h.held, "the first selection of the window");
+        assert_eq!(s.unanswered, 0);
+        assert_eq!(s.order[..order.len()], order[..], "the order run ahead");
+    }
+
+    /// A level the selection run ahead set but did not make (its budget
+    /// spent) is made by a hop that may make everything (no hypothesis to
+    /// hold, or starved): that hop does not hold for want of it.
+    #[test]
+    fn a_hop_that_may_make_everything_makes_a_level_set_ahead() {
+        let (mut s, _) = moving_stream(100);
+        let first = *s.order.first().expect("a selection order");
+        s.set_level(0, first);
+        assert!(s.sums.count(1) < s.outs.len(), "level 1 unmade");
+        s.last = None;
+        s.hypothesis();
+        assert_eq!(s.unanswered, 0, "the selection completed");
+    }
 
     #[test]
     fn hold_repeats_the_last_hypothesis_held_at_the_newest_sample() {

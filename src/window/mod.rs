@@ -65,7 +65,7 @@ use crate::recognize::dequantise::Dequantiser;
 use crate::recognize::noise::{Filter, NoiseHistogram};
 use crate::recognize::Settings;
 use crate::task::{Evaluator, Pool};
-use caches::{Out, Raw, Scratch, Subset};
+use caches::{Budget, Out, Raw, Scratch, Subset};
 use fit_sums::FitWindow;
 use levels::LevelSums;
 
@@ -268,6 +268,14 @@ pub struct Stream {
     converged: bool,
     /// Hops since the last completed selection.
     unanswered: usize,
+    /// The selection order as the last hop left it: the hysteresis's
+    /// preference ([`Evidence::preferred`](crate::recognize::select::Evidence::preferred)),
+    /// whatever order a selection run ahead left the caches in.
+    preferred: Vec<usize>,
+    /// The last hop held its hypothesis for want of caches or outputs:
+    /// the work between samples runs the selection ahead
+    /// ([`Stream::select_ahead`]).
+    ahead: bool,
     /// Per (task, the other tasks) of the held hypothesis, the stop test's
     /// caches by raw sample ([`switch`]).
     stop_caches: Vec<switch::StopCache>,
@@ -377,6 +385,8 @@ impl Stream {
             peak_rate: 0.0,
             converged: false,
             unanswered: 0,
+            preferred: Vec::new(),
+            ahead: false,
             stop_caches: Vec::new(),
             stop_since: 0,
             release: None,
@@ -477,6 +487,7 @@ impl Stream {
         self.sums.clear();
         self.fits.clear();
         self.order.clear();
+        self.preferred.clear();
         self.retired.append(&mut self.subsets);
         self.release = None;
         self.weight_sum = 0.0;
@@ -487,6 +498,7 @@ impl Stream {
         self.peak_rate = 0.0;
         self.converged = false;
         self.unanswered = 0;
+        self.ahead = false;
         let (n, rows, k) = (self.n, self.rows, self.dims.len());
         for r in self.raws.iter_mut() {
             r.truncate(0, n, rows, k);
@@ -774,7 +786,8 @@ impl Stream {
     /// rebuild, the release test's units, the freeing of retired subsets,
     /// each stopping once `stop()` is true.
     fn share(&mut self, stop: &mut dyn FnMut() -> bool) {
-        self.rebuild_until(self.settings.rebuild_budget, stop);
+        self.rebuild_until(Budget::units(self.settings.rebuild_budget), stop);
+        self.select_ahead(stop);
         self.release_work(stop);
         if !stop() {
             self.free_retired();

@@ -6,6 +6,7 @@ use std::collections::VecDeque;
 
 use nalgebra::DMatrix;
 
+use super::caches::Budget;
 use super::hypothesis::STILL;
 use super::{fit_sums, release, Hypothesis, Stream};
 use crate::linalg::{pseudo_inverse, PinvSettings};
@@ -596,7 +597,7 @@ impl Stream {
         let task = active[i];
         let others: Vec<usize> = active.iter().copied().filter(|&t| t != task).collect();
         // the others' null-space projection of each increment: a subset
-        let _ = self.subset_stats(&others, dt, self.settings.rebuild_budget);
+        let _ = self.subset_stats(&others, dt, Budget::units(self.settings.rebuild_budget));
         let s = self.subsets.iter().position(|s| s.tasks == others)?;
         self.subsets[s].idle = 0;
         let c = self.stop_cache(task, &others);
