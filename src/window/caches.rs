@@ -162,6 +162,9 @@ pub(super) struct Subset {
     /// samples evaluated and outputs made since make their own, so while
     /// every output is in, a rebuild has nothing to look for.
     pub(super) complete: bool,
+    /// Registered by a selection run ahead, not asked for by a hop since
+    /// (a hop that may make everything makes it).
+    pub(super) ahead: bool,
 }
 
 /// Raw samples' caches of retired subsets freed per sample
@@ -593,6 +596,7 @@ impl Stream {
         tasks: &[usize],
         dt: f64,
         budget: Budget,
+        ahead: bool,
     ) -> Option<LevelStats> {
         let found = self.subsets.iter().position(|s| s.tasks == tasks);
         let s = match found {
@@ -616,6 +620,7 @@ impl Stream {
                 }
                 self.subsets.push(Subset {
                     tasks: tasks.to_vec(),
+                    ahead,
                     raw_base: self.raw_base,
                     raws: self.raws.iter().map(|_| None).collect(),
                     outs: self.outs.iter().map(|_| None).collect(),
@@ -632,12 +637,13 @@ impl Stream {
             }
         };
         let nw = self.outs.len();
-        if budget == Budget::All && self.subsets[s].count != nw {
+        if budget == Budget::All && self.subsets[s].ahead && self.subsets[s].count != nw {
             // registered by the selection run ahead, not made yet
             self.subset_rebuild(s, Budget::All);
         }
         let sub = &mut self.subsets[s];
         sub.idle = 0;
+        sub.ahead &= ahead;
         (sub.count == nw).then(|| LevelStats {
             energy: sub.energy.max(0.0) * dt,
             free: sub.free.max(0.0) * dt,
@@ -1052,13 +1058,13 @@ mod tests {
         let tasks = [0, 2];
         let dt = s.period();
         assert!(
-            s.subset_stats(&tasks, dt, Budget::All).is_some(),
+            s.subset_stats(&tasks, dt, Budget::All, false).is_some(),
             "made at once"
         );
         for i in 100..400 {
             push(&mut s, i);
             // asked for (kept), not made: it is there
-            let _ = s.subset_stats(&tasks, dt, Budget::Units(48));
+            let _ = s.subset_stats(&tasks, dt, Budget::Units(48), false);
         }
         let kept = s
             .subsets
@@ -1070,7 +1076,7 @@ mod tests {
         assert_eq!(count, s.outs.len());
         s.subsets.swap_remove(kept);
         let fresh = s
-            .subset_stats(&tasks, dt, Budget::All)
+            .subset_stats(&tasks, dt, Budget::All, false)
             .expect("made at once");
         assert_eq!(s.subsets.last().expect("fresh").count, count);
         assert!(

@@ -60,6 +60,14 @@ impl Stream {
             .collect()
     }
 
+    /// The window's motion beyond the noise per second (its first level's
+    /// energy less what the noise gives over its free dimensions).
+    fn motion_rate(&self, noise: &NoiseModel, dt: f64) -> Option<f64> {
+        let (t_start, t_end) = (self.outs.front()?.t, self.outs.back()?.t);
+        let first = self.sums.level(0, self.outs.len(), dt);
+        Some((first.energy - noise.expected(first.free)) / (t_end - t_start).max(dt))
+    }
+
     /// The selection's settings, the stream's hysteresis in.
     fn select_settings(&self) -> SelectSettings {
         SelectSettings {
@@ -96,6 +104,7 @@ impl Stream {
             dt,
             budget,
             stop,
+            ahead: true,
         };
         let _ = select(&mut caches, &settings);
     }
@@ -111,7 +120,6 @@ impl Stream {
         }
         let dt = self.period();
         let noise = self.noise_model();
-        let fits = self.window_fits(dt);
         if self.settings.detect_switches {
             if let Some(h) = self.released() {
                 return Some(h);
@@ -120,6 +128,19 @@ impl Stream {
                 self.begin_release();
             }
         }
+        // a converged robot whose motion beyond the noise stays below
+        // `STILL` of its peak holds its hypothesis whatever a selection
+        // would find: none is run (nor are the caches it asks for aged)
+        if self.converged
+            && self.last.is_some()
+            && self.motion_rate(&noise, dt)? < STILL * self.peak_rate
+        {
+            if self.settings.detect_switches {
+                self.resumed_switch(&noise);
+            }
+            return self.hold();
+        }
+        let fits = self.window_fits(dt);
         let settings = self.select_settings();
         // bounded rebuilds keep a hop's cost small, but a selection whose
         // caches change faster than they are made (noise-fitted orders
@@ -142,6 +163,7 @@ impl Stream {
                 dt,
                 budget,
                 stop: &mut || false,
+                ahead: false,
             };
             let sel = select(&mut caches, &settings);
             // what the selected tasks leave in each task's space, where a
@@ -169,8 +191,7 @@ impl Stream {
         let (t_start, t_end) = (self.outs.front()?.t, self.outs.back()?.t);
         // the motion beyond the noise: when it has faded (the robot has
         // converged), there is nothing new to explain
-        let first = self.sums.level(0, nw, dt);
-        let rate = (first.energy - noise.expected(first.free)) / (t_end - t_start).max(dt);
+        let rate = self.motion_rate(&noise, dt)?;
         self.peak_rate = self.peak_rate.max(rate);
         if self.last.is_some() && (sel.iterations.is_empty() || rate < STILL * self.peak_rate) {
             self.converged = true;
@@ -299,6 +320,8 @@ struct Caches<'a> {
     budget: Budget,
     /// Making stops once true (a real-time caller's next sample has come).
     stop: &'a mut dyn FnMut() -> bool,
+    /// The selection run ahead between samples, not a hop's.
+    ahead: bool,
 }
 
 impl Evidence for Caches<'_> {
@@ -328,9 +351,12 @@ impl Evidence for Caches<'_> {
         let nw = self.s.outs.len();
         // a level set by the selection run ahead is made by the rebuild
         // between samples, or at once by a hop that may make everything
-        let unmade = self.budget == Budget::All && self.s.sums.count(level) != nw;
+        // (one set by a hop is left to the rebuild, as it always was)
+        let unmade =
+            self.budget == Budget::All && self.s.set_ahead && self.s.sums.count(level) != nw;
         if common < prefix.len() {
             self.s.set_level(common, prefix[common]);
+            self.s.set_ahead = self.ahead;
         }
         if common < prefix.len() || unmade {
             self.s.rebuild_until(self.budget, self.stop);
@@ -353,7 +379,7 @@ impl Evidence for Caches<'_> {
     }
 
     fn subset(&mut self, tasks: &[usize]) -> Option<LevelStats> {
-        self.s.subset_stats(tasks, self.dt, self.budget)
+        self.s.subset_stats(tasks, self.dt, self.budget, self.ahead)
     }
 
     fn preferred(&self) -> &[usize] {
@@ -453,6 +479,7 @@ mod tests {
         let (mut s, _) = moving_stream(100);
         let first = *s.order.first().expect("a selection order");
         s.set_level(0, first);
+        s.set_ahead = true;
         assert!(s.sums.count(1) < s.outs.len(), "level 1 unmade");
         s.last = None;
         s.hypothesis();

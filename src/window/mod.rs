@@ -276,6 +276,9 @@ pub struct Stream {
     /// the work between samples runs the selection ahead
     /// ([`Stream::select_ahead`]).
     ahead: bool,
+    /// The cached order's last change was a selection's run ahead
+    /// (a hop that may make everything makes its levels).
+    set_ahead: bool,
     /// Per (task, the other tasks) of the held hypothesis, the stop test's
     /// caches by raw sample ([`switch`]).
     stop_caches: Vec<switch::StopCache>,
@@ -387,6 +390,7 @@ impl Stream {
             unanswered: 0,
             preferred: Vec::new(),
             ahead: false,
+            set_ahead: false,
             stop_caches: Vec::new(),
             stop_since: 0,
             release: None,
@@ -488,6 +492,7 @@ impl Stream {
         self.fits.clear();
         self.order.clear();
         self.preferred.clear();
+        self.set_ahead = false;
         self.retired.append(&mut self.subsets);
         self.release = None;
         self.weight_sum = 0.0;

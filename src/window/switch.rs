@@ -597,7 +597,12 @@ impl Stream {
         let task = active[i];
         let others: Vec<usize> = active.iter().copied().filter(|&t| t != task).collect();
         // the others' null-space projection of each increment: a subset
-        let _ = self.subset_stats(&others, dt, Budget::units(self.settings.rebuild_budget));
+        let _ = self.subset_stats(
+            &others,
+            dt,
+            Budget::units(self.settings.rebuild_budget),
+            false,
+        );
         let s = self.subsets.iter().position(|s| s.tasks == others)?;
         self.subsets[s].idle = 0;
         let c = self.stop_cache(task, &others);
