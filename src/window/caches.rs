@@ -1025,15 +1025,14 @@ pub(super) fn project_level(raw: &mut Raw, n: usize, rows: usize) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    /// A subset made once is kept up sample by sample (its raw samples at
-    /// evaluation, its outputs as they are made), so a rebuild skips it
-    /// while it is complete: after 300 more samples it holds what a subset
-    /// made from scratch over the same window holds.
-    #[test]
-    fn a_complete_subset_stays_complete() {
+    /// A stream on a smooth motion of every joint, 200 Hz, `samples`
+    /// samples pushed, each prepared (as the daemon does).
+    pub(in crate::window) fn moving_stream(
+        samples: usize,
+    ) -> (Stream, impl Fn(&mut Stream, usize)) {
         let model = crate::robot::Robot::hrp2().model;
         let q0 = crate::model::neutral(&model);
         let pool = crate::task::Pool::humanoid(&model).unwrap();
@@ -1043,7 +1042,7 @@ mod tests {
         };
         let mut s = Stream::new(model, pool, settings);
         let f = s.first;
-        let push = |s: &mut Stream, i: usize| {
+        let push = move |s: &mut Stream, i: usize| {
             let t = i as f64 * 0.005;
             let mut q = q0.clone();
             for (j, v) in q[f..].iter_mut().enumerate() {
@@ -1052,9 +1051,19 @@ mod tests {
             s.push(t, &q).expect("a valid sample");
             s.prepare();
         };
-        for i in 0..100 {
+        for i in 0..samples {
             push(&mut s, i);
         }
+        (s, push)
+    }
+
+    /// A subset made once is kept up sample by sample (its raw samples at
+    /// evaluation, its outputs as they are made), so a rebuild skips it
+    /// while it is complete: after 300 more samples it holds what a subset
+    /// made from scratch over the same window holds.
+    #[test]
+    fn a_complete_subset_stays_complete() {
+        let (mut s, push) = moving_stream(100);
         let tasks = [0, 2];
         let dt = s.period();
         assert!(

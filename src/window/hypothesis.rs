@@ -412,34 +412,8 @@ const STARVED_DOUBLINGS: u32 = 3;
 #[cfg(test)]
 mod tests {
     use crate::task::Pool;
+    use crate::window::caches::tests::moving_stream;
     use crate::window::{Hypothesis, Stream, StreamSettings};
-
-    /// A stream on a smooth motion of every joint, 200 Hz, `samples`
-    /// samples pushed, each prepared (as the daemon does).
-    fn moving_stream(samples: usize) -> (Stream, impl Fn(&mut Stream, usize)) {
-        let model = crate::robot::Robot::hrp2().model;
-        let q0 = crate::model::neutral(&model);
-        let pool = Pool::humanoid(&model).unwrap();
-        let settings = StreamSettings {
-            detect_switches: false,
-            ..Default::default()
-        };
-        let mut s = Stream::new(model, pool, settings);
-        let f = s.first;
-        let push = move |s: &mut Stream, i: usize| {
-            let t = i as f64 * 0.005;
-            let mut q = q0.clone();
-            for (j, v) in q[f..].iter_mut().enumerate() {
-                *v += 0.3 * (t * (1.0 + 0.1 * j as f64)).sin();
-            }
-            s.push(t, &q).expect("a valid sample");
-            s.prepare();
-        };
-        for i in 0..samples {
-            push(&mut s, i);
-        }
-        (s, push)
-    }
 
     /// A window restarted (at a switch) one output short of its first
     /// selection: the work between samples runs the selection ahead, so
