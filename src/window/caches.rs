@@ -171,8 +171,7 @@ pub(super) struct Subset {
 /// ([`Stream::free_retired`]).
 pub(super) const RETIRED_SHARE: usize = 256;
 
-/// A subset asked for over at most this many outputs is made at once
-/// (unless the caller may make nothing).
+/// A subset asked for over at most this many outputs is made at once.
 pub(super) const EAGER_OUTPUTS: usize = 64;
 
 /// Cache units (one raw sample or output extended by one level, or made
@@ -181,7 +180,7 @@ pub(super) const EAGER_OUTPUTS: usize = 64;
 pub(super) enum Budget {
     /// Everything missing.
     All,
-    /// At most this many (none: only what is made already is used).
+    /// At most this many.
     Units(usize),
 }
 
@@ -627,10 +626,8 @@ impl Stream {
                     ..Subset::default()
                 });
                 let s = self.subsets.len() - 1;
-                // at once when there is nothing to hold, or little to do
-                // and the caller may make anything
-                let little = self.outs.len() <= EAGER_OUTPUTS && budget != Budget::Units(0);
-                if budget == Budget::All || little {
+                // at once when there is nothing to hold or little to do
+                if budget == Budget::All || self.outs.len() <= EAGER_OUTPUTS {
                     self.subset_rebuild(s, Budget::All);
                 }
                 s

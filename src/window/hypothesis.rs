@@ -86,10 +86,9 @@ impl Stream {
     /// off the next hop's latency path, where the next sample's outputs
     /// extend them (the hop makes what it still lacks).
     pub(super) fn select_ahead(&mut self, stop: &mut dyn FnMut() -> bool) {
-        if !self.ahead || self.last.is_none() {
-            return;
-        }
-        if self.outs.len() + 1 < self.settings.min_samples.max(3) || stop() {
+        let (nw, min) = (self.outs.len(), self.settings.min_samples.max(3));
+        let wanted = self.unanswered > 0 || nw + 1 == min;
+        if !wanted || nw + 1 < min || self.last.is_none() || stop() {
             return;
         }
         let dt = self.period();
@@ -115,7 +114,6 @@ impl Stream {
         self.estimate_gazes();
         let nw = self.outs.len();
         if nw < self.settings.min_samples.max(3) {
-            self.ahead = true;
             return self.hold();
         }
         let dt = self.period();
@@ -183,11 +181,9 @@ impl Stream {
         self.retired.extend(idle);
         let Some((sel, remaining)) = sel else {
             self.unanswered += 1;
-            self.ahead = true;
             return self.hold();
         };
         self.unanswered = 0;
-        self.ahead = false;
         let (t_start, t_end) = (self.outs.front()?.t, self.outs.back()?.t);
         // the motion beyond the noise: when it has faded (the robot has
         // converged), there is nothing new to explain
@@ -431,7 +427,10 @@ mod tests {
             push(&mut s, i);
             i += 1;
         }
-        assert!(s.ahead, "held for want of outputs");
+        assert!(
+            s.last.as_ref().is_some_and(|h| h.held),
+            "held for want of outputs"
+        );
         assert!(!s.order.is_empty(), "the selection was run ahead");
         let (order, nw) = (s.order.clone(), s.outs.len());
         for level in 0..=order.len() {

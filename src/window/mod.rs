@@ -272,10 +272,6 @@ pub struct Stream {
     /// preference ([`Evidence::preferred`](crate::recognize::select::Evidence::preferred)),
     /// whatever order a selection run ahead left the caches in.
     preferred: Vec<usize>,
-    /// The last hop held its hypothesis for want of caches or outputs:
-    /// the work between samples runs the selection ahead
-    /// ([`Stream::select_ahead`]).
-    ahead: bool,
     /// The cached order's last change was a selection's run ahead
     /// (a hop that may make everything makes its levels).
     set_ahead: bool,
@@ -389,7 +385,6 @@ impl Stream {
             converged: false,
             unanswered: 0,
             preferred: Vec::new(),
-            ahead: false,
             set_ahead: false,
             stop_caches: Vec::new(),
             stop_since: 0,
@@ -503,7 +498,6 @@ impl Stream {
         self.peak_rate = 0.0;
         self.converged = false;
         self.unanswered = 0;
-        self.ahead = false;
         let (n, rows, k) = (self.n, self.rows, self.dims.len());
         for r in self.raws.iter_mut() {
             r.truncate(0, n, rows, k);
