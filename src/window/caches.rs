@@ -158,9 +158,9 @@ pub(super) struct Subset {
     pub(super) count: usize,
     /// Hypotheses since it was last asked for.
     pub(super) idle: usize,
-    /// Whether a rebuild found every raw sample and output made: the
-    /// samples evaluated and outputs made since make their own, so while
-    /// every output is in, a rebuild has nothing to look for.
+    /// Whether a rebuild found every raw sample and output made: from then
+    /// on it lacks only the newest ones, which a catch-up makes oldest
+    /// first ([`Stream::subset_rebuild`]).
     pub(super) complete: bool,
     /// Registered by a selection run ahead, not asked for by a hop since
     /// (a hop that may make everything makes it).
@@ -303,13 +303,11 @@ impl Stream {
         raw.ju2.clear();
         raw.ju2.resize(k, 0.0);
         raw.evaluated = true;
-        // its chain for the cached order, and the subsets' projectors
+        // its chain for the cached order (the subsets' projectors are made
+        // when they are caught up, [`Stream::subset_rebuild`])
         let order = self.order.clone();
         for &task in &order {
             self.extend_chain(abs, task);
-        }
-        for s in 0..self.subsets.len() {
-            self.subset_raw(s, abs);
         }
         Ok(())
     }
@@ -449,20 +447,32 @@ impl Stream {
         while raw.projected_levels(n) < raw.chain_levels() + 1 {
             project_level(raw, n, rows);
         }
-        for s in 0..self.subsets.len() {
-            self.subset_increment(s, abs);
+    }
+
+    /// Whether subset `s` holds all it can of raw sample `abs`: its
+    /// projector, and its projected increment once the increment is known.
+    pub(super) fn subset_made(&self, s: usize, abs: usize) -> bool {
+        let sub = &self.subsets[s];
+        match sub.raws.get(abs - sub.raw_base) {
+            Some(Some((_, _, p, _))) => p.is_some() || self.raws[abs - self.raw_base].u.is_empty(),
+            _ => false,
         }
     }
 
     /// Subset `s`'s projector at raw sample `abs` (evaluated), and its
-    /// projected increment if the increment is known.
-    pub(super) fn subset_raw(&mut self, s: usize, abs: usize) {
+    /// projected increment if the increment is known; whether it made
+    /// either.
+    pub(super) fn subset_raw(&mut self, s: usize, abs: usize) -> bool {
         let (n, rows) = (self.n, self.rows);
         let threshold = self.settings.recognize.pinv.threshold;
         let sub = &self.subsets[s];
         let slot = abs - sub.raw_base;
         if sub.raws[slot].is_some() {
-            return;
+            if self.subset_made(s, abs) {
+                return false;
+            }
+            self.subset_increment(s, abs);
+            return true;
         }
         let raw = &self.raws[abs - self.raw_base];
         let mut basis = Vec::new();
@@ -483,6 +493,7 @@ impl Stream {
         if !self.raws[abs - self.raw_base].u.is_empty() {
             self.subset_increment(s, abs);
         }
+        true
     }
 
     /// Subset `s`'s projected increment at raw sample `abs`.
@@ -547,35 +558,36 @@ impl Stream {
     }
 
     /// Makes subset `s`'s caches over the window, within `budget`; the
-    /// units spent.
+    /// units spent. A push leaves the subsets alone (only a selection or
+    /// the release test reads them): once complete, a subset is caught up
+    /// here, oldest first, with the raw samples and outputs that came since
+    /// (whoever asks first: the hop's selection or the work between
+    /// samples), so that what it lacks stays the newest.
     pub(super) fn subset_rebuild(&mut self, s: usize, budget: Budget) -> usize {
-        let mut spent = 0;
-        let within = |spent: usize| budget.allows(spent);
         let Some(newest) = self.newest() else {
             return 0;
         };
         let nw = self.outs.len();
-        if self.subsets[s].complete && self.subsets[s].count == nw {
-            return 0;
-        }
         // the raw samples the window's outputs (and the next ones) use
         let first = self
             .outs
             .front()
             .map_or(self.segment, |o| o.first)
             .max(self.raw_base);
+        if self.subsets[s].complete {
+            return self.subset_catch_up(s, first, newest, budget);
+        }
+        let mut spent = 0;
         for abs in (first..=newest).rev() {
-            if !within(spent) {
+            if !budget.allows(spent) {
                 return spent;
             }
-            let sub = &self.subsets[s];
-            if self.raws[abs - self.raw_base].evaluated && sub.raws[abs - sub.raw_base].is_none() {
-                self.subset_raw(s, abs);
+            if self.raws[abs - self.raw_base].evaluated && self.subset_raw(s, abs) {
                 spent += 1;
             }
         }
-        for idx in (0..self.outs.len()).rev() {
-            if !within(spent) {
+        for idx in (0..nw).rev() {
+            if !budget.allows(spent) {
                 return spent;
             }
             if self.subset_output(s, idx) {
@@ -583,6 +595,37 @@ impl Stream {
             }
         }
         self.subsets[s].complete = self.subsets[s].count == nw;
+        spent
+    }
+
+    /// Subset `s`, complete, caught up from the oldest raw sample (from
+    /// `first` to `newest`) and output it lacks, within `budget`: what it
+    /// lacks is the newest, so the next call finds it from the newest back.
+    fn subset_catch_up(&mut self, s: usize, first: usize, newest: usize, budget: Budget) -> usize {
+        let mut spent = 0;
+        // every raw sample but the newest is evaluated (a push evaluates
+        // the one before its own)
+        let top = newest + 1 - usize::from(!self.raws[newest - self.raw_base].evaluated);
+        let mut from = top;
+        while from > first && !self.subset_made(s, from - 1) {
+            from -= 1;
+        }
+        for abs in from..top {
+            if !budget.allows(spent) {
+                return spent;
+            }
+            if self.subset_raw(s, abs) {
+                spent += 1;
+            }
+        }
+        let sub = &self.subsets[s];
+        let lacking = sub.outs.iter().rev().take_while(|o| o.is_none()).count();
+        for idx in self.outs.len() - lacking..self.outs.len() {
+            if !budget.allows(spent) || !self.subset_output(s, idx) {
+                return spent;
+            }
+            spent += 1;
+        }
         spent
     }
 
@@ -634,8 +677,10 @@ impl Stream {
             }
         };
         let nw = self.outs.len();
-        if budget == Budget::All && self.subsets[s].ahead && self.subsets[s].count != nw {
-            // registered by the selection run ahead, not made yet
+        let sub = &self.subsets[s];
+        if sub.complete || (budget == Budget::All && sub.ahead && sub.count != nw) {
+            // complete: caught up with the samples since (a push leaves
+            // them); registered by the selection run ahead, not made yet
             self.subset_rebuild(s, Budget::All);
         }
         let sub = &mut self.subsets[s];
@@ -802,9 +847,8 @@ impl Stream {
         self.outs.push_back(o);
         let idx = self.outs.len() - 1;
         while self.extend_output(idx) {}
-        for s in 0..self.subsets.len() {
-            self.subsets[s].outs.push_back(None);
-            self.subset_output(s, idx);
+        for sub in &mut self.subsets {
+            sub.outs.push_back(None);
         }
     }
 
@@ -871,6 +915,48 @@ impl Stream {
         let Some(t) = self.outs.back().map(|o| o.t) else {
             return;
         };
+        self.slide_outputs(t);
+        self.slide_raws();
+    }
+
+    /// Drops, between samples, the outputs that the next sample's output
+    /// (of raw sample `newest + 1 − h`, whose stamp is known) pushes out of
+    /// the window, and the subsets' raw samples older than the outputs
+    /// left use: the next push finds the window's sums and fits without
+    /// them, and slides nothing out itself but the raw samples (the noise
+    /// estimate's, the jump test's). The window between samples is then
+    /// one output short of its length.
+    pub(super) fn slide_ahead(&mut self) {
+        let Some(newest) = self.newest() else {
+            return;
+        };
+        let h = self.h;
+        if h == 0 || newest + 1 < h {
+            return;
+        }
+        let k = newest + 1 - h;
+        if k < self.segment
+            || k < self.raw_base
+            || self.outs.back().is_none_or(|o| o.raw >= k)
+            || !self.raw(k).evaluated
+        {
+            return;
+        }
+        let before = h.min(k - self.segment).min(k - self.raw_base);
+        if self.kernel(before).is_none() {
+            return;
+        }
+        self.slide_outputs(self.raw(k).t);
+        let first = self.outs.front().map_or(k, |o| o.first);
+        for sub in &mut self.subsets {
+            let gone = first.saturating_sub(sub.raw_base).min(sub.raws.len());
+            sub.raws.drain(..gone);
+            sub.raw_base += gone;
+        }
+    }
+
+    /// Drops the outputs older than the window before an output at `t`.
+    fn slide_outputs(&mut self, t: f64) {
         while self
             .outs
             .front()
@@ -888,6 +974,11 @@ impl Stream {
                 }
             }
         }
+    }
+
+    /// Drops the raw samples no output, switch test or noise estimate
+    /// needs any more.
+    fn slide_raws(&mut self) {
         let newest = self.newest().expect("a sample");
         // the raw samples of the window's outputs (of the segment, before
         // its first output), and those of the velocity-jump test
@@ -1025,26 +1116,31 @@ pub(super) fn project_level(raw: &mut Raw, n: usize, rows: usize) {
 pub(super) mod tests {
     use super::*;
 
-    /// A stream on a smooth motion of every joint, 200 Hz, `samples`
-    /// samples pushed, each prepared (as the daemon does).
+    /// Sample `i` of a smooth motion of every joint, 200 Hz: its time and
+    /// configuration.
+    pub(in crate::window) fn moving_sample(s: &Stream, i: usize) -> (f64, Vec<f64>) {
+        let t = i as f64 * 0.005;
+        let mut q = crate::model::neutral(&s.model);
+        for (j, v) in q[s.first..].iter_mut().enumerate() {
+            *v += 0.3 * (t * (1.0 + 0.1 * j as f64)).sin();
+        }
+        (t, q)
+    }
+
+    /// A stream on [`moving_sample`]'s motion, `samples` samples pushed,
+    /// each prepared (as the daemon does).
     pub(in crate::window) fn moving_stream(
         samples: usize,
     ) -> (Stream, impl Fn(&mut Stream, usize)) {
         let model = crate::robot::Robot::hrp2().model;
-        let q0 = crate::model::neutral(&model);
         let pool = crate::task::Pool::humanoid(&model).unwrap();
         let settings = super::super::StreamSettings {
             detect_switches: false,
             ..Default::default()
         };
         let mut s = Stream::new(model, pool, settings);
-        let f = s.first;
-        let push = move |s: &mut Stream, i: usize| {
-            let t = i as f64 * 0.005;
-            let mut q = q0.clone();
-            for (j, v) in q[f..].iter_mut().enumerate() {
-                *v += 0.3 * (t * (1.0 + 0.1 * j as f64)).sin();
-            }
+        let push = |s: &mut Stream, i: usize| {
+            let (t, q) = moving_sample(s, i);
             s.push(t, &q).expect("a valid sample");
             s.prepare();
         };
@@ -1054,10 +1150,10 @@ pub(super) mod tests {
         (s, push)
     }
 
-    /// A subset made once is kept up sample by sample (its raw samples at
-    /// evaluation, its outputs as they are made), so a rebuild skips it
-    /// while it is complete: after 300 more samples it holds what a subset
-    /// made from scratch over the same window holds.
+    /// A subset made once is caught up with the samples since whenever it
+    /// is asked for or the work between samples comes to it, never
+    /// rebuilt: after 300 more samples it holds what a subset made from
+    /// scratch over the same window holds.
     #[test]
     fn a_complete_subset_stays_complete() {
         let (mut s, push) = moving_stream(100);
@@ -1090,6 +1186,73 @@ pub(super) mod tests {
             "{} vs {}",
             fresh.energy,
             energy * dt
+        );
+    }
+
+    /// A push leaves a complete subset alone (only a selection or the
+    /// release test reads it); whoever asks for it next catches it up to
+    /// what a subset made from scratch over the same window holds.
+    #[test]
+    fn a_push_leaves_a_complete_subset_to_whoever_asks() {
+        let (mut s, _) = moving_stream(100);
+        let tasks = [0, 2];
+        let dt = s.period();
+        assert!(s.subset_stats(&tasks, dt, Budget::All, false).is_some());
+        for i in 100..103 {
+            let (t, q) = moving_sample(&s, i);
+            s.push(t, &q).expect("a valid sample");
+        }
+        let kept = s
+            .subsets
+            .iter()
+            .position(|x| x.tasks == tasks)
+            .expect("kept");
+        let nw = s.outs.len();
+        assert!(s.subsets[kept].count < nw, "the pushes made none of it");
+        let caught = s
+            .subset_stats(&tasks, dt, Budget::Units(1), false)
+            .expect("caught up whatever the budget");
+        assert_eq!(s.subsets[kept].count, nw);
+        s.subsets.swap_remove(kept);
+        let fresh = s
+            .subset_stats(&tasks, dt, Budget::All, false)
+            .expect("made at once");
+        assert!(
+            (fresh.energy - caught.energy).abs() <= 1e-9 * fresh.energy,
+            "{} vs {}",
+            fresh.energy,
+            caught.energy
+        );
+        assert_eq!(fresh.rank, caught.rank);
+    }
+
+    /// The work between samples drops the outputs that the next sample's
+    /// output pushes out of the window: the next push slides none out,
+    /// and leaves the window whole (every output within its length of
+    /// the newest, and no more) with its sums those of its outputs.
+    #[test]
+    fn the_outputs_the_next_sample_pushes_out_leave_between_samples() {
+        let (mut s, _) = moving_stream(300);
+        let (dt, window) = (s.period(), s.settings.window);
+        let next = s.raw(s.newest().expect("samples") + 1 - s.h).t;
+        assert!(
+            s.outs.iter().all(|o| next - o.t <= window + 1e-9),
+            "between samples, the next output's window"
+        );
+        let before = s.outs.len();
+        let (t, q) = moving_sample(&s, 300);
+        s.push(t, &q).expect("a valid sample");
+        assert_eq!(s.outs.len(), before + 1, "the push slid none out");
+        let (front, back) = (s.outs[0].t, s.outs[s.outs.len() - 1].t);
+        assert!(back - front <= window + 1e-9, "none older than the window");
+        assert!(back - (front - dt) > window + 1e-9, "none missing");
+        let nw = s.outs.len();
+        assert_eq!(s.sums.count(0), nw);
+        let energy: f64 = s.outs.iter().map(|o| o.levels[0].norm).sum::<f64>() * dt;
+        let summed = s.sums.level(0, nw, dt).energy;
+        assert!(
+            (summed - energy).abs() <= 1e-9 * energy,
+            "{summed} vs {energy}"
         );
     }
 

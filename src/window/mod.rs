@@ -783,13 +783,15 @@ impl Stream {
 
     /// One sample's share of the work between samples: the bounded
     /// rebuild, the release test's units, the freeing of retired subsets,
-    /// each stopping once `stop()` is true.
+    /// the outputs the next sample pushes out of the window
+    /// ([`Stream::slide_ahead`]), each stopping once `stop()` is true.
     fn share(&mut self, stop: &mut dyn FnMut() -> bool) {
         self.rebuild_until(Budget::units(self.settings.rebuild_budget), stop);
         self.select_ahead(stop);
         self.release_work(stop);
         if !stop() {
             self.free_retired();
+            self.slide_ahead();
         }
     }
 }
