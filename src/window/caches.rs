@@ -807,7 +807,29 @@ impl Stream {
         self.slide();
     }
 
-    /// Makes and accounts the output of raw sample `k` with `before`.
+    /// Output `k`'s fit signal, from the segment's reference, joined to
+    /// the fits: what of an output needs no increment.
+    pub(super) fn begin_output(&mut self, k: usize) -> Out {
+        let mut o = self.spare_outs.pop().unwrap_or_default();
+        o.raw = k;
+        o.t = self.raw(k).t;
+        self.spare_terms.append(&mut o.levels);
+        if self.reference.is_none() {
+            self.reference = Some(self.raw(k).features.clone());
+        }
+        o.y.clear();
+        o.y.resize(self.rows, 0.0);
+        let reference = self.reference.as_ref().expect("reference");
+        let raw = &self.raws[k - self.raw_base];
+        for (t, w) in self.offsets.windows(2).enumerate() {
+            fit_signal(&raw.features[t], &reference[t], &mut o.y[w[0]..w[1]]);
+        }
+        o.phi = self.fits.push(o.t, &o.y);
+        o
+    }
+
+    /// Makes and accounts the output of raw sample `k` with `before`
+    /// (begun between samples, [`Stream::next_output_ahead`], or now).
     pub(super) fn make_output(&mut self, k: usize, before: usize) {
         let Some(&(gain, _)) = self.kernel(before) else {
             return;
@@ -815,30 +837,20 @@ impl Stream {
         if !self.raw(k).evaluated {
             return;
         }
-        let mut o = self.spare_outs.pop().unwrap_or_default();
-        o.raw = k;
-        o.t = self.raw(k).t;
+        let mut o = match self.next_out.take() {
+            Some(o) if o.raw == k => o,
+            ahead => {
+                // an output begun ahead is always the next one made (a
+                // restart, which could skip it, clears the fits with it)
+                assert!(ahead.is_none(), "output {k} made after one begun ahead");
+                self.begin_output(k)
+            }
+        };
         o.weight = gain / self.centred.gain;
         o.first = k - before;
         o.before = before;
-        self.spare_terms.append(&mut o.levels);
         o.jn2.clear();
         o.jn2.extend_from_slice(&self.raw(k).jn2);
-        // the fit signal, from the segment's reference
-        if self.reference.is_none() {
-            self.reference = Some(self.raw(k).features.clone());
-        }
-        let rows = self.rows;
-        o.y.clear();
-        o.y.resize(rows, 0.0);
-        {
-            let reference = self.reference.as_ref().expect("reference");
-            let raw = &self.raws[k - self.raw_base];
-            for (t, w) in self.offsets.windows(2).enumerate() {
-                fit_signal(&raw.features[t], &reference[t], &mut o.y[w[0]..w[1]]);
-            }
-        }
-        o.phi = self.fits.push(o.t, &o.y);
         self.weight_sum += o.weight;
         self.weight_sq += o.weight * o.weight;
         for (s, x) in self.jn2_sum.iter_mut().zip(&o.jn2) {
@@ -919,14 +931,18 @@ impl Stream {
         self.slide_raws();
     }
 
-    /// Drops, between samples, the outputs that the next sample's output
-    /// (of raw sample `newest + 1 − h`, whose stamp is known) pushes out of
-    /// the window, and the subsets' raw samples older than the outputs
-    /// left use: the next push finds the window's sums and fits without
-    /// them, and slides nothing out itself but the raw samples (the noise
-    /// estimate's, the jump test's). The window between samples is then
-    /// one output short of its length.
-    pub(super) fn slide_ahead(&mut self) {
+    /// Does between samples what the next push's output (of raw sample
+    /// `newest + 1 − h`, whose stamp and features are known) needs no
+    /// sample for: the outputs it pushes out of the window leave, with the
+    /// subsets' raw samples older than the outputs left use, and its fit
+    /// signal joins the fits ([`Stream::begin_output`]). The next push
+    /// then slides out raw samples only, and its hop finds the fits made.
+    /// Between samples the window is one output short of its length, and
+    /// the fits one output ahead of the window.
+    pub(super) fn next_output_ahead(&mut self) {
+        if self.next_out.is_some() {
+            return;
+        }
         let Some(newest) = self.newest() else {
             return;
         };
@@ -937,7 +953,7 @@ impl Stream {
         let k = newest + 1 - h;
         if k < self.segment
             || k < self.raw_base
-            || self.outs.back().is_none_or(|o| o.raw >= k)
+            || self.outs.back().is_some_and(|o| o.raw >= k)
             || !self.raw(k).evaluated
         {
             return;
@@ -947,12 +963,14 @@ impl Stream {
             return;
         }
         self.slide_outputs(self.raw(k).t);
-        let first = self.outs.front().map_or(k, |o| o.first);
+        let first = self.outs.front().map_or(k - before, |o| o.first);
         for sub in &mut self.subsets {
             let gone = first.saturating_sub(sub.raw_base).min(sub.raws.len());
             sub.raws.drain(..gone);
             sub.raw_base += gone;
         }
+        let o = self.begin_output(k);
+        self.next_out = Some(o);
     }
 
     /// Drops the outputs older than the window before an output at `t`.
@@ -1114,6 +1132,8 @@ pub(super) fn project_level(raw: &mut Raw, n: usize, rows: usize) {
 
 #[cfg(test)]
 pub(super) mod tests {
+    use super::super::fit_sums::FitWindow;
+    use super::super::FIT_BLOCK;
     use super::*;
 
     /// Sample `i` of a smooth motion of every joint, 200 Hz: its time and
@@ -1227,12 +1247,17 @@ pub(super) mod tests {
     }
 
     /// The work between samples drops the outputs that the next sample's
-    /// output pushes out of the window: the next push slides none out,
-    /// and leaves the window whole (every output within its length of
-    /// the newest, and no more) with its sums those of its outputs.
+    /// output pushes out of the window and puts that output's fit signal
+    /// in the fits: the next push slides none out and leaves the fits as
+    /// they are, the window whole (every output within its length of the
+    /// newest, and no more) with its sums and fits those of its outputs
+    /// (the fits to 1e-6: one output more or less moves them by about
+    /// 1/200 here, the removals' rounding by far less).
     #[test]
-    fn the_outputs_the_next_sample_pushes_out_leave_between_samples() {
+    fn between_samples_the_window_is_made_ready_for_the_next_output() {
         let (mut s, _) = moving_stream(300);
+        let fits = s.fits.generation();
+        assert_eq!(s.fitted.0, fits, "the fits made between samples");
         let (dt, window) = (s.period(), s.settings.window);
         let next = s.raw(s.newest().expect("samples") + 1 - s.h).t;
         assert!(
@@ -1254,6 +1279,20 @@ pub(super) mod tests {
             (summed - energy).abs() <= 1e-9 * energy,
             "{summed} vs {energy}"
         );
+        assert_eq!(s.fits.generation(), fits, "the push left the fits alone");
+        let mut direct = FitWindow::new(&s.dims, FIT_BLOCK);
+        for o in &s.outs {
+            direct.push(o.t, &o.y);
+        }
+        let grid = super::super::fit_sums::rates();
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * b.abs();
+        for (t, (f, d)) in s.window_fits(dt).iter().zip(direct.merged()).enumerate() {
+            let d = d.fit(&grid).expect("a fit");
+            assert!(
+                close(f.0, d.residual * dt) && close(f.1, d.rate),
+                "task {t}: {f:?} vs {d:?}"
+            );
+        }
     }
 
     /// Two levels of orthonormal directions over `n = 4` joints: `project_level`

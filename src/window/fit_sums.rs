@@ -59,6 +59,8 @@ pub struct FitWindow {
     /// `e^(−λ_g Δ)` by `Δ`: of the middle and back origins after the
     /// front's, and of the newest sample's block origin after the front's.
     scales: [(f64, [f64; GRID]); 3],
+    /// Changes of the samples held (pushes, pops, clears).
+    generation: u64,
 }
 
 impl FitWindow {
@@ -86,6 +88,7 @@ impl FitWindow {
                 }))
                 .collect(),
             scales: [(f64::NAN, [1.0; GRID]); 3],
+            generation: 0,
         }
     }
 
@@ -95,6 +98,7 @@ impl FitWindow {
         self.pending = None;
         self.middle_valid = false;
         self.total_valid = false;
+        self.generation += 1;
     }
 
     /// Whether a sample at `t` starts a new block.
@@ -149,6 +153,7 @@ impl FitWindow {
         self.pending = Some((t, phi));
         self.pending_y.clear();
         self.pending_y.extend_from_slice(y);
+        self.generation += 1;
         phi
     }
 
@@ -170,6 +175,12 @@ impl FitWindow {
             self.middle_valid = false;
         }
         self.total_valid = false;
+        self.generation += 1;
+    }
+
+    /// A count of the changes of the samples held: equal, the fits are.
+    pub fn generation(&self) -> u64 {
+        self.generation
     }
 
     /// Does ahead what the next [`FitWindow::push`] would otherwise do

@@ -48,16 +48,32 @@ impl Stream {
 
     /// Every task's exponential fit (eq. 8) over the window: (residual
     /// × dt, rate); no fit, (∞, 0).
-    fn window_fits(&mut self, dt: f64) -> Vec<(f64, f64)> {
-        let grid = fit_sums::rates();
-        self.fits
-            .merged()
+    pub(super) fn window_fits(&mut self, dt: f64) -> Vec<(f64, f64)> {
+        self.refit();
+        self.fitted
+            .1
             .iter()
-            .map(|f| {
-                f.fit(&grid)
-                    .map_or((f64::INFINITY, 0.0), |g| (g.residual * dt, g.rate))
-            })
+            .map(|&(r, rate)| (r * dt, rate))
             .collect()
+    }
+
+    /// The fits of [`Stream::window_fits`] made again if the fits' sums
+    /// changed since: `prepare` makes them between samples for the next
+    /// hop, whose push leaves the fits as they are (its output's fit
+    /// signal is in them already, [`Stream::next_output_ahead`]).
+    pub(super) fn refit(&mut self) {
+        let generation = self.fits.generation();
+        if self.fitted.0 == generation {
+            return;
+        }
+        let grid = fit_sums::rates();
+        let fits = self.fits.merged().iter().map(|f| {
+            f.fit(&grid)
+                .map_or((f64::INFINITY, 0.0), |g| (g.residual, g.rate))
+        });
+        self.fitted.1.clear();
+        self.fitted.1.extend(fits);
+        self.fitted.0 = generation;
     }
 
     /// The window's motion beyond the noise per second (its first level's

@@ -201,6 +201,12 @@ pub struct Stream {
     spare_raws: Vec<Raw>,
     outs: VecDeque<Out>,
     spare_outs: Vec<Out>,
+    /// The next push's output begun between samples (its fit signal in
+    /// the fits already, [`Stream::next_output_ahead`]).
+    next_out: Option<Out>,
+    /// The window's fits per task (residual per second, rate) and the
+    /// fits' generation they are of ([`Stream::window_fits`]).
+    fitted: (u64, Vec<(f64, f64)>),
     /// Level terms of outputs gone or truncated, for the next ones' (their
     /// per-task buffers kept: an output's levels allocate nothing).
     spare_terms: Vec<levels::LevelTerms>,
@@ -355,6 +361,8 @@ impl Stream {
             spare_raws: Vec::new(),
             outs: VecDeque::new(),
             spare_outs: Vec::new(),
+            next_out: None,
+            fitted: (u64::MAX, Vec::new()),
             spare_terms: Vec::new(),
             segment: 0,
             reference: None,
@@ -483,6 +491,7 @@ impl Stream {
         while let Some(o) = self.outs.pop_front() {
             self.spare_outs.push(o);
         }
+        self.spare_outs.extend(self.next_out.take());
         self.sums.clear();
         self.fits.clear();
         self.order.clear();
@@ -731,6 +740,7 @@ impl Stream {
         }
         self.prepare_stops();
         self.fits.prepare();
+        self.refit();
     }
 
     /// [`Stream::prepare`] for a real-time caller (the daemon): it stops
@@ -779,19 +789,21 @@ impl Stream {
         }
         self.prepare_stops();
         self.fits.prepare();
+        self.refit();
     }
 
     /// One sample's share of the work between samples: the bounded
     /// rebuild, the release test's units, the freeing of retired subsets,
-    /// the outputs the next sample pushes out of the window
-    /// ([`Stream::slide_ahead`]), each stopping once `stop()` is true.
+    /// what the next sample's output needs no sample for
+    /// ([`Stream::next_output_ahead`]), each stopping once `stop()` is
+    /// true.
     fn share(&mut self, stop: &mut dyn FnMut() -> bool) {
         self.rebuild_until(Budget::units(self.settings.rebuild_budget), stop);
         self.select_ahead(stop);
         self.release_work(stop);
         if !stop() {
             self.free_retired();
-            self.slide_ahead();
+            self.next_output_ahead();
         }
     }
 }
