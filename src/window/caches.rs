@@ -796,15 +796,20 @@ impl Stream {
         let Some(k) = newest.checked_sub(h) else {
             return;
         };
-        if k < self.segment || k < self.raw_base {
+        let Some(before) = self.next_before(k) else {
             return;
-        }
-        let before = h.min(k - self.segment).min(k - self.raw_base);
-        if self.outs.back().is_some_and(|o| o.raw >= k) {
-            return;
-        }
+        };
         self.make_output(k, before);
         self.slide();
+    }
+
+    /// The `before` of raw sample `k`'s output if it is the next to make:
+    /// in the segment and the window, after the newest output.
+    fn next_before(&self, k: usize) -> Option<usize> {
+        if k < self.segment || k < self.raw_base || self.outs.back().is_some_and(|o| o.raw >= k) {
+            return None;
+        }
+        Some(self.h.min(k - self.segment).min(k - self.raw_base))
     }
 
     /// Output `k`'s fit signal, from the segment's reference, joined to
@@ -951,24 +956,15 @@ impl Stream {
             return;
         }
         let k = newest + 1 - h;
-        if k < self.segment
-            || k < self.raw_base
-            || self.outs.back().is_some_and(|o| o.raw >= k)
-            || !self.raw(k).evaluated
-        {
+        let Some(before) = self.next_before(k) else {
             return;
-        }
-        let before = h.min(k - self.segment).min(k - self.raw_base);
-        if self.kernel(before).is_none() {
+        };
+        if !self.raw(k).evaluated || self.kernel(before).is_none() {
             return;
         }
         self.slide_outputs(self.raw(k).t);
         let first = self.outs.front().map_or(k - before, |o| o.first);
-        for sub in &mut self.subsets {
-            let gone = first.saturating_sub(sub.raw_base).min(sub.raws.len());
-            sub.raws.drain(..gone);
-            sub.raw_base += gone;
-        }
+        self.drop_subset_raws(first);
         let o = self.begin_output(k);
         self.next_out = Some(o);
     }
@@ -1026,12 +1022,16 @@ impl Stream {
             }
             self.spare_raws.push(r);
             self.raw_base += 1;
-            for sub in &mut self.subsets {
-                if sub.raw_base < self.raw_base {
-                    sub.raws.pop_front();
-                    sub.raw_base += 1;
-                }
-            }
+        }
+        self.drop_subset_raws(self.raw_base);
+    }
+
+    /// Drops the subsets' raw samples before absolute index `abs`.
+    fn drop_subset_raws(&mut self, abs: usize) {
+        for sub in &mut self.subsets {
+            let gone = abs.saturating_sub(sub.raw_base);
+            sub.raws.drain(..gone.min(sub.raws.len()));
+            sub.raw_base += gone;
         }
     }
 

@@ -8,7 +8,7 @@ use nalgebra::DMatrix;
 
 use super::caches::Budget;
 use super::hypothesis::STILL;
-use super::{fit_sums, release, Hypothesis, Stream};
+use super::{release, Hypothesis, Stream};
 use crate::linalg::{pseudo_inverse, PinvSettings};
 use crate::recognize::noise::{chi_square_upper, NoiseModel};
 use crate::recognize::samples::fit_signal;
@@ -530,9 +530,8 @@ impl Stream {
         let rate = if self.converged {
             test.gains[i]
         } else {
-            self.fits.merged()[task]
-                .fit(&fit_sums::rates())
-                .map_or(0.0, |g| g.rate)
+            self.refit();
+            self.fitted.1[task].1
         };
         let rounding = self.rounding(task);
         let raws = self.outs.iter().map(|o| o.raw).chain(after);
